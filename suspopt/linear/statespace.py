@@ -1,0 +1,252 @@
+"""Named linear state-space models and exact (AD) linearisation of any :class:`Model`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ..models.core import Model
+
+__all__ = ["StateSpace", "linearize", "discretize"]
+
+
+def _frozen(a) -> np.ndarray:
+    arr = np.array(a, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class StateSpace:
+    """Continuous-time linear model x' = A x + B v, y = C x + D v with named signals.
+
+    The input vector v is the control inputs followed by the disturbances.
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        System matrices, shapes (n, n), (n, m), (p, n), (p, m), SI units.
+    state_names, input_names, output_names : tuple of str
+        Names of the states, inputs (controls then disturbances) and outputs.
+    n_control : int
+        How many of the inputs are control inputs (the rest are disturbances).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    n_control: int = 0
+
+    def __post_init__(self) -> None:
+        for f in "ABCD":
+            object.__setattr__(self, f, _frozen(np.atleast_2d(getattr(self, f))))
+        n, m, p = len(self.state_names), len(self.input_names), len(self.output_names)
+        want = {"A": (n, n), "B": (n, m), "C": (p, n), "D": (p, m)}
+        for f, shape in want.items():
+            arr = getattr(self, f)
+            if arr.size == 0:
+                object.__setattr__(self, f, _frozen(np.zeros(shape)))
+            elif arr.shape != shape:
+                raise ValueError(f"StateSpace: {f} must have shape {shape}; got {arr.shape}.")
+            if not np.all(np.isfinite(getattr(self, f))):
+                raise ValueError(f"StateSpace: {f} has non-finite entries.")
+        object.__setattr__(self, "state_names", tuple(self.state_names))
+        object.__setattr__(self, "input_names", tuple(self.input_names))
+        object.__setattr__(self, "output_names", tuple(self.output_names))
+
+    # ---------------------------------------------------------------- naming
+    def _index(self, kind: str, which) -> tuple[list[int], bool]:
+        names = self.input_names if kind == "input" else self.output_names
+        if which is None:
+            return list(range(len(names))), False
+        single = isinstance(which, str)
+        items = [which] if single else list(which)
+        idx = []
+        for it in items:
+            if it not in names:
+                raise ValueError(
+                    f"freqresp: unknown {kind} {it!r}; available: {', '.join(names)}."
+                )
+            idx.append(names.index(it))
+        return idx, single
+
+    # ------------------------------------------------------------ frequency
+    def freqresp(self, f_hz, input: str | Sequence[str] | None = None,
+                 output: str | Sequence[str] | None = None) -> np.ndarray:
+        """Frequency response G(j 2π f) = C (j 2π f I - A)^-1 B + D.
+
+        Parameters
+        ----------
+        f_hz : array_like
+            Frequencies [Hz], finite and >= 0, shape (n_freq,).
+        input, output : str or sequence of str, optional
+            Channels by name (default: all).
+
+        Returns
+        -------
+        ndarray of complex
+            Shape (n_out, n_in, n_freq); when both ``input`` and ``output`` are single
+            names, shape (n_freq,). Units: output unit per input unit.
+
+        Examples
+        --------
+        >>> from suspopt.models import quarter_car, dampers
+        >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+        >>> H = car.linearize().freqresp([0.0, 1.0], input="zr", output="body_pos")
+        >>> round(abs(H[0]), 12)
+        1.0
+        """
+        f = np.asarray(f_hz, dtype=float).reshape(-1)
+        if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f < 0):
+            raise ValueError("freqresp: f_hz must be a non-empty array of finite values >= 0 [Hz].")
+        iin, s_in = self._index("input", input)
+        iout, s_out = self._index("output", output)
+        B = self.B[:, iin]
+        C = self.C[iout, :]
+        D = self.D[np.ix_(iout, iin)]
+        n = self.A.shape[0]
+        s = 2j * np.pi * f
+        if n:
+            M = s[:, None, None] * np.eye(n) - self.A  # (n_f, n, n)
+            X = np.linalg.solve(M, np.broadcast_to(B, (f.size, *B.shape)))
+            G = np.einsum("on,fni->oif", C, X) + D[:, :, None]
+        else:
+            G = np.repeat(D[:, :, None].astype(complex), f.size, axis=2)
+        if s_in and s_out:
+            return G[0, 0]
+        return G
+
+    def dcgain(self, input: str | Sequence[str] | None = None,
+               output: str | Sequence[str] | None = None) -> np.ndarray:
+        """Static gain -C A^-1 B + D (the response at 0 Hz), real; shapes as :meth:`freqresp`."""
+        return self.freqresp([0.0], input, output).real[..., 0]
+
+    # ----------------------------------------------------------------- modes
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of A [rad/s], sorted by magnitude, shape (n,)."""
+        lam = np.linalg.eigvals(self.A) if self.A.size else np.zeros(0, complex)
+        return lam[np.lexsort((lam.imag, np.abs(lam)))]
+
+    def _pole_pairs(self) -> np.ndarray:
+        lam = self.poles()
+        return lam[lam.imag >= -1e-12 * np.maximum(1.0, np.abs(lam))]
+
+    def natural_frequencies(self) -> np.ndarray:
+        """Undamped natural frequency |λ|/2π of each pole [Hz], one per conjugate pair.
+
+        Real poles count singly; sorted ascending.
+        """
+        return np.abs(self._pole_pairs()) / (2 * np.pi)
+
+    def damping_ratios(self) -> np.ndarray:
+        """Damping ratio -Re λ / |λ| of each pole, in the order of :meth:`natural_frequencies`."""
+        lam = self._pole_pairs()
+        mag = np.abs(lam)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 1.0)
+
+    def is_stable(self) -> bool:
+        """Whether every pole has a negative real part."""
+        return bool(np.all(self.poles().real < 0))
+
+    # -------------------------------------------------------------- exports
+    def to_scipy(self):
+        """The same system as a ``scipy.signal.StateSpace``."""
+        import scipy.signal
+
+        return scipy.signal.StateSpace(self.A, self.B, self.C, self.D)
+
+    def subsystem(self, inputs: Sequence[str] | None = None,
+                  outputs: Sequence[str] | None = None) -> StateSpace:
+        """The system restricted to the named inputs and outputs (states kept)."""
+        iin, _ = self._index("input", inputs)
+        iout, _ = self._index("output", outputs)
+        n_ctrl = sum(1 for i in iin if i < self.n_control)
+        return StateSpace(self.A, self.B[:, iin], self.C[iout, :], self.D[np.ix_(iout, iin)],
+                          self.state_names, tuple(self.input_names[i] for i in iin),
+                          tuple(self.output_names[i] for i in iout), n_ctrl)
+
+    def __repr__(self) -> str:
+        return (f"StateSpace(states={list(self.state_names)}, inputs={list(self.input_names)}, "
+                f"outputs={list(self.output_names)})")
+
+
+def linearize(model: Model, x=None, u=None, w=None,
+              params: Mapping[str, float] | None = None) -> StateSpace:
+    """Exact linearisation of ``model`` by CasADi's algorithmic differentiation.
+
+    Parameters
+    ----------
+    model : Model
+        Any suspopt model.
+    x, u, w : array_like or dict, optional
+        Operating point (by position or by name). ``x`` defaults to the static
+        equilibrium for the given ``u`` and ``w`` (the origin for zero inputs).
+    params : dict, optional
+        Parameter values overriding the model's defaults.
+
+    Returns
+    -------
+    StateSpace
+        Inputs: control inputs, then disturbances.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> linearize(car).input_names
+    ('zr', 'zr_dot')
+    """
+    where = f"{model.name}.linearize"
+    uu = model.vector("u", u, where=where)
+    ww = model.vector("w", w, where=where)
+    pp = model.param_values(params, where=where)
+    xx = model.equilibrium(uu, ww, params) if x is None else model.vector("x", x, where=where)
+    A, Bu, Bw, C, Du, Dw = (np.array(m, dtype=float) for m in model.jacobians(xx, uu, ww, pp))
+    bad = [n for n, m in zip("A Bu Bw C Du Dw".split(), (A, Bu, Bw, C, Du, Dw), strict=True)
+           if not np.all(np.isfinite(m))]
+    if bad:
+        raise ValueError(
+            f"{where}: the Jacobian ({', '.join(bad)}) is not finite at this operating point; "
+            "a component law is not differentiable there (choose another x, u, w)."
+        )
+    n, m_u, m_w, p = model.nx, model.nu, model.nw, model.ny
+    B = np.hstack([Bu.reshape(n, m_u), Bw.reshape(n, m_w)])
+    D = np.hstack([Du.reshape(p, m_u), Dw.reshape(p, m_w)])
+    return StateSpace(A.reshape(n, n), B, C.reshape(p, n), D, model.state_names,
+                      model.input_names + model.disturbance_names, model.output_names, m_u)
+
+
+def discretize(A: np.ndarray, B_zoh: np.ndarray, B_foh: np.ndarray, h: float):
+    """Exact discretisation with a zero-order hold on some inputs and a first-order hold on others.
+
+    For x' = A x + Bz u + Bf w with u constant and w linear over [0, h]:
+    x(h) = Φ x(0) + Γz u + Γ0 w(0) + Γ1 (w(h) - w(0)), all from one matrix exponential
+    (Van Loan's block form).
+
+    Returns
+    -------
+    Phi, Gz, G0, G1 : ndarray
+        Shapes (n, n), (n, mu), (n, mw), (n, mw).
+    """
+    n = A.shape[0]
+    mz, mf = B_zoh.shape[1], B_foh.shape[1]
+    k = n + mz + 2 * mf
+    M = np.zeros((k, k))
+    M[:n, :n] = A * h
+    M[:n, n:n + mz] = B_zoh * h
+    M[:n, n + mz:n + mz + mf] = B_foh * h
+    M[n + mz:n + mz + mf, n + mz + mf:] = np.eye(mf)
+    E = scipy.linalg.expm(M)
+    Phi = E[:n, :n]
+    Gz = E[:n, n:n + mz]
+    G0 = E[:n, n + mz:n + mz + mf]
+    G1 = E[:n, n + mz + mf:]
+    return Phi, Gz, G0, G1

@@ -1,0 +1,548 @@
+"""The symbolic :class:`Model` every analysis consumes, and the component interface.
+
+A :class:`Model` holds CasADi symbols ``x, u, w, p`` and the expressions ``xdot`` and
+``y`` built from them, with a name for every entry. Vehicle builders (``quarter_car``,
+``single_dof``, ...) wire kinematics and *components* (dampers, tyres); a component
+receives the relative displacement and velocity across it, may own states, parameters
+and inputs, and returns its force expression (:class:`Component`, :class:`Attachment`).
+
+Every physical constant is an entry of ``p``, so derivatives with respect to ``ks``,
+``cs``, ... are exact. States are deviations from static equilibrium: gravity balances
+the static spring and tyre preloads and drops out of the equations of motion.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+
+from .._validation import known_keys
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..linear.statespace import StateSpace
+
+__all__ = [
+    "Attachment",
+    "Component",
+    "ComponentContext",
+    "Constraint",
+    "Model",
+    "ModelBuilder",
+    "ParamInfo",
+]
+
+
+@dataclass(frozen=True)
+class ParamInfo:
+    """Unit, meaning and admissible range of one model parameter.
+
+    Parameters
+    ----------
+    unit : str
+        SI unit, e.g. ``"N/m"``.
+    doc : str
+        One-line meaning.
+    lower : float
+        Lower bound of the admissible range.
+    strict : bool
+        ``True`` when the bound itself is excluded (masses, stiffnesses: ``> 0``).
+    """
+
+    unit: str
+    doc: str
+    lower: float = 0.0
+    strict: bool = True
+
+    def rule(self) -> str:
+        """The admissible range as text, e.g. ``'finite and > 0 [kg]'``."""
+        op = ">" if self.strict else ">="
+        bound = "" if self.lower == -math.inf else f" and {op} {self.lower:g}"
+        return f"finite{bound} [{self.unit}]"
+
+    def admits(self, value: float) -> bool:
+        """Whether ``value`` lies in the admissible range."""
+        if not math.isfinite(value):
+            return False
+        return value > self.lower if self.strict else value >= self.lower
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """An admissible set ``lower <= expr <= upper`` on the model's inputs.
+
+    Semi-active dampers use it to state that the force can only dissipate; passive
+    models have none. ``expr`` is a CasADi expression of the model's ``x, u, w, p``.
+    """
+
+    name: str
+    expr: ca.SX
+    lower: float = -math.inf
+    upper: float = math.inf
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """A vehicle or damper model: CasADi symbols, expressions and names.
+
+    Build one with a builder such as :func:`suspopt.models.quarter_car`; all fields are
+    read-only. ``ode`` and ``out`` are derived CasADi Functions of ``(x, u, w, p)``.
+
+    Attributes
+    ----------
+    name : str
+        Which builder made it, e.g. ``"quarter_car"``.
+    x, u, w, p : casadi.SX
+        Column vectors of states, control inputs, road inputs (disturbances) and
+        parameters.
+    xdot, y : casadi.SX
+        State derivative and outputs as expressions of ``(x, u, w, p)``.
+    state_names, input_names, disturbance_names, output_names, param_names : tuple of str
+        Names of the entries of ``x, u, w, y, p``, in order.
+    params : Mapping[str, float]
+        Default value of each parameter (SI units).
+    param_info : Mapping[str, ParamInfo]
+        Unit, meaning and admissible range of each parameter.
+    constraints : tuple of Constraint
+        The admissible set of the control inputs (empty for passive models).
+    xdot_smooth, y_smooth : casadi.SX or None
+        The regularised dynamics handed to variable-step integrators when a component
+        law is non-smooth (``None`` when ``xdot`` is smooth already).
+    smoothing : str
+        What the regularisation does, in words (empty when there is none).
+    corners : tuple of str
+        Corner labels of the model (empty for a single-corner model).
+    """
+
+    name: str
+    x: ca.SX
+    u: ca.SX
+    w: ca.SX
+    p: ca.SX
+    xdot: ca.SX
+    y: ca.SX
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    disturbance_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    param_names: tuple[str, ...]
+    params: Mapping[str, float]
+    param_info: Mapping[str, ParamInfo]
+    constraints: tuple[Constraint, ...] = ()
+    xdot_smooth: ca.SX | None = None
+    y_smooth: ca.SX | None = None
+    smoothing: str = ""
+    corners: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        sizes = {
+            "x/state_names": (self.x.numel(), len(self.state_names)),
+            "u/input_names": (self.u.numel(), len(self.input_names)),
+            "w/disturbance_names": (self.w.numel(), len(self.disturbance_names)),
+            "p/param_names": (self.p.numel(), len(self.param_names)),
+            "y/output_names": (self.y.numel(), len(self.output_names)),
+            "xdot/x": (self.xdot.numel(), self.x.numel()),
+        }
+        for what, (a, b) in sizes.items():
+            if a != b:
+                raise ValueError(f"Model: sizes of {what} differ ({a} != {b}).")
+        names = self.state_names + self.input_names + self.disturbance_names
+        for group in (names, self.output_names, self.param_names):
+            dup = {n for n in group if group.count(n) > 1}
+            if dup:
+                raise ValueError(f"Model: duplicate names {sorted(dup)}.")
+        if set(self.params) != set(self.param_names) or set(self.param_info) != set(
+            self.param_names
+        ):
+            raise ValueError("Model: params and param_info must list exactly param_names.")
+        object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
+        object.__setattr__(self, "param_info", MappingProxyType(dict(self.param_info)))
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def nx(self) -> int:
+        """Number of states."""
+        return self.x.numel()
+
+    @property
+    def nu(self) -> int:
+        """Number of control inputs."""
+        return self.u.numel()
+
+    @property
+    def nw(self) -> int:
+        """Number of disturbances (road inputs)."""
+        return self.w.numel()
+
+    @property
+    def ny(self) -> int:
+        """Number of outputs."""
+        return self.y.numel()
+
+    # ---------------------------------------------------------- derived Functions
+    @cached_property
+    def ode(self) -> ca.Function:
+        """``xdot = ode(x, u, w, p)`` as a casadi.Function."""
+        return ca.Function(
+            "ode", [self.x, self.u, self.w, self.p], [self.xdot], ["x", "u", "w", "p"], ["xdot"]
+        )
+
+    @cached_property
+    def out(self) -> ca.Function:
+        """``y = out(x, u, w, p)`` as a casadi.Function."""
+        return ca.Function(
+            "out", [self.x, self.u, self.w, self.p], [self.y], ["x", "u", "w", "p"], ["y"]
+        )
+
+    @cached_property
+    def jacobians(self) -> ca.Function:
+        """Exact Jacobians ``(A, Bu, Bw, C, Du, Dw) = jacobians(x, u, w, p)``."""
+        v = (self.x, self.u, self.w)
+        exprs = [ca.jacobian(self.xdot, s) for s in v] + [ca.jacobian(self.y, s) for s in v]
+        return ca.Function(
+            "jacobians",
+            [self.x, self.u, self.w, self.p],
+            exprs,
+            ["x", "u", "w", "p"],
+            ["A", "Bu", "Bw", "C", "Du", "Dw"],
+        )
+
+    @cached_property
+    def is_linear(self) -> bool:
+        """Whether ``xdot`` and ``y`` are affine in ``(x, u, w)`` (then ``linearize`` is exact)."""
+        xuw = ca.vertcat(self.x, self.u, self.w)
+        jac = ca.jacobian(ca.vertcat(self.xdot, self.y), xuw)
+        return not bool(ca.depends_on(jac, xuw))
+
+    @property
+    def is_smooth(self) -> bool:
+        """Whether the dynamics need no regularisation for variable-step integrators."""
+        return self.xdot_smooth is None
+
+    # ------------------------------------------------------------- parameters
+    def param_values(self, params: Mapping[str, float] | None = None, *, where: str = "") -> np.ndarray:
+        """The numeric parameter vector: defaults overridden by ``params``.
+
+        Raises ``ValueError`` for an unknown name or a value outside its admissible range.
+        """
+        where = where or self.name
+        values = dict(self.params)
+        if params:
+            known_keys(where, "parameter", params, self.param_names)
+            for k, v in params.items():
+                values[k] = _checked_param(where, k, v, self.param_info[k])
+        return np.array([values[n] for n in self.param_names], dtype=float)
+
+    def with_params(self, **values: float) -> Model:
+        """A copy with new default parameter values (validated; unknown names raise).
+
+        Examples
+        --------
+        >>> from suspopt.models import quarter_car, dampers
+        >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+        >>> car.with_params(ks=20e3).params["ks"]
+        20000.0
+        """
+        unknown = [k for k in values if k not in self.param_info]
+        if unknown:
+            raise TypeError(
+                f"{self.name}.with_params: unknown parameter {', '.join(map(repr, unknown))}; "
+                f"available: {', '.join(self.param_names)}."
+            )
+        new = dict(self.params)
+        for k, v in values.items():
+            new[k] = _checked_param(f"{self.name}.with_params", k, v, self.param_info[k])
+        return _replace(self, params=new)
+
+    # --------------------------------------------------------- operating point
+    def vector(self, kind: str, values, *, where: str = "") -> np.ndarray:
+        """A numeric state/input/disturbance vector from ``None``, an array or a dict by name."""
+        names = {"x": self.state_names, "u": self.input_names, "w": self.disturbance_names}[kind]
+        where = where or self.name
+        if values is None:
+            return np.zeros(len(names))
+        if isinstance(values, Mapping):
+            known_keys(where, {"x": "state", "u": "input", "w": "disturbance"}[kind], values, names)
+            out = np.zeros(len(names))
+            for k, v in values.items():
+                out[names.index(k)] = _finite_scalar(where, f"{kind}[{k!r}]", v)
+            return out
+        arr = np.asarray(values, dtype=float).reshape(-1)
+        if arr.size != len(names):
+            raise ValueError(
+                f"{where}: {kind} must have {len(names)} entries ({', '.join(names)}); "
+                f"got {arr.size}."
+            )
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{where}: {kind} must be finite; got {arr!r}.")
+        return arr
+
+    def equilibrium(self, u=None, w=None, params: Mapping[str, float] | None = None) -> np.ndarray:
+        """The state at rest for constant inputs ``u`` and ``w`` [SI units].
+
+        States are deviations from static equilibrium, so with zero inputs this is the
+        origin; otherwise the nonlinear equations ``xdot = 0`` are solved by Newton's method
+        (CasADi ``rootfinder``).
+        """
+        uu = self.vector("u", u, where=f"{self.name}.equilibrium")
+        ww = self.vector("w", w, where=f"{self.name}.equilibrium")
+        pp = self.param_values(params, where=f"{self.name}.equilibrium")
+        x0 = np.zeros(self.nx)
+        res = np.asarray(self.ode(x0, uu, ww, pp)).ravel()
+        if np.max(np.abs(res), initial=0.0) <= 1e-12:
+            return x0
+        from ..errors import SolverError
+
+        g = ca.Function("g", [self.x, ca.vertcat(self.u, self.w, self.p)], [self.xdot])
+        try:
+            rf = ca.rootfinder("eq", "newton", g, {"error_on_fail": True})
+            xe = np.asarray(rf(x0, np.concatenate([uu, ww, pp]))).ravel()
+        except RuntimeError as exc:
+            raise SolverError(
+                f"{self.name}.equilibrium: Newton's method found no rest state for these inputs "
+                "(a state without restoring force, such as a hysteretic variable, has no "
+                "unique equilibrium; pass x= explicitly).",
+                status=str(exc).splitlines()[-1][:200],
+            ) from None
+        return xe
+
+    def linearize(self, x=None, u=None, w=None, params: Mapping[str, float] | None = None) -> StateSpace:
+        """Exact (AD) linearisation about an operating point; default: static equilibrium.
+
+        Parameters
+        ----------
+        x, u, w : array_like or dict, optional
+            Operating point (by position or by name; missing entries are zero).
+        params : dict, optional
+            Parameter values overriding the defaults.
+
+        Returns
+        -------
+        suspopt.linear.StateSpace
+            Inputs are the control inputs followed by the disturbances.
+
+        Examples
+        --------
+        >>> from suspopt.models import quarter_car, dampers
+        >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+        >>> car.linearize().A.shape
+        (4, 4)
+        """
+        from ..linear.statespace import linearize
+
+        return linearize(self, x=x, u=u, w=w, params=params)
+
+    def __repr__(self) -> str:
+        return (
+            f"Model({self.name!r}, states={list(self.state_names)}, inputs={list(self.input_names)}, "
+            f"disturbances={list(self.disturbance_names)}, outputs={list(self.output_names)})"
+        )
+
+
+def _replace(model: Model, **changes) -> Model:
+    kw = {f: getattr(model, f) for f in model.__dataclass_fields__}
+    kw.update(changes)
+    return Model(**kw)
+
+
+def _checked_param(where: str, name: str, value: object, info: ParamInfo) -> float:
+    v = _finite_scalar(where, name, value, unit=info.unit, rule=info.rule())
+    if not info.admits(v):
+        raise ValueError(f"{where}: {name} must be {info.rule()}; got {v!r}.")
+    return v
+
+
+def _finite_scalar(where: str, name: str, value: object, *, unit: str = "", rule: str = "") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{where}: {name} must be a real number; got {value!r}.")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{where}: {name} must be {rule or 'finite'}; got {v!r}.")
+    return v
+
+
+# ---------------------------------------------------------------------------------------
+# Components
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Attachment:
+    """What a component contributes to a model once attached.
+
+    Attributes
+    ----------
+    force : casadi.SX
+        Force the component exerts on its upper body, positive upwards [N]. A damper
+        between body and wheel returns the force on the body (DESIGN: ``damper_force``).
+    force_smooth : casadi.SX or None
+        A regularised force for variable-step integrators when ``force`` is non-smooth.
+    state_rhs : tuple of casadi.SX
+        Time derivatives of the states the component declared, in declaration order.
+    constraints : tuple of Constraint
+        Admissible set of the component's inputs.
+    """
+
+    force: ca.SX
+    force_smooth: ca.SX | None = None
+    state_rhs: tuple[ca.SX, ...] = ()
+    constraints: tuple[Constraint, ...] = ()
+    smoothing: str = ""
+
+
+class ComponentContext:
+    """Hands a component its symbols: parameters, states and inputs, named for the model.
+
+    A builder creates one context per component position; ``rename`` maps the
+    component's local names (``"c"``) to model names (``"cs"``, ``"c[FL]"``).
+    """
+
+    def __init__(self, builder: ModelBuilder, rename: Callable[[str], str]) -> None:
+        self._builder = builder
+        self._rename = rename
+        self.states: list[ca.SX] = []
+
+    def name(self, local: str) -> str:
+        """The model-level name of a local name."""
+        return self._rename(local)
+
+    def param(self, local: str, value: float, info: ParamInfo) -> ca.SX:
+        """Declare a parameter and return its symbol."""
+        return self._builder.param(self._rename(local), value, info)
+
+    def state(self, local: str) -> ca.SX:
+        """Declare an internal state; its derivative goes in ``Attachment.state_rhs``."""
+        s = ca.SX.sym(self._rename(local))
+        self.states.append(s)
+        return s
+
+    def input(self, local: str) -> ca.SX:
+        """Declare a control input (e.g. a semi-active damper command)."""
+        return self._builder.input(self._rename(local))
+
+
+class Component(abc.ABC):
+    """A force element between two points: a damper law, a tyre.
+
+    Subclasses are frozen dataclasses validated at construction. ``attach`` receives the
+    relative displacement ``defl`` (upper point minus lower point, positive in extension,
+    the seed's x = x1 - x2) and its rate ``vel``, declares what it needs through ``ctx``
+    and returns an :class:`Attachment`.
+    """
+
+    @abc.abstractmethod
+    def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
+        """Build the force expression."""
+
+
+class ModelBuilder:
+    """Collects the pieces of a :class:`Model` (used by the vehicle builders)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._params: dict[str, tuple[ca.SX, float, ParamInfo]] = {}
+        self._states: list[tuple[str, ca.SX]] = []
+        self._inputs: list[tuple[str, ca.SX]] = []
+        self._dist: list[tuple[str, ca.SX]] = []
+        self._comp_states: list[tuple[ca.SX, ca.SX]] = []
+        self._constraints: list[Constraint] = []
+        self._smoothing: list[str] = []
+
+    def param(self, name: str, value: float, info: ParamInfo) -> ca.SX:
+        """Declare a parameter (validated against ``info``) and return its symbol."""
+        if name in self._params:
+            raise ValueError(f"{self.name}: parameter {name!r} declared twice.")
+        v = _checked_param(self.name, name, value, info)
+        s = ca.SX.sym(name)
+        self._params[name] = (s, v, info)
+        return s
+
+    def state(self, name: str) -> ca.SX:
+        """Declare a mechanical state."""
+        s = ca.SX.sym(name)
+        self._states.append((name, s))
+        return s
+
+    def input(self, name: str) -> ca.SX:
+        """Declare a control input."""
+        s = ca.SX.sym(name)
+        self._inputs.append((name, s))
+        return s
+
+    def disturbance(self, name: str) -> ca.SX:
+        """Declare a disturbance (road input)."""
+        s = ca.SX.sym(name)
+        self._dist.append((name, s))
+        return s
+
+    def attach(
+        self, component: Component, defl: ca.SX, vel: ca.SX, rename: Callable[[str], str]
+    ) -> Attachment:
+        """Attach a component between two points and record its states and constraints."""
+        if not isinstance(component, Component):
+            raise TypeError(
+                f"{self.name}: expected a damper or tyre component (suspopt.models.dampers, "
+                f"suspopt.models.tyres); got {type(component).__name__}."
+            )
+        ctx = ComponentContext(self, rename)
+        att = component.attach(defl, vel, ctx)
+        if len(att.state_rhs) != len(ctx.states):
+            raise ValueError(
+                f"{self.name}: component {type(component).__name__} declared "
+                f"{len(ctx.states)} states but returned {len(att.state_rhs)} derivatives."
+            )
+        self._comp_states.extend(zip(ctx.states, att.state_rhs, strict=True))
+        self._constraints.extend(att.constraints)
+        if att.force_smooth is not None and att.smoothing:
+            self._smoothing.append(att.smoothing)
+        return att
+
+    def build(
+        self,
+        dynamics: Callable[[bool], tuple[list[ca.SX], dict[str, ca.SX]]],
+        *,
+        corners: tuple[str, ...] = (),
+    ) -> Model:
+        """Assemble the model.
+
+        ``dynamics(smooth)`` returns the derivatives of the mechanical states (in
+        declaration order) and the outputs by name, using the exact component forces when
+        ``smooth`` is False and the regularised ones when True.
+        """
+        rhs, outs = dynamics(False)
+        comp_x = [s for s, _ in self._comp_states]
+        comp_rhs = [r for _, r in self._comp_states]
+        xdot = ca.vertcat(*rhs, *comp_rhs)
+        y = ca.vertcat(*outs.values())
+        xdot_s = y_s = None
+        if self._smoothing:
+            rhs_s, outs_s = dynamics(True)
+            xdot_s = ca.vertcat(*rhs_s, *comp_rhs)
+            y_s = ca.vertcat(*outs_s.values())
+        names = list(self._params)
+        return Model(
+            name=self.name,
+            x=ca.vertcat(*[s for _, s in self._states], *comp_x),
+            u=ca.vertcat(*[s for _, s in self._inputs]) if self._inputs else ca.SX(0, 1),
+            w=ca.vertcat(*[s for _, s in self._dist]) if self._dist else ca.SX(0, 1),
+            p=ca.vertcat(*[self._params[n][0] for n in names]),
+            xdot=xdot,
+            y=y,
+            state_names=tuple(n for n, _ in self._states) + tuple(s.name() for s in comp_x),
+            input_names=tuple(n for n, _ in self._inputs),
+            disturbance_names=tuple(n for n, _ in self._dist),
+            output_names=tuple(outs),
+            param_names=tuple(names),
+            params={n: self._params[n][1] for n in names},
+            param_info={n: self._params[n][2] for n in names},
+            constraints=tuple(self._constraints),
+            xdot_smooth=xdot_s,
+            y_smooth=y_s,
+            smoothing="; ".join(self._smoothing),
+            corners=corners,
+        )
