@@ -114,7 +114,7 @@ def _time_grid(t) -> np.ndarray:
     if np.any(d <= 0):
         k = int(np.argmax(d <= 0))
         raise ValueError(
-            f"simulate: t must be strictly increasing [s]; t[{k}]={arr[k]!r} >= t[{k + 1}]={arr[k + 1]!r}."
+            f"simulate: t must be strictly increasing [s]; t[{k}]={float(arr[k])!r} >= t[{k + 1}]={float(arr[k + 1])!r}."
         )
     return arr
 
@@ -223,10 +223,15 @@ def _out_fn(model: Model) -> ca.Function:
     return ca.Function("so_out", [model.x, model.u, model.w, model.p], [ca.densify(model.y)])
 
 
+@lru_cache(maxsize=64)
+def _loop(model: Model, step: ca.Function):
+    return compiled_loop(step, _out_fn(model), (model.nx, model.nu, model.nw, model.ny))
+
+
 def _run_fixed_step(model: Model, step: ca.Function, x0, U, W, H, theta, p):
     """Run ``step`` over the grid: compiled C when possible, else CasADi's VM."""
     out = _out_fn(model)
-    loop = compiled_loop(step, out, (model.nx, model.nu, model.nw, model.ny))
+    loop = _loop(model, step)
     N = H.size
     if loop is not None:
         X, Y, bad = loop(x0, U.T, W.T, H, theta, p)

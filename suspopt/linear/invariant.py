@@ -69,8 +69,9 @@ def invariant_points(model: Model, *, spread: float = 4.0, n: int = 7) -> list[I
     model : Model
         A quarter car (:func:`suspopt.models.quarter_car`) with any damper, ``ct = 0``.
     spread : float
-        The check varies ``ks`` and every suspension damping parameter (unit N s/m) over
-        [1/spread, spread] times the model's value (damping also down to 0); > 1.
+        The check varies every suspension parameter (all but ``ms, mu, kt, ct``: the
+        spring and the damper's) over [1/spread, spread] times the model's value, and
+        also 0 where a parameter admits it; > 1.
     n : int
         Values per varied parameter (the check covers the full grid), >= 2.
 
@@ -109,20 +110,20 @@ def invariant_points(model: Model, *, spread: float = 4.0, n: int = 7) -> list[I
         ("wheel_hop", "body_acc", math.sqrt(kt / mu) / (2 * math.pi), kt / ms),
         ("rattle_space", "susp_defl", math.sqrt(kt / (ms + mu)) / (2 * math.pi), (ms + mu) / ms),
     ]
-    dampings = [
-        k for k, info in model.param_info.items() if info.unit == "N s/m" and k != "ct"
-    ]
+    varied = [k for k in model.param_names if k not in ("ms", "mu", "kt", "ct")]
     factors = np.geomspace(1.0 / spread, spread, n)
-    grids = [model.params["ks"] * factors]
-    for k in dampings:
-        grids.append(np.concatenate([[0.0], model.params[k] * factors if model.params[k] > 0
-                                     else np.geomspace(100.0, 1e4, n)]))
+    grids = []
+    for k in varied:
+        value, info = model.params[k], model.param_info[k]
+        values = value * factors if value > 0 else np.geomspace(1.0, 1e4, n)
+        if info.admits(0.0):  # an element switched off: the point still holds
+            values = np.concatenate([[0.0], values])
+        grids.append(values)
     mesh = np.meshgrid(*grids, indexing="ij")
     variants = np.stack([m.ravel() for m in mesh], axis=1)
     worst = np.zeros(len(points))
     for row in variants:
-        values = dict(zip(["ks", *dampings], row.tolist(), strict=True))
-        ss = model.linearize(params=values)
+        ss = model.linearize(params=dict(zip(varied, row.tolist(), strict=True)))
         for i, (_, output, f_hz, mag) in enumerate(points):
             H = ss.freqresp([f_hz], input="zr", output=output)
             worst[i] = max(worst[i], abs(abs(H[0]) - mag) / mag)

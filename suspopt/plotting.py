@@ -1,0 +1,373 @@
+"""Plots of suspopt results: the only module that imports matplotlib.
+
+The functions follow python-control's compute/draw split: each ``plot_<thing>`` takes a
+result (or the linear model and the frequency grid it is evaluated on), draws on the
+given ``ax`` or, when ``ax`` is None, on a new figure made with :mod:`matplotlib.pyplot`,
+labels the axes with units and returns the Axes. None of them calls ``show()`` or
+``savefig()``: that is the caller's choice. :func:`subplots` makes a figure *without*
+pyplot (no GUI backend, no global figure list) for scripts and the CLI that only save.
+
+``import suspopt`` does not import this module; ``import suspopt.plotting`` does import
+matplotlib.
+
+Examples
+--------
+>>> import numpy as np
+>>> from suspopt.models import quarter_car, dampers
+>>> from suspopt.plotting import plot_bode, subplots
+>>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+>>> fig, axes = subplots(1, 1)
+>>> ax = plot_bode(car.linearize(), np.logspace(-1, 2, 50), input="zr", output="body_acc",
+...                ax=axes[0])
+>>> ax.get_ylabel()
+'|body_acc / zr| [1/s²]'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
+
+import matplotlib
+import matplotlib.figure
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+
+    from .linear.invariant import InvariantPoint
+    from .linear.statespace import StateSpace
+    from .simulate import Trajectory
+
+__all__ = [
+    "plot_bode",
+    "plot_invariant_points",
+    "plot_trajectory",
+    "signal_unit",
+    "subplots",
+]
+
+# Units of the shared signal names of DESIGN.md (corner brackets stripped) and of the
+# states and road inputs of the single-corner builders.
+_UNITS: dict[str, str] = {
+    "body_acc": "m/s²",
+    "wheel_acc": "m/s²",
+    "pitch_acc": "rad/s²",
+    "roll_acc": "rad/s²",
+    "susp_defl": "m",
+    "body_pos": "m",
+    "wheel_pos": "m",
+    "body_vel": "m/s",
+    "damper_vel": "m/s",
+    "tyre_force": "N",
+    "damper_force": "N",
+    "force": "N",
+    "zs": "m",
+    "zu": "m",
+    "z": "m",
+    "zr": "m",
+    "zs_dot": "m/s",
+    "zu_dot": "m/s",
+    "z_dot": "m/s",
+    "zr_dot": "m/s",
+}
+
+# Unit of |output / input| for the unit pairs met in suspension transfer functions.
+_RATIO: dict[tuple[str, str], str] = {
+    ("m/s²", "m"): "1/s²",
+    ("rad/s²", "m"): "rad/(m s²)",
+    ("m", "m"): "m/m",
+    ("m/s", "m"): "1/s",
+    ("N", "m"): "N/m",
+    ("m/s²", "m/s"): "1/s",
+    ("rad/s²", "m/s"): "rad/(m s)",
+    ("m", "m/s"): "s",
+    ("m/s", "m/s"): "(m/s)/(m/s)",
+    ("N", "m/s"): "N s/m",
+    ("m/s²", "N"): "1/kg",
+    ("m", "N"): "m/N",
+    ("m/s", "N"): "m/(N s)",
+    ("N", "N"): "N/N",
+}
+
+
+def signal_unit(name: str) -> str | None:
+    """The SI unit of a named signal, or None when the name is not a known one.
+
+    Parameters
+    ----------
+    name : str
+        A signal name of DESIGN.md, with or without a corner (``"susp_defl[FL]"``).
+
+    Returns
+    -------
+    str or None
+        For example ``"m/s²"`` for ``"body_acc"``.
+
+    Examples
+    --------
+    >>> signal_unit("tyre_force[RR]")
+    'N'
+    """
+    return _UNITS.get(name.split("[", 1)[0])
+
+
+def _ratio_unit(output: str, input: str) -> str | None:
+    uo, ui = signal_unit(output), signal_unit(input)
+    if uo is None or ui is None:
+        return None
+    return _RATIO.get((uo, ui), f"({uo})/({ui})")
+
+
+def _new_axes() -> Axes:
+    import matplotlib.pyplot as plt
+
+    _, ax = plt.subplots()
+    return ax
+
+
+def subplots(nrows: int = 1, ncols: int = 1, *, sharex: bool = False,
+             figsize: tuple[float, float] | None = None) -> tuple[matplotlib.figure.Figure, np.ndarray]:
+    """A figure and a grid of Axes made without pyplot, for saving to a file.
+
+    The figure is not registered with pyplot (it never opens a window and needs no
+    ``close``); save it with ``fig.savefig(path)``.
+
+    Parameters
+    ----------
+    nrows, ncols : int
+        Grid of panels, each >= 1.
+    sharex : bool
+        Whether the panels share their x axis.
+    figsize : tuple of float, optional
+        Width and height [inch] (default: 6.4 x 3.2 per row).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    axes : ndarray of Axes
+        Shape (nrows * ncols,), row by row.
+
+    Examples
+    --------
+    >>> fig, axes = subplots(2, 1, sharex=True)
+    >>> axes.shape
+    (2,)
+    """
+    for name, v in (("nrows", nrows), ("ncols", ncols)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"subplots: {name} must be an integer >= 1; got {v!r}.")
+    if figsize is None:
+        figsize = (6.4 * ncols, 3.2 * nrows + 0.6)
+    fig = matplotlib.figure.Figure(figsize=figsize, layout="constrained")
+    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
+    return fig, axes.ravel()
+
+
+def plot_bode(ss: StateSpace, f_hz, *, input: str, output: str, ax: Axes | None = None,
+              label: str | None = None, **line_kwargs) -> Axes:
+    """Magnitude of one transfer function against frequency, on log-log axes.
+
+    Parameters
+    ----------
+    ss : StateSpace
+        A linear model (``model.linearize()``).
+    f_hz : array_like
+        Frequencies [Hz], > 0, shape (n_freq,).
+    input, output : str
+        Names of the channel, e.g. ``input="zr"``, ``output="body_acc"``.
+    ax : matplotlib.axes.Axes, optional
+        Where to draw; a new figure is made when None.
+    label : str, optional
+        Legend entry of the line.
+    **line_kwargs
+        Passed to ``Axes.loglog`` (``color``, ``linestyle``, ...).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        x labelled ``frequency [Hz]``; y labelled ``|output / input| [unit]`` when both
+        signals have a known unit (``[1/s²]`` for body_acc/zr, ``[m/m]`` for
+        susp_defl/zr), else ``|output / input|``.
+
+    Raises
+    ------
+    ValueError
+        Unknown channel names, or frequencies that are not finite and > 0.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> fig, (ax,) = subplots()
+    >>> _ = plot_bode(car.linearize(), [0.5, 1.0, 2.0], input="zr", output="susp_defl", ax=ax)
+    >>> ax.get_ylabel()
+    '|susp_defl / zr| [m/m]'
+    """
+    if not isinstance(input, str) or not isinstance(output, str):
+        raise TypeError(
+            f"plot_bode: input and output must be single signal names (str); got "
+            f"input={input!r}, output={output!r}."
+        )
+    f = np.asarray(f_hz, dtype=float).reshape(-1)
+    if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ValueError(
+            "plot_bode: f_hz must be a non-empty array of finite frequencies > 0 [Hz] "
+            "(log axis)."
+        )
+    mag = np.abs(ss.freqresp(f, input=input, output=output))
+    if ax is None:
+        ax = _new_axes()
+    ax.loglog(f, mag, label=label, **line_kwargs)
+    ax.set_xlabel("frequency [Hz]")
+    unit = _ratio_unit(output, input)
+    ax.set_ylabel(f"|{output} / {input}|" + (f" [{unit}]" if unit else ""))
+    ax.grid(True, which="both", alpha=0.3)
+    return ax
+
+
+def plot_invariant_points(points: Sequence[InvariantPoint], *,
+                          ax_by_output: Mapping[str, Axes] | None = None,
+                          annotate: bool = True, **marker_kwargs) -> dict[str, Axes]:
+    """Mark invariant points on the magnitude plots of their transfer functions.
+
+    Parameters
+    ----------
+    points : sequence of InvariantPoint
+        From :func:`suspopt.linear.invariant_points`.
+    ax_by_output : mapping of str to Axes, optional
+        The Axes showing each output's magnitude (e.g. ``{"body_acc": ax0, "susp_defl":
+        ax1}``); points whose output has no Axes here are skipped. When None, a new
+        figure with one log-log panel per output is made.
+    annotate : bool
+        Whether to write the point's name, frequency [Hz] and magnitude beside it.
+    **marker_kwargs
+        Passed to ``Axes.plot`` for the marker (``color``, ``marker``, ``markersize``...).
+
+    Returns
+    -------
+    dict of str to Axes
+        The Axes drawn on, by output name.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car, dampers
+    >>> from suspopt.linear import invariant_points
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> fig, axes = subplots(2, 1)
+    >>> drawn = plot_invariant_points(invariant_points(car),
+    ...                               ax_by_output={"body_acc": axes[0], "susp_defl": axes[1]})
+    >>> sorted(drawn)
+    ['body_acc', 'susp_defl']
+    """
+    points = list(points)
+    for pt in points:
+        if not all(hasattr(pt, a) for a in ("name", "output", "input", "f_hz", "magnitude")):
+            raise TypeError(
+                "plot_invariant_points: points must be InvariantPoint objects "
+                f"(suspopt.linear.invariant_points); got {type(pt).__name__}."
+            )
+    if ax_by_output is None:
+        import matplotlib.pyplot as plt
+
+        outputs = list(dict.fromkeys(pt.output for pt in points))
+        _, axes = plt.subplots(len(outputs), 1, squeeze=False)
+        ax_by_output = dict(zip(outputs, axes.ravel(), strict=True))
+        for pt in points:
+            a = ax_by_output[pt.output]
+            a.set_xscale("log")
+            a.set_yscale("log")
+            a.set_xlabel("frequency [Hz]")
+            unit = _ratio_unit(pt.output, pt.input)
+            a.set_ylabel(f"|{pt.output} / {pt.input}|" + (f" [{unit}]" if unit else ""))
+    style = {"marker": "o", "markersize": 9, "markerfacecolor": "none",
+             "markeredgecolor": "black", "markeredgewidth": 1.5, "linestyle": "none",
+             "zorder": 5}
+    style.update(marker_kwargs)
+    drawn: dict[str, Axes] = {}
+    labelled: set[int] = set()
+    for pt in points:
+        ax = ax_by_output.get(pt.output)
+        if ax is None:
+            continue
+        label = "invariant point" if id(ax) not in labelled else None
+        labelled.add(id(ax))
+        ax.plot([pt.f_hz], [pt.magnitude], label=label, **style)
+        if annotate:
+            unit = _ratio_unit(pt.output, pt.input)
+            text = (f"{pt.name.replace('_', ' ')}\n{pt.f_hz:.2f} Hz, "
+                    f"{pt.magnitude:.3g}" + (f" {unit}" if unit else ""))
+            ax.annotate(text, (pt.f_hz, pt.magnitude), xytext=(10, 12),
+                        textcoords="offset points", fontsize=8,
+                        bbox={"boxstyle": "round,pad=0.2", "fc": "white", "alpha": 0.8,
+                              "lw": 0.5},
+                        arrowprops={"arrowstyle": "-", "lw": 0.6})
+        drawn[pt.output] = ax
+    return drawn
+
+
+def plot_trajectory(traj: Trajectory, names: str | Sequence[str], *, ax: Axes | None = None,
+                    label: str | None = None, **line_kwargs) -> Axes:
+    """Time histories of named signals of a simulation.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        From :func:`suspopt.simulate`.
+    names : str or sequence of str
+        Signals to draw (outputs, states, inputs or disturbances by name).
+    ax : matplotlib.axes.Axes, optional
+        Where to draw; a new figure is made when None.
+    label : str, optional
+        Appended to each line's legend entry, ``"body_pos (cs=1500)"``, to tell two
+        trajectories apart on one Axes. Lines are labelled by signal name and unit.
+    **line_kwargs
+        Passed to ``Axes.plot`` for every line.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        x labelled ``time [s]``; y labelled with the signal names grouped by unit
+        (``body_pos, wheel_pos [m]``).
+
+    Raises
+    ------
+    ValueError
+        An unknown signal name, or no names.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from suspopt import simulate
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> t = np.arange(0.0, 2.0, 1e-3)
+    >>> traj = simulate(car, t, w={"zr": 0.01 * (t > 0.5)})
+    >>> fig, (ax,) = subplots()
+    >>> plot_trajectory(traj, ["body_pos", "wheel_pos"], ax=ax).get_ylabel()
+    'body_pos, wheel_pos [m]'
+    """
+    names = [names] if isinstance(names, str) else list(names)
+    if not names:
+        raise ValueError("plot_trajectory: names must list at least one signal.")
+    unknown = [n for n in names if n not in traj.names]
+    if unknown:
+        raise ValueError(
+            f"plot_trajectory: unknown signal {', '.join(map(repr, unknown))}; "
+            f"available: {', '.join(traj.names)}."
+        )
+    if ax is None:
+        ax = _new_axes()
+    groups: dict[str | None, list[str]] = {}
+    for n in names:
+        unit = signal_unit(n)
+        groups.setdefault(unit, []).append(n)
+        entry = n + (f" [{unit}]" if unit else "")
+        if label is not None:
+            entry += f" ({label})"
+        ax.plot(traj.t, traj[n], label=entry, **line_kwargs)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("; ".join(", ".join(g) + (f" [{u}]" if u else "") for u, g in groups.items()))
+    ax.grid(True, alpha=0.3)
+    return ax
