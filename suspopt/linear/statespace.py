@@ -100,7 +100,7 @@ class StateSpace:
         >>> from suspopt.models import quarter_car, dampers
         >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
         >>> H = car.linearize().freqresp([0.0, 1.0], input="zr", output="body_pos")
-        >>> round(abs(H[0]), 12)
+        >>> float(round(abs(H[0]), 12))
         1.0
         """
         f = np.asarray(f_hz, dtype=float).reshape(-1)
@@ -125,7 +125,11 @@ class StateSpace:
 
     def dcgain(self, input: str | Sequence[str] | None = None,
                output: str | Sequence[str] | None = None) -> np.ndarray:
-        """Static gain -C A^-1 B + D (the response at 0 Hz), real; shapes as :meth:`freqresp`."""
+        """Static gain -C A^-1 B + D, the response at 0 Hz (real).
+
+        ``input`` and ``output`` select channels by name as in :meth:`freqresp`; the result
+        has shape (n_out, n_in), or is a scalar for single names.
+        """
         return self.freqresp([0.0], input, output).real[..., 0]
 
     # ----------------------------------------------------------------- modes

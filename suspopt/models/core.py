@@ -230,7 +230,22 @@ class Model:
     def param_values(self, params: Mapping[str, float] | None = None, *, where: str = "") -> np.ndarray:
         """The numeric parameter vector: defaults overridden by ``params``.
 
-        Raises ``ValueError`` for an unknown name or a value outside its admissible range.
+        Parameters
+        ----------
+        params : dict, optional
+            Values by parameter name [SI units].
+        where : str
+            Who is asking, for error messages (default: the model's name).
+
+        Returns
+        -------
+        ndarray
+            Shape (n_params,), in the order of ``param_names``.
+
+        Raises
+        ------
+        ValueError
+            An unknown name or a value outside its admissible range.
         """
         where = where or self.name
         values = dict(self.params)
@@ -263,7 +278,11 @@ class Model:
 
     # --------------------------------------------------------- operating point
     def vector(self, kind: str, values, *, where: str = "") -> np.ndarray:
-        """A numeric state/input/disturbance vector from ``None``, an array or a dict by name."""
+        """A numeric state/input/disturbance vector from ``None``, an array or a dict by name.
+
+        ``kind`` is ``"x"``, ``"u"`` or ``"w"``; missing entries of a dict are zero;
+        ``where`` names the caller in error messages.
+        """
         names = {"x": self.state_names, "u": self.input_names, "w": self.disturbance_names}[kind]
         where = where or self.name
         if values is None:
@@ -290,6 +309,23 @@ class Model:
         States are deviations from static equilibrium, so with zero inputs this is the
         origin; otherwise the nonlinear equations ``xdot = 0`` are solved by Newton's method
         (CasADi ``rootfinder``).
+
+        Parameters
+        ----------
+        u, w : array_like or dict, optional
+            Constant control inputs and disturbances (default zero).
+        params : dict, optional
+            Parameter values overriding the defaults.
+
+        Returns
+        -------
+        ndarray
+            The rest state, shape (n_states,).
+
+        Raises
+        ------
+        SolverError
+            Newton's method found no rest state.
         """
         uu = self.vector("u", u, where=f"{self.name}.equilibrium")
         ww = self.vector("w", w, where=f"{self.name}.equilibrium")
