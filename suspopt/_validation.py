@@ -12,13 +12,16 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 
-def real_scalar(where: str, name: str, value: object, *, unit: str = "") -> float:
-    """Return ``value`` as a finite float, or raise ``ValueError``/``TypeError``."""
+def real_scalar(where: str, name: str, value: object, *, unit: str = "", rule: str = "") -> float:
+    """Return ``value`` as a finite float, or raise ``ValueError``/``TypeError``.
+
+    ``rule`` is the full admissible range as text, quoted when the value is not finite.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise TypeError(f"{where}: {name} must be a real number{_u(unit)}; got {value!r}.")
     v = float(value)
     if not math.isfinite(v):
-        raise ValueError(f"{where}: {name} must be finite{_u(unit)}; got {v!r}.")
+        raise ValueError(f"{where}: {name} must be {rule or 'finite' + _u(unit)}; got {v!r}.")
     return v
 
 

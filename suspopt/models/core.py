@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from .._validation import known_keys
+from .._validation import known_keys, real_scalar
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..linear.statespace import StateSpace
@@ -291,7 +291,7 @@ class Model:
             known_keys(where, {"x": "state", "u": "input", "w": "disturbance"}[kind], values, names)
             out = np.zeros(len(names))
             for k, v in values.items():
-                out[names.index(k)] = _finite_scalar(where, f"{kind}[{k!r}]", v)
+                out[names.index(k)] = real_scalar(where, f"{kind}[{k!r}]", v)
             return out
         arr = np.asarray(values, dtype=float).reshape(-1)
         if arr.size != len(names):
@@ -389,18 +389,9 @@ def _replace(model: Model, **changes) -> Model:
 
 
 def _checked_param(where: str, name: str, value: object, info: ParamInfo) -> float:
-    v = _finite_scalar(where, name, value, unit=info.unit, rule=info.rule())
+    v = real_scalar(where, name, value, unit=info.unit, rule=info.rule())
     if not info.admits(v):
         raise ValueError(f"{where}: {name} must be {info.rule()}; got {v!r}.")
-    return v
-
-
-def _finite_scalar(where: str, name: str, value: object, *, unit: str = "", rule: str = "") -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{where}: {name} must be a real number; got {value!r}.")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{where}: {name} must be {rule or 'finite'}; got {v!r}.")
     return v
 
 
