@@ -19,18 +19,24 @@ def quarter_car_matrices(ms, mu, ks, cs, kt, ct=0.0):
     return A, B
 
 
-def quarter_car_tf(f_hz, ms, mu, ks, cs, kt, ct=0.0):
-    """Closed-form 2DOF transfer functions per unit road displacement z0 (z0' = s z0)."""
+def quarter_car_tf(f_hz, ms, mu, ks, cs, kt, ct=0.0, damper_impedance=None):
+    """Closed-form 2DOF transfer functions per unit road displacement z0 (z0' = s z0).
+
+    ``damper_impedance(s)``, when given, replaces the viscous term cs s (the force per
+    unit suspension deflection of the damper element).
+    """
     s = 2j * np.pi * np.asarray(f_hz, dtype=float)
-    delta = (ms * s**2 + cs * s + ks) * (mu * s**2 + (cs + ct) * s + ks + kt) - (cs * s + ks) ** 2
-    zs = (cs * s + ks) * (ct * s + kt) / delta
-    zu = (ms * s**2 + cs * s + ks) * (ct * s + kt) / delta
-    return {
+    zd = cs * s if damper_impedance is None else damper_impedance(s)
+    delta = (ms * s**2 + zd + ks) * (mu * s**2 + zd + ct * s + ks + kt) - (zd + ks) ** 2
+    zs = (zd + ks) * (ct * s + kt) / delta
+    zu = (ms * s**2 + zd + ks) * (ct * s + kt) / delta
+    out = {
         "body_pos": zs,
         "wheel_pos": zu,
         "body_acc": s**2 * zs,
         "susp_defl": zs - zu,
         "damper_vel": s * (zs - zu),
-        "damper_force": -cs * s * (zs - zu),
+        "damper_force": -zd * (zs - zu),
         "tyre_force": (kt + ct * s) * (1.0 - zu),
     }
+    return out

@@ -17,7 +17,8 @@ PUBLIC_FUNCTIONS = [
     linear.StateSpace.subsystem, models.Model.linearize, models.Model.equilibrium,
     models.Model.param_values,
 ]
-PUBLIC_CLASSES = [dampers.Linear, dampers.Coulomb, dampers.Asymmetric, tyres.PointContact,
+PUBLIC_CLASSES = [dampers.Linear, dampers.Coulomb, dampers.Asymmetric, dampers.Maxwell,
+                  tyres.PointContact,
                   linear.InvariantPoint, so.Trajectory, linear.StateSpace]
 
 

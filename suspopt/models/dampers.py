@@ -21,7 +21,7 @@ import casadi as ca
 from .._validation import nonnegative, positive
 from .core import Attachment, Component, ComponentContext, ParamInfo
 
-__all__ = ["Linear", "Coulomb", "Asymmetric"]
+__all__ = ["Linear", "Coulomb", "Asymmetric", "Maxwell"]
 
 _C = "N s/m"
 
@@ -158,3 +158,41 @@ class Asymmetric(Component):
                 f"tanh blend over {self.v_smooth:g} m/s"
             ),
         )
+
+
+@dataclass(frozen=True)
+class Maxwell(Component):
+    """A viscous damper in series with a spring (a Maxwell element), e.g. a damper on a
+    compliant top mount or bush.
+
+    The dashpot's own stroke s is an internal state: the chain carries one force,
+    k (x - s) = c s', so s' = k (x - s) / c and the force on the body is -k (x - s).
+    Its dynamic stiffness is k c jω / (k + c jω): a damper at low frequency, a spring
+    of stiffness k at high frequency.
+
+    Parameters
+    ----------
+    c : float
+        Damping coefficient of the dashpot [N s/m], > 0.
+    k : float
+        Stiffness of the series spring [N/m], > 0.
+
+    Examples
+    --------
+    >>> Maxwell(c=1500.0, k=2e5)
+    Maxwell(c=1500.0, k=200000.0)
+    """
+
+    c: float
+    k: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "c", positive("dampers.Maxwell", "c", self.c, unit=_C))
+        object.__setattr__(self, "k", positive("dampers.Maxwell", "k", self.k, unit="N/m"))
+
+    def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
+        """Declare the dashpot stroke ``s`` as a state and build ``F = -k (x - s)``."""
+        c = ctx.param("c", self.c, ParamInfo(_C, "dashpot damping coefficient"))
+        k = ctx.param("k_series", self.k, ParamInfo("N/m", "series (mount) stiffness"))
+        s = ctx.state("s_damper")
+        return Attachment(force=-k * (defl - s), state_rhs=(k * (defl - s) / c,))

@@ -5,7 +5,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from suspopt.linear import invariant_points
 from suspopt.models import dampers, quarter_car
+from tests.oracles import quarter_car_tf
 
 CAR = dict(ms=250.0, mu=35.0, ks=16e3, kt=160e3)
 
@@ -100,3 +102,19 @@ def test_linearize_bad_operating_point():
         m.linearize(params={"kz": 1.0})
     with pytest.raises(ValueError, match=r"ms must be finite and > 0 \[kg\]; got nan"):
         m.linearize(params={"ms": float("nan")})
+
+
+def test_maxwell_damper_owns_a_state_and_matches_its_impedance():
+    """Series spring-dashpot: the closed form with cs s replaced by k c s / (c s + k)."""
+    c, k = 1500.0, 2e5
+    m = quarter_car(**CAR, damper=dampers.Maxwell(c=c, k=k))
+    assert m.state_names[-1] == "s_damper" and m.params["k_series"] == k
+    f = np.logspace(-1, 2, 300)
+    ref = quarter_car_tf(f, 250.0, 35.0, 16e3, 0.0, 160e3,
+                         damper_impedance=lambda s: k * c * s / (c * s + k))
+    ss = m.linearize()
+    for out in ("body_acc", "susp_defl", "tyre_force", "damper_force"):
+        np.testing.assert_allclose(ss.freqresp(f, "zr", out), ref[out], rtol=1e-9)
+    assert max(pt.max_deviation for pt in invariant_points(m, n=3)) < 1e-9
+    with pytest.raises(ValueError, match=r"dampers.Maxwell: c must be finite and > 0 \[N s/m\]"):
+        dampers.Maxwell(c=0.0, k=1e5)
