@@ -92,7 +92,7 @@ _RATIO: dict[tuple[str, str], str] = {
 
 
 def signal_unit(name: str) -> str | None:
-    """The SI unit of a named signal, or None when the name is not a known one.
+    """Return the SI unit of a named signal, or None when the name is not a known one.
 
     Parameters
     ----------
@@ -126,9 +126,11 @@ def _new_axes() -> Axes:
     return ax
 
 
-def subplots(nrows: int = 1, ncols: int = 1, *, sharex: bool = False,
-             figsize: tuple[float, float] | None = None) -> tuple[matplotlib.figure.Figure, np.ndarray]:
-    """A figure and a grid of Axes made without pyplot, for saving to a file.
+def subplots(
+    nrows: int = 1, ncols: int = 1, *, sharex: bool = False,
+    figsize: tuple[float, float] | None = None,
+) -> tuple[matplotlib.figure.Figure, np.ndarray]:
+    """Make a figure and a grid of Axes without pyplot, for saving to a file.
 
     The figure is not registered with pyplot (it never opens a window and needs no
     ``close``); save it with ``fig.savefig(path)``.
@@ -298,7 +300,7 @@ def plot_invariant_points(points: Sequence[InvariantPoint], *,
             unit = _ratio_unit(pt.output, pt.input)
             text = (f"{pt.name.replace('_', ' ')}\n{pt.f_hz:.2f} Hz, "
                     f"{pt.magnitude:.3g}" + (f" {unit}" if unit else ""))
-            ax.annotate(text, (pt.f_hz, pt.magnitude), xytext=(10, 12),
+            ax.annotate(text, (pt.f_hz, pt.magnitude), xytext=(14, -34),
                         textcoords="offset points", fontsize=8,
                         bbox={"boxstyle": "round,pad=0.2", "fc": "white", "alpha": 0.8,
                               "lw": 0.5},

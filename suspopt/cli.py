@@ -1,0 +1,526 @@
+"""The ``suspopt`` command line: a thin front end to the library.
+
+It parses the arguments, builds the vehicle (from defaults or a TOML file), calls the
+library, writes files and prints the path of each file it writes. It does no numerics
+of its own and never imports matplotlib directly (figures go through
+:mod:`suspopt.plotting`, which is imported only by the subcommands that draw).
+
+Subcommands
+-----------
+``suspopt demo [--out DIR] [--vehicle FILE.toml]``
+    Quarter-car overview into ``DIR`` (default ``out/demo``): ``bode.png`` (|body_acc/zr|
+    and |susp_defl/zr| over 0.1-100 Hz for 0.25, 0.5, 1, 2 and 4 times the car's damping,
+    invariant points marked), ``bode.csv`` (the plotted magnitudes), ``step.png`` (response
+    to a 10 mm road step at t = 1 s) and ``summary.json`` (parameters, natural frequencies
+    [Hz], damping ratios, invariant-point check, suspopt version).
+``suspopt linearize --vehicle FILE.toml [--json FILE]``
+    Prints the natural frequencies [Hz] and damping ratios of the linearised car; with
+    ``--json`` also writes them to a file.
+``suspopt simulate --vehicle FILE.toml [--step-mm 10] [--step-at-s 1] [--duration-s 5]``
+``[--dt-s 1e-3] [--out FILE.csv]``
+    Simulates a road step of ``--step-mm`` [mm] at ``--step-at-s`` [s] over
+    ``--duration-s`` [s], sampled every ``--dt-s`` [s], and writes every signal of the
+    trajectory to CSV (first column ``t`` [s], header = signal names, SI units).
+
+Exit codes: 0 success, 1 a solver failed, 2 bad arguments or a bad vehicle file (the
+message, on stderr, names the key or flag, the value and what is allowed).
+
+Vehicle file (TOML)
+-------------------
+Every key is optional; a missing key keeps the default shown::
+
+    model = "quarter_car"   # the only vehicle model so far
+    ms = 250.0              # sprung (body) mass of the corner [kg], > 0
+    mu = 35.0               # unsprung (wheel) mass [kg], > 0
+    ks = 16e3               # suspension spring stiffness [N/m], > 0
+    kt = 160e3              # tyre vertical stiffness [N/m], > 0
+    ct = 0.0                # tyre damping [N s/m], >= 0 (invariant points need 0)
+
+    [damper]                # default: type = "linear", c = 1500.0
+    type = "linear"         # "linear" | "coulomb" | "asymmetric"
+    c = 1500.0              # linear: damping coefficient [N s/m], >= 0 (default 1500)
+    # coulomb:    F0 [N] >= 0 (required), v_eps [m/s] >= 0 (default 0.01),
+    #             v_smooth [m/s] > 0 (default 1e-3)
+    # asymmetric: c_bump [N s/m] >= 0, c_rebound [N s/m] >= 0 (both required),
+    #             v_smooth [m/s] > 0 (default 1e-3)
+
+See ``examples/quarter_car.toml`` and :mod:`suspopt.models.dampers`. Unknown keys, an
+unknown model or damper type and out-of-range values are rejected.
+
+Adding a subcommand
+-------------------
+Write ``_add_<name>(sub)`` that registers the parser and ``set_defaults(run=_run_<name>)``,
+and ``_run_<name>(args) -> int``; append ``_add_<name>`` to ``_SUBCOMMANDS``. Raise
+:class:`CLIError` for bad user input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .errors import SuspoptError
+from .linear import invariant_points
+from .models import Model, dampers, quarter_car
+from .simulate import simulate
+
+__all__ = ["CLIError", "DEFAULT_VEHICLE", "VehicleSpec", "load_vehicle", "main", "vehicle_spec"]
+
+#: Defaults of the vehicle file keys (a mid-size passenger-car corner).
+DEFAULT_VEHICLE: Mapping[str, float] = MappingProxyType(
+    {"ms": 250.0, "mu": 35.0, "ks": 16e3, "kt": 160e3, "ct": 0.0}
+)
+_DEFAULT_DAMPER = {"type": "linear", "c": 1500.0}
+
+#: Damping factors of the demo's Bode chart (times the car's damping).
+DEMO_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
+
+
+class CLIError(Exception):
+    """Bad user input at the command line (a flag value, a vehicle file): exit code 2."""
+
+
+@dataclass(frozen=True)
+class _DamperType:
+    """How a ``[damper]`` table maps to a component."""
+
+    cls: type
+    required: tuple[str, ...]
+    optional: Mapping[str, float]
+    damping_params: tuple[str, ...]  # model parameters that set the damping level
+
+
+_DAMPERS: dict[str, _DamperType] = {
+    "linear": _DamperType(dampers.Linear, (), {"c": 1500.0}, ("cs",)),
+    "coulomb": _DamperType(dampers.Coulomb, ("F0",), {"v_eps": 0.01, "v_smooth": 1e-3}, ("F0",)),
+    "asymmetric": _DamperType(dampers.Asymmetric, ("c_bump", "c_rebound"), {"v_smooth": 1e-3},
+                              ("c_bump", "c_rebound")),
+}
+_MODELS = ("quarter_car",)
+_TOP_KEYS = ("model", *DEFAULT_VEHICLE, "damper")
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """A vehicle as read from a file: the built model and how it was described.
+
+    Attributes
+    ----------
+    model : Model
+        The vehicle (:func:`suspopt.models.quarter_car`).
+    damper_type : str
+        ``"linear"``, ``"coulomb"`` or ``"asymmetric"``.
+    damper_args : dict
+        The damper component's arguments (SI units).
+    damping_params : tuple of str
+        Model parameters that set the damping level (``("cs",)`` for a linear damper).
+    source : str
+        The file it came from, or ``"defaults"``.
+    """
+
+    model: Model
+    damper_type: str
+    damper_args: Mapping[str, float]
+    damping_params: tuple[str, ...]
+    source: str
+
+    def scaled_damping(self, factor: float) -> dict[str, float]:
+        """Parameter overrides that multiply the damping level by ``factor`` (>= 0)."""
+        return {k: factor * self.model.params[k] for k in self.damping_params}
+
+
+def vehicle_spec(
+    config: Mapping[str, Any] | None = None, *, source: str = "defaults"
+) -> VehicleSpec:
+    """Build the vehicle described by a parsed vehicle file (see the module docstring).
+
+    Parameters
+    ----------
+    config : mapping, optional
+        The parsed TOML document; missing keys keep :data:`DEFAULT_VEHICLE`.
+    source : str
+        Where it came from, for messages.
+
+    Returns
+    -------
+    VehicleSpec
+
+    Raises
+    ------
+    CLIError
+        Unknown keys, an unknown model or damper type, a missing required damper argument
+        or a value the model rejects; the message names the key and the value.
+
+    Examples
+    --------
+    >>> spec = vehicle_spec({"ks": 20e3, "damper": {"type": "linear", "c": 1200.0}})
+    >>> spec.model.params["ks"], spec.model.params["cs"]
+    (20000.0, 1200.0)
+    """
+    config = dict(config or {})
+    where = f"vehicle file {source}"
+    unknown = [k for k in config if k not in _TOP_KEYS]
+    if unknown:
+        raise CLIError(f"{where}: unknown key {', '.join(map(repr, unknown))}; "
+                       f"allowed: {', '.join(_TOP_KEYS)}.")
+    model_name = config.pop("model", "quarter_car")
+    if not isinstance(model_name, str) or model_name not in _MODELS:
+        raise CLIError(f"{where}: unknown model {model_name!r}; allowed: {', '.join(_MODELS)}.")
+    table = config.pop("damper", _DEFAULT_DAMPER)
+    if not isinstance(table, Mapping):
+        raise CLIError(f"{where}: 'damper' must be a table ([damper]); got {table!r}.")
+    table = dict(table)
+    if "type" not in table:
+        raise CLIError(f"{where}: [damper] needs a 'type'; allowed: {', '.join(_DAMPERS)}.")
+    dtype = table.pop("type")
+    if not isinstance(dtype, str) or dtype not in _DAMPERS:
+        raise CLIError(f"{where}: unknown damper type {dtype!r}; allowed: {', '.join(_DAMPERS)}.")
+    kind = _DAMPERS[dtype]
+    allowed = (*kind.required, *kind.optional)
+    unknown = [k for k in table if k not in allowed]
+    if unknown:
+        raise CLIError(f"{where}: unknown key {', '.join(map(repr, unknown))} in [damper] "
+                       f"(type {dtype!r}); allowed: type, {', '.join(allowed)}.")
+    missing = [k for k in kind.required if k not in table]
+    if missing:
+        raise CLIError(
+            f"{where}: [damper] of type {dtype!r} needs {', '.join(map(repr, missing))}."
+        )
+    args = {**kind.optional, **table}
+    values = {**DEFAULT_VEHICLE, **config}
+    try:
+        damper = kind.cls(**args)
+        model = quarter_car(values["ms"], values["mu"], values["ks"], values["kt"],
+                            damper=damper, ct=values["ct"])
+    except (TypeError, ValueError) as exc:
+        raise CLIError(f"{where}: {exc}") from None
+    return VehicleSpec(model, dtype, args, kind.damping_params, source)
+
+
+def load_vehicle(path: str | Path | None) -> VehicleSpec:
+    """Read a TOML vehicle file (``None``: the defaults) and build the vehicle.
+
+    Parameters
+    ----------
+    path : str or Path or None
+        The vehicle file (keys in the module docstring).
+
+    Returns
+    -------
+    VehicleSpec
+
+    Raises
+    ------
+    CLIError
+        The file is missing or is not valid TOML, or :func:`vehicle_spec` rejects it.
+    """
+    if path is None:
+        return vehicle_spec(None)
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            config = tomllib.load(fh)
+    except OSError as exc:
+        raise CLIError(f"vehicle file {p}: cannot read it ({exc.strerror or exc}).") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CLIError(f"vehicle file {p}: not valid TOML ({exc}).") from None
+    return vehicle_spec(config, source=str(p))
+
+
+# ------------------------------------------------------------------------- helpers
+def _positive_float(flag: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be a number; got {text!r}") from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"{flag} must be finite and > 0; got {text!r}")
+        return v
+
+    return parse
+
+
+def _finite_float(flag: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be a number; got {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{flag} must be finite; got {text!r}")
+        return v
+
+    return parse
+
+
+def _wrote(path: Path) -> None:
+    print(f"wrote {path}")
+
+
+def _prepare_file(path: Path) -> Path:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CLIError(f"cannot create folder {path.parent} ({exc.strerror or exc}).") from None
+    return path
+
+
+def _write_json(path: Path, data: Mapping[str, Any]) -> None:
+    _prepare_file(path).write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    _wrote(path)
+
+
+def _write_csv(path: Path, columns: Mapping[str, np.ndarray]) -> None:
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names]) + 0.0  # no -0.0
+    with _prepare_file(path).open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        w.writerows(data.tolist())  # repr of floats: round-trips exactly
+    _wrote(path)
+
+
+def _modes(spec: VehicleSpec, params: Mapping[str, float] | None = None) -> dict[str, list[float]]:
+    ss = spec.model.linearize(params=params)
+    return {
+        "natural_frequencies_hz": ss.natural_frequencies().tolist(),
+        "damping_ratios": ss.damping_ratios().tolist(),
+    }
+
+
+def _damper_summary(spec: VehicleSpec) -> dict[str, Any]:
+    return {"type": spec.damper_type, **spec.damper_args}
+
+
+def _step_time_grid(duration_s: float, dt_s: float) -> np.ndarray:
+    n = int(math.floor(duration_s / dt_s * (1 + 1e-12)))
+    if n < 1:
+        raise CLIError(f"--dt-s ({dt_s:g} s) must be shorter than --duration-s ({duration_s:g} s).")
+    return np.arange(n + 1) * dt_s
+
+
+def _step_response(spec: VehicleSpec, t: np.ndarray, height_m: float, at_s: float):
+    try:
+        return simulate(spec.model, t, w={"zr": height_m * (t > at_s)})
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+
+
+# ---------------------------------------------------------------------------- demo
+def _add_demo(sub) -> None:
+    p = sub.add_parser(
+        "demo", help="quarter-car overview: Bode chart, step response, summary",
+        description="Write bode.png, bode.csv, step.png and summary.json for a quarter car.",
+    )
+    p.add_argument("--out", type=Path, default=Path("out/demo"),
+                   help="output folder (default: out/demo)")
+    p.add_argument("--vehicle", type=Path, default=None, metavar="FILE.toml",
+                   help="vehicle file overriding the default quarter car")
+    p.set_defaults(run=_run_demo)
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from . import plotting  # matplotlib only for the subcommands that draw
+
+    spec = load_vehicle(args.vehicle)
+    car = spec.model
+    out: Path = args.out
+    f_hz = np.logspace(-1, 2, 400)
+    outputs = ("body_acc", "susp_defl")
+
+    # (a) Bode chart and its data
+    try:
+        points = invariant_points(car)
+        points_note = None
+    except ValueError as exc:  # e.g. ct > 0: the points do not exist
+        points, points_note = [], str(exc)
+    fig, axes = plotting.subplots(2, 1, sharex=True, figsize=(7.5, 8.0))
+    columns: dict[str, np.ndarray] = {"f_hz": f_hz}
+    cmap = ["#1b9e77", "#d95f02", "#000000", "#7570b3", "#e7298a"]
+    for i, factor in enumerate(DEMO_FACTORS):
+        params = spec.scaled_damping(factor)
+        ss = car.linearize(params=params)
+        tag = ";".join(f"{k}={v:g}" for k, v in params.items())  # no comma: CSV header
+        text = ", ".join(f"{k} = {v:g} {car.param_info[k].unit}" for k, v in params.items())
+        label = f"{factor:g} × damping ({text})" if params else None
+        for ax, output in zip(axes, outputs, strict=True):
+            columns[f"{output}/zr@{tag}"] = np.abs(ss.freqresp(f_hz, input="zr", output=output))
+            plotting.plot_bode(ss, f_hz, input="zr", output=output, ax=ax, label=label,
+                               color=cmap[i % len(cmap)], linewidth=2.0 if factor == 1 else 1.2)
+    plotting.plot_invariant_points(points, ax_by_output=dict(zip(outputs, axes, strict=True)))
+    axes[0].set_xlabel("")
+    axes[0].set_title(f"Quarter car road transmissibility ({spec.damper_type} damper)")
+    for ax in axes:
+        ax.legend(fontsize=8, loc="lower left")
+    path = _prepare_file(out / "bode.png")
+    fig.savefig(path, dpi=120)
+    _wrote(path)
+    _write_csv(out / "bode.csv", columns)
+
+    # (b) step response
+    t = _step_time_grid(5.0, 1e-3)
+    traj = _step_response(spec, t, 0.01, 1.0)
+    fig, axes = plotting.subplots(2, 1, sharex=True, figsize=(7.5, 6.5))
+    plotting.plot_trajectory(traj, ["zr"], ax=axes[0], color="0.5", linestyle="--")
+    plotting.plot_trajectory(traj, ["body_pos", "wheel_pos", "susp_defl"], ax=axes[0])
+    plotting.plot_trajectory(traj, ["body_acc"], ax=axes[1], color="C3")
+    axes[0].set_xlabel("")
+    axes[0].set_title("Response to a 10 mm road step at t = 1 s")
+    for ax in axes:
+        ax.legend(fontsize=8, loc="upper right")
+    path = out / "step.png"
+    fig.savefig(path, dpi=120)
+    _wrote(path)
+
+    # (c) summary
+    undamped = {**spec.scaled_damping(0.0), "ct": 0.0}
+    summary = {
+        "suspopt_version": __version__,
+        "vehicle": spec.source,
+        "model": car.name,
+        "params": dict(car.params),
+        "param_units": {k: info.unit for k, info in car.param_info.items()},
+        "damper": _damper_summary(spec),
+        **_modes(spec),
+        "undamped_natural_frequencies_hz": _modes(spec, undamped)["natural_frequencies_hz"],
+        "invariant_points": [asdict(pt) for pt in points],
+        "invariant_points_note": points_note,
+        "bode_damping_factors": list(DEMO_FACTORS),
+        "step": {"height_m": 0.01, "at_s": 1.0, "duration_s": 5.0, "dt_s": 1e-3,
+                 "method": traj.method},
+    }
+    _write_json(out / "summary.json", summary)
+    return 0
+
+
+# ----------------------------------------------------------------------- linearize
+def _add_linearize(sub) -> None:
+    p = sub.add_parser(
+        "linearize", help="natural frequencies and damping ratios of a vehicle",
+        description="Linearise the vehicle about static equilibrium and print its modes.",
+    )
+    p.add_argument("--vehicle", type=Path, required=True, metavar="FILE.toml",
+                   help="vehicle file")
+    p.add_argument("--json", type=Path, default=None, metavar="FILE",
+                   help="also write the modes to this JSON file")
+    p.set_defaults(run=_run_linearize)
+
+
+def _run_linearize(args: argparse.Namespace) -> int:
+    spec = load_vehicle(args.vehicle)
+    modes = _modes(spec)
+    print(f"{spec.model.name} from {spec.source} ({spec.damper_type} damper), "
+          "linearised about static equilibrium:")
+    print(f"  {'mode':>4}  {'f_n [Hz]':>10}  {'damping ratio':>13}")
+    for i, (f, z) in enumerate(zip(modes["natural_frequencies_hz"], modes["damping_ratios"],
+                                   strict=True), start=1):
+        print(f"  {i:>4}  {f:>10.4f}  {z:>13.4f}")
+    if args.json is not None:
+        _write_json(args.json, {
+            "suspopt_version": __version__,
+            "vehicle": spec.source,
+            "model": spec.model.name,
+            "params": dict(spec.model.params),
+            "damper": _damper_summary(spec),
+            **modes,
+        })
+    return 0
+
+
+# ------------------------------------------------------------------------ simulate
+def _add_simulate(sub) -> None:
+    p = sub.add_parser(
+        "simulate", help="response to a road step, written to CSV",
+        description="Simulate a road step and write every signal to CSV (SI units).",
+    )
+    p.add_argument("--vehicle", type=Path, required=True, metavar="FILE.toml",
+                   help="vehicle file")
+    p.add_argument("--step-mm", type=_finite_float("--step-mm"), default=10.0,
+                   help="road step height [mm] (default 10)")
+    p.add_argument("--step-at-s", type=_finite_float("--step-at-s"), default=1.0,
+                   help="time of the step [s] (default 1)")
+    p.add_argument("--duration-s", type=_positive_float("--duration-s"), default=5.0,
+                   help="simulated time [s] (default 5)")
+    p.add_argument("--dt-s", type=_positive_float("--dt-s"), default=1e-3,
+                   help="sample interval [s] (default 1e-3)")
+    p.add_argument("--out", type=Path, default=Path("out/simulate.csv"), metavar="FILE.csv",
+                   help="CSV file to write (default: out/simulate.csv)")
+    p.set_defaults(run=_run_simulate)
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    spec = load_vehicle(args.vehicle)
+    if not 0.0 <= args.step_at_s < args.duration_s:
+        raise CLIError(f"--step-at-s must lie in [0, --duration-s) = [0, {args.duration_s:g}) s; "
+                       f"got {args.step_at_s:g}.")
+    t = _step_time_grid(args.duration_s, args.dt_s)
+    traj = _step_response(spec, t, args.step_mm * 1e-3, args.step_at_s)
+    _write_csv(args.out, traj.to_dict())
+    return 0
+
+
+# ---------------------------------------------------------------------------- main
+_SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (_add_demo, _add_linearize, _add_simulate)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="suspopt",
+        description="Vehicle-suspension modelling and analysis on one symbolic CasADi model.",
+    )
+    parser.add_argument("--version", action="version", version=f"suspopt {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for add in _SUBCOMMANDS:
+        add(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments without the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit code: 0 success, 1 a solver failed, 2 bad arguments or vehicle file.
+
+    Examples
+    --------
+    >>> main(["--version"])  # doctest: +ELLIPSIS
+    suspopt ...
+    0
+    """
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error already printed
+        return exc.code if isinstance(exc.code, int) else 2
+    try:
+        return int(args.run(args))
+    except CLIError as exc:
+        print(f"suspopt {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except SuspoptError as exc:
+        print(f"suspopt {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
