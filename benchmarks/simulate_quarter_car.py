@@ -41,6 +41,8 @@ def road(t: np.ndarray, seed: int = 0) -> np.ndarray:
 
 
 def numpy_rhs(tg: np.ndarray, zr_s: np.ndarray, asymmetric: bool):
+    """Eq. 2.7 written the obvious way, road by numpy.interp of its samples."""
+
     def rhs(t, x):
         zs, vs, zu, vu = x
         zr = np.interp(t, tg, zr_s)
@@ -54,6 +56,7 @@ def numpy_rhs(tg: np.ndarray, zr_s: np.ndarray, asymmetric: bool):
 
 
 def timed(fn, repeats: int):
+    """Median wall time of ``repeats`` calls, and the last result."""
     times, out = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -68,6 +71,7 @@ def rel_error(x: np.ndarray, ref: np.ndarray) -> float:
 
 
 def case(label: str, model, method: str, t, zr, ref, asymmetric: bool, repeats: int):
+    """Time one suspopt method and solve_ivp at matched accuracy; print one row."""
     t0 = time.perf_counter()
     so.simulate(model, t, w={"zr": zr}, method=method)
     first = time.perf_counter() - t0
@@ -76,21 +80,33 @@ def case(label: str, model, method: str, t, zr, ref, asymmetric: bool, repeats: 
     rhs = numpy_rhs(t, zr, asymmetric)
     chosen = None
     for rtol in RTOLS:
-        t_ivp, sol = timed(lambda rtol=rtol: scipy.integrate.solve_ivp(
-            rhs, (t[0], t[-1]), np.zeros(4), method="RK45", t_eval=t, rtol=rtol,
-            atol=rtol * 1e-3), 1)
+        t_ivp, sol = timed(
+            lambda rtol=rtol: scipy.integrate.solve_ivp(
+                rhs,
+                (t[0], t[-1]),
+                np.zeros(4),
+                method="RK45",
+                t_eval=t,
+                rtol=rtol,
+                atol=rtol * 1e-3,
+            ),
+            1,
+        )
         err_ivp = rel_error(sol.y, ref)
         chosen = (rtol, t_ivp, err_ivp)
         if err_ivp <= err_so:
             break
     rtol, t_ivp, err_ivp = chosen
     duration = t[-1] - t[0]
-    print(f"{label:<28} {method:<6} {t_so * 1e3:9.2f} ms (first {first * 1e3:7.1f} ms) "
-          f"err {err_so:8.1e} | solve_ivp rtol {rtol:6.0e} {t_ivp:8.3f} s err {err_ivp:8.1e} | "
-          f"{t_ivp / t_so:8.0f}x faster, {duration / t_so:8.0f}x real time")
+    print(
+        f"{label:<28} {method:<6} {t_so * 1e3:9.2f} ms (first {first * 1e3:7.1f} ms) "
+        f"err {err_so:8.1e} | solve_ivp rtol {rtol:6.0e} {t_ivp:8.3f} s err {err_ivp:8.1e} | "
+        f"{t_ivp / t_so:8.0f}x faster, {duration / t_so:8.0f}x real time"
+    )
 
 
 def main(argv=None) -> int:
+    """Run the three cases."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="10 s of road instead of 60 s")
     args = ap.parse_args(argv)
@@ -99,16 +115,29 @@ def main(argv=None) -> int:
     zr = road(t)
     print(f"quarter car, {duration:g} s of road sampled at 1 kHz ({t.size} samples)")
     lin = quarter_car(ms=MS, mu=MU, ks=KS, kt=KT, damper=dampers.Linear(c=CS))
-    A = np.array([[0, 1, 0, 0], [-KS / MS, -CS / MS, KS / MS, CS / MS], [0, 0, 0, 1],
-                  [KS / MU, CS / MU, -(KS + KT) / MU, -CS / MU]])
+    A = np.array(
+        [
+            [0, 1, 0, 0],
+            [-KS / MS, -CS / MS, KS / MS, CS / MS],
+            [0, 0, 0, 1],
+            [KS / MU, CS / MU, -(KS + KT) / MU, -CS / MU],
+        ]
+    )
     B = np.array([[0.0], [0.0], [0.0], [KT / MU]])
     _, _, ref_lin = scipy.signal.lsim((A, B, np.eye(4), np.zeros((4, 1))), zr, t)
     case("linear damper (exact FOH)", lin, "exact", t, zr, ref_lin.T, False, 20)
     case("linear damper (RK4)", lin, "rk4", t, zr, ref_lin.T, False, 20)
     asym = quarter_car(ms=MS, mu=MU, ks=KS, kt=KT, damper=dampers.Asymmetric(CB, CR))
-    ref = scipy.integrate.solve_ivp(numpy_rhs(t, zr, True), (t[0], t[-1]), np.zeros(4),
-                                    method="DOP853", t_eval=t, rtol=1e-12, atol=1e-15,
-                                    max_step=1e-3)
+    ref = scipy.integrate.solve_ivp(
+        numpy_rhs(t, zr, True),
+        (t[0], t[-1]),
+        np.zeros(4),
+        method="DOP853",
+        t_eval=t,
+        rtol=1e-12,
+        atol=1e-15,
+        max_step=1e-3,
+    )
     case("asymmetric damper (RK4)", asym, "rk4", t, zr, ref.y, True, 20)
     return 0
 

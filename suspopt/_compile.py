@@ -136,8 +136,12 @@ def compiled_loop(step: ca.Function, out: ca.Function, sizes: tuple[int, int, in
                 c_file = Path(tmp, "loop.c")
                 c_file.write_text(src)
                 tmp_lib = Path(tmp, "loop.so")
-                subprocess.run([cc, *flags, "-o", str(tmp_lib), str(c_file), "-lm"],
-                               check=True, capture_output=True, timeout=300)
+                subprocess.run(
+                    [cc, *flags, "-o", str(tmp_lib), str(c_file), "-lm"],
+                    check=True,
+                    capture_output=True,
+                    timeout=300,
+                )
                 os.replace(tmp_lib, lib)
         except (OSError, subprocess.SubprocessError):
             return None

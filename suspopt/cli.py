@@ -105,8 +105,9 @@ class _DamperType:
 _DAMPERS: dict[str, _DamperType] = {
     "linear": _DamperType(dampers.Linear, (), {"c": 1500.0}, ("cs",)),
     "coulomb": _DamperType(dampers.Coulomb, ("F0",), {"v_eps": 0.01, "v_smooth": 1e-3}, ("F0",)),
-    "asymmetric": _DamperType(dampers.Asymmetric, ("c_bump", "c_rebound"), {"v_smooth": 1e-3},
-                              ("c_bump", "c_rebound")),
+    "asymmetric": _DamperType(
+        dampers.Asymmetric, ("c_bump", "c_rebound"), {"v_smooth": 1e-3}, ("c_bump", "c_rebound")
+    ),
 }
 _MODELS = ("quarter_car",)
 _TOP_KEYS = ("model", *DEFAULT_VEHICLE, "damper")
@@ -173,8 +174,10 @@ def vehicle_spec(
     where = f"vehicle file {source}"
     unknown = [k for k in config if k not in _TOP_KEYS]
     if unknown:
-        raise CLIError(f"{where}: unknown key {', '.join(map(repr, unknown))}; "
-                       f"allowed: {', '.join(_TOP_KEYS)}.")
+        raise CLIError(
+            f"{where}: unknown key {', '.join(map(repr, unknown))}; "
+            f"allowed: {', '.join(_TOP_KEYS)}."
+        )
     model_name = config.pop("model", "quarter_car")
     if not isinstance(model_name, str) or model_name not in _MODELS:
         raise CLIError(f"{where}: unknown model {model_name!r}; allowed: {', '.join(_MODELS)}.")
@@ -191,8 +194,10 @@ def vehicle_spec(
     allowed = (*kind.required, *kind.optional)
     unknown = [k for k in table if k not in allowed]
     if unknown:
-        raise CLIError(f"{where}: unknown key {', '.join(map(repr, unknown))} in [damper] "
-                       f"(type {dtype!r}); allowed: type, {', '.join(allowed)}.")
+        raise CLIError(
+            f"{where}: unknown key {', '.join(map(repr, unknown))} in [damper] "
+            f"(type {dtype!r}); allowed: type, {', '.join(allowed)}."
+        )
     missing = [k for k in kind.required if k not in table]
     if missing:
         raise CLIError(
@@ -202,8 +207,9 @@ def vehicle_spec(
     values = {**DEFAULT_VEHICLE, **config}
     try:
         damper = kind.cls(**args)
-        model = quarter_car(values["ms"], values["mu"], values["ks"], values["kt"],
-                            damper=damper, ct=values["ct"])
+        model = quarter_car(
+            values["ms"], values["mu"], values["ks"], values["kt"], damper=damper, ct=values["ct"]
+        )
     except (TypeError, ValueError) as exc:
         raise CLIError(f"{where}: {exc}") from None
     return VehicleSpec(model, dtype, args, kind.damping_params, source)
@@ -322,13 +328,20 @@ def _step_response(spec: VehicleSpec, t: np.ndarray, height_m: float, at_s: floa
 # ---------------------------------------------------------------------------- demo
 def _add_demo(sub) -> None:
     p = sub.add_parser(
-        "demo", help="quarter-car overview: Bode chart, step response, summary",
+        "demo",
+        help="quarter-car overview: Bode chart, step response, summary",
         description="Write bode.png, bode.csv, step.png and summary.json for a quarter car.",
     )
-    p.add_argument("--out", type=Path, default=Path("out/demo"),
-                   help="output folder (default: out/demo)")
-    p.add_argument("--vehicle", type=Path, default=None, metavar="FILE.toml",
-                   help="vehicle file overriding the default quarter car")
+    p.add_argument(
+        "--out", type=Path, default=Path("out/demo"), help="output folder (default: out/demo)"
+    )
+    p.add_argument(
+        "--vehicle",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="vehicle file overriding the default quarter car",
+    )
     p.set_defaults(run=_run_demo)
 
 
@@ -358,8 +371,16 @@ def _run_demo(args: argparse.Namespace) -> int:
         label = f"{factor:g} × damping ({text})" if params else None
         for ax, output in zip(axes, outputs, strict=True):
             columns[f"{output}/zr@{tag}"] = np.abs(ss.freqresp(f_hz, input="zr", output=output))
-            plotting.plot_bode(ss, f_hz, input="zr", output=output, ax=ax, label=label,
-                               color=cmap[i % len(cmap)], linewidth=2.0 if factor == 1 else 1.2)
+            plotting.plot_bode(
+                ss,
+                f_hz,
+                input="zr",
+                output=output,
+                ax=ax,
+                label=label,
+                color=cmap[i % len(cmap)],
+                linewidth=2.0 if factor == 1 else 1.2,
+            )
     plotting.plot_invariant_points(points, ax_by_output=dict(zip(outputs, axes, strict=True)))
     axes[0].set_xlabel("")
     axes[0].set_title(f"Quarter car road transmissibility ({spec.damper_type} damper)")
@@ -399,8 +420,13 @@ def _run_demo(args: argparse.Namespace) -> int:
         "invariant_points": [asdict(pt) for pt in points],
         "invariant_points_note": points_note,
         "bode_damping_factors": list(DEMO_FACTORS),
-        "step": {"height_m": 0.01, "at_s": 1.0, "duration_s": 5.0, "dt_s": 1e-3,
-                 "method": traj.method},
+        "step": {
+            "height_m": 0.01,
+            "at_s": 1.0,
+            "duration_s": 5.0,
+            "dt_s": 1e-3,
+            "method": traj.method,
+        },
     }
     _write_json(out / "summary.json", summary)
     return 0
@@ -409,63 +435,97 @@ def _run_demo(args: argparse.Namespace) -> int:
 # ----------------------------------------------------------------------- linearize
 def _add_linearize(sub) -> None:
     p = sub.add_parser(
-        "linearize", help="natural frequencies and damping ratios of a vehicle",
+        "linearize",
+        help="natural frequencies and damping ratios of a vehicle",
         description="Linearise the vehicle about static equilibrium and print its modes.",
     )
-    p.add_argument("--vehicle", type=Path, required=True, metavar="FILE.toml",
-                   help="vehicle file")
-    p.add_argument("--json", type=Path, default=None, metavar="FILE",
-                   help="also write the modes to this JSON file")
+    p.add_argument("--vehicle", type=Path, required=True, metavar="FILE.toml", help="vehicle file")
+    p.add_argument(
+        "--json",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write the modes to this JSON file",
+    )
     p.set_defaults(run=_run_linearize)
 
 
 def _run_linearize(args: argparse.Namespace) -> int:
     spec = load_vehicle(args.vehicle)
     modes = _modes(spec)
-    print(f"{spec.model.name} from {spec.source} ({spec.damper_type} damper), "
-          "linearised about static equilibrium:")
+    print(
+        f"{spec.model.name} from {spec.source} ({spec.damper_type} damper), "
+        "linearised about static equilibrium:"
+    )
     print(f"  {'mode':>4}  {'f_n [Hz]':>10}  {'damping ratio':>13}")
-    for i, (f, z) in enumerate(zip(modes["natural_frequencies_hz"], modes["damping_ratios"],
-                                   strict=True), start=1):
+    for i, (f, z) in enumerate(
+        zip(modes["natural_frequencies_hz"], modes["damping_ratios"], strict=True), start=1
+    ):
         print(f"  {i:>4}  {f:>10.4f}  {z:>13.4f}")
     if args.json is not None:
-        _write_json(args.json, {
-            "suspopt_version": __version__,
-            "vehicle": spec.source,
-            "model": spec.model.name,
-            "params": dict(spec.model.params),
-            "damper": _damper_summary(spec),
-            **modes,
-        })
+        _write_json(
+            args.json,
+            {
+                "suspopt_version": __version__,
+                "vehicle": spec.source,
+                "model": spec.model.name,
+                "params": dict(spec.model.params),
+                "damper": _damper_summary(spec),
+                **modes,
+            },
+        )
     return 0
 
 
 # ------------------------------------------------------------------------ simulate
 def _add_simulate(sub) -> None:
     p = sub.add_parser(
-        "simulate", help="response to a road step, written to CSV",
+        "simulate",
+        help="response to a road step, written to CSV",
         description="Simulate a road step and write every signal to CSV (SI units).",
     )
-    p.add_argument("--vehicle", type=Path, required=True, metavar="FILE.toml",
-                   help="vehicle file")
-    p.add_argument("--step-mm", type=_finite_float("--step-mm"), default=10.0,
-                   help="road step height [mm] (default 10)")
-    p.add_argument("--step-at-s", type=_finite_float("--step-at-s"), default=1.0,
-                   help="time of the step [s] (default 1)")
-    p.add_argument("--duration-s", type=_positive_float("--duration-s"), default=5.0,
-                   help="simulated time [s] (default 5)")
-    p.add_argument("--dt-s", type=_positive_float("--dt-s"), default=1e-3,
-                   help="sample interval [s] (default 1e-3)")
-    p.add_argument("--out", type=Path, default=Path("out/simulate.csv"), metavar="FILE.csv",
-                   help="CSV file to write (default: out/simulate.csv)")
+    p.add_argument("--vehicle", type=Path, required=True, metavar="FILE.toml", help="vehicle file")
+    p.add_argument(
+        "--step-mm",
+        type=_finite_float("--step-mm"),
+        default=10.0,
+        help="road step height [mm] (default 10)",
+    )
+    p.add_argument(
+        "--step-at-s",
+        type=_finite_float("--step-at-s"),
+        default=1.0,
+        help="time of the step [s] (default 1)",
+    )
+    p.add_argument(
+        "--duration-s",
+        type=_positive_float("--duration-s"),
+        default=5.0,
+        help="simulated time [s] (default 5)",
+    )
+    p.add_argument(
+        "--dt-s",
+        type=_positive_float("--dt-s"),
+        default=1e-3,
+        help="sample interval [s] (default 1e-3)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/simulate.csv"),
+        metavar="FILE.csv",
+        help="CSV file to write (default: out/simulate.csv)",
+    )
     p.set_defaults(run=_run_simulate)
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
     spec = load_vehicle(args.vehicle)
     if not 0.0 <= args.step_at_s < args.duration_s:
-        raise CLIError(f"--step-at-s must lie in [0, --duration-s) = [0, {args.duration_s:g}) s; "
-                       f"got {args.step_at_s:g}.")
+        raise CLIError(
+            f"--step-at-s must lie in [0, --duration-s) = [0, {args.duration_s:g}) s; "
+            f"got {args.step_at_s:g}."
+        )
     t = _step_time_grid(args.duration_s, args.dt_s)
     traj = _step_response(spec, t, args.step_mm * 1e-3, args.step_at_s)
     _write_csv(args.out, traj.to_dict())

@@ -127,7 +127,10 @@ def _new_axes() -> Axes:
 
 
 def subplots(
-    nrows: int = 1, ncols: int = 1, *, sharex: bool = False,
+    nrows: int = 1,
+    ncols: int = 1,
+    *,
+    sharex: bool = False,
     figsize: tuple[float, float] | None = None,
 ) -> tuple[matplotlib.figure.Figure, np.ndarray]:
     """Make a figure and a grid of Axes without pyplot, for saving to a file.
@@ -166,8 +169,16 @@ def subplots(
     return fig, axes.ravel()
 
 
-def plot_bode(ss: StateSpace, f_hz, *, input: str, output: str, ax: Axes | None = None,
-              label: str | None = None, **line_kwargs) -> Axes:
+def plot_bode(
+    ss: StateSpace,
+    f_hz,
+    *,
+    input: str,
+    output: str,
+    ax: Axes | None = None,
+    label: str | None = None,
+    **line_kwargs,
+) -> Axes:
     """Magnitude of one transfer function against frequency, on log-log axes.
 
     Parameters
@@ -215,8 +226,7 @@ def plot_bode(ss: StateSpace, f_hz, *, input: str, output: str, ax: Axes | None 
     f = np.asarray(f_hz, dtype=float).reshape(-1)
     if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise ValueError(
-            "plot_bode: f_hz must be a non-empty array of finite frequencies > 0 [Hz] "
-            "(log axis)."
+            "plot_bode: f_hz must be a non-empty array of finite frequencies > 0 [Hz] (log axis)."
         )
     mag = np.abs(ss.freqresp(f, input=input, output=output))
     if ax is None:
@@ -229,9 +239,13 @@ def plot_bode(ss: StateSpace, f_hz, *, input: str, output: str, ax: Axes | None 
     return ax
 
 
-def plot_invariant_points(points: Sequence[InvariantPoint], *,
-                          ax_by_output: Mapping[str, Axes] | None = None,
-                          annotate: bool = True, **marker_kwargs) -> dict[str, Axes]:
+def plot_invariant_points(
+    points: Sequence[InvariantPoint],
+    *,
+    ax_by_output: Mapping[str, Axes] | None = None,
+    annotate: bool = True,
+    **marker_kwargs,
+) -> dict[str, Axes]:
     """Mark invariant points on the magnitude plots of their transfer functions.
 
     Parameters
@@ -283,9 +297,15 @@ def plot_invariant_points(points: Sequence[InvariantPoint], *,
             a.set_xlabel("frequency [Hz]")
             unit = _ratio_unit(pt.output, pt.input)
             a.set_ylabel(f"|{pt.output} / {pt.input}|" + (f" [{unit}]" if unit else ""))
-    style = {"marker": "o", "markersize": 9, "markerfacecolor": "none",
-             "markeredgecolor": "black", "markeredgewidth": 1.5, "linestyle": "none",
-             "zorder": 5}
+    style = {
+        "marker": "o",
+        "markersize": 9,
+        "markerfacecolor": "none",
+        "markeredgecolor": "black",
+        "markeredgewidth": 1.5,
+        "linestyle": "none",
+        "zorder": 5,
+    }
     style.update(marker_kwargs)
     drawn: dict[str, Axes] = {}
     labelled: set[int] = set()
@@ -298,19 +318,30 @@ def plot_invariant_points(points: Sequence[InvariantPoint], *,
         ax.plot([pt.f_hz], [pt.magnitude], label=label, **style)
         if annotate:
             unit = _ratio_unit(pt.output, pt.input)
-            text = (f"{pt.name.replace('_', ' ')}\n{pt.f_hz:.2f} Hz, "
-                    f"{pt.magnitude:.3g}" + (f" {unit}" if unit else ""))
-            ax.annotate(text, (pt.f_hz, pt.magnitude), xytext=(14, -34),
-                        textcoords="offset points", fontsize=8,
-                        bbox={"boxstyle": "round,pad=0.2", "fc": "white", "alpha": 0.8,
-                              "lw": 0.5},
-                        arrowprops={"arrowstyle": "-", "lw": 0.6})
+            text = f"{pt.name.replace('_', ' ')}\n{pt.f_hz:.2f} Hz, {pt.magnitude:.3g}" + (
+                f" {unit}" if unit else ""
+            )
+            ax.annotate(
+                text,
+                (pt.f_hz, pt.magnitude),
+                xytext=(14, -34),
+                textcoords="offset points",
+                fontsize=8,
+                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "alpha": 0.8, "lw": 0.5},
+                arrowprops={"arrowstyle": "-", "lw": 0.6},
+            )
         drawn[pt.output] = ax
     return drawn
 
 
-def plot_trajectory(traj: Trajectory, names: str | Sequence[str], *, ax: Axes | None = None,
-                    label: str | None = None, **line_kwargs) -> Axes:
+def plot_trajectory(
+    traj: Trajectory,
+    names: str | Sequence[str],
+    *,
+    ax: Axes | None = None,
+    label: str | None = None,
+    **line_kwargs,
+) -> Axes:
     """Time histories of named signals of a simulation.
 
     Parameters

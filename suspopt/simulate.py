@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -107,14 +107,18 @@ class Trajectory:
 def _time_grid(t) -> np.ndarray:
     arr = np.asarray(t, dtype=float)
     if arr.ndim != 1 or arr.size < 2:
-        raise ValueError(f"simulate: t must be a 1-D array of at least 2 times [s]; got shape {arr.shape}.")
+        raise ValueError(
+            "simulate: t must be a 1-D array of at least 2 times [s]; "
+            f"got shape {arr.shape}."
+        )
     if not np.all(np.isfinite(arr)):
         raise ValueError("simulate: t must be finite [s]; it contains NaN or inf.")
     d = np.diff(arr)
     if np.any(d <= 0):
         k = int(np.argmax(d <= 0))
         raise ValueError(
-            f"simulate: t must be strictly increasing [s]; t[{k}]={float(arr[k])!r} >= t[{k + 1}]={float(arr[k + 1])!r}."
+            f"simulate: t must be strictly increasing [s]; "
+            f"t[{k}]={float(arr[k])!r} >= t[{k + 1}]={float(arr[k + 1])!r}."
         )
     return arr
 
@@ -133,7 +137,8 @@ def _one_signal(label: str, value, t: np.ndarray) -> np.ndarray:
             out = np.full(t.shape, float(out))
     if out.shape != t.shape:
         raise ValueError(
-            f"simulate: {label} must have one value per time sample ({t.size}); got shape {out.shape}."
+            f"simulate: {label} must have one value per time sample ({t.size}); "
+            f"got shape {out.shape}."
         )
     if not np.all(np.isfinite(out)):
         raise ValueError(f"simulate: {label} contains NaN or inf.")
@@ -168,7 +173,8 @@ def _signals(kind: str, names: tuple[str, ...], value, t: np.ndarray) -> np.ndar
         arr = arr[None, :]
     if arr.shape != (n, t.size):
         raise ValueError(
-            f"simulate: {kind} must have shape ({n}, {t.size}) (signals {', '.join(names) or 'none'} "
+            f"simulate: {kind} must have shape ({n}, {t.size}) "
+            f"(signals {', '.join(names) or 'none'} "
             f"by time samples), or be a dict by name; got shape {arr.shape}."
         )
     if not np.all(np.isfinite(arr)):
@@ -193,6 +199,7 @@ def _rk4_step(model: Model, substeps: int) -> ca.Function:
     dt = h / substeps
     xk = x
     for j in range(substeps):
+
         def w_at(s, j=j):
             return w0 + (j + s) / substeps * (w1 - w0)
 
@@ -237,8 +244,9 @@ def _run_fixed_step(model: Model, step: ca.Function, x0, U, W, H, theta, p):
         X, Y, bad = loop(x0, U.T, W.T, H, theta, p)
         return X.T, Y.T, bad
     sim = step.mapaccum("sim", N)
-    Xs = np.array(sim(x0, U[:, :-1], W[:, :-1], W[:, 1:], H[None, :],
-                      ca.repmat(ca.DM(theta), 1, N)))
+    Xs = np.array(
+        sim(x0, U[:, :-1], W[:, :-1], W[:, 1:], H[None, :], ca.repmat(ca.DM(theta), 1, N))
+    )
     X = np.hstack([x0[:, None], Xs.reshape(model.nx, N)])
     finite = np.all(np.isfinite(X), axis=0)
     bad = -1 if finite.all() else int(np.argmin(finite))
@@ -249,8 +257,10 @@ def _run_fixed_step(model: Model, step: ca.Function, x0, U, W, H, theta, p):
 def _check_step(model: Model, H: np.ndarray, substeps: int, p: np.ndarray, method: str) -> None:
     """Warn when the fixed step is long for the model's fastest mode."""
     try:
-        A = np.array(model.jacobians(np.zeros(model.nx), np.zeros(model.nu),
-                                     np.zeros(model.nw), p)[0], dtype=float)
+        A = np.array(
+            model.jacobians(np.zeros(model.nx), np.zeros(model.nu), np.zeros(model.nw), p)[0],
+            dtype=float,
+        )
         lam = np.linalg.eigvals(A.reshape(model.nx, model.nx))
     except (RuntimeError, np.linalg.LinAlgError):
         return
@@ -263,12 +273,16 @@ def _check_step(model: Model, H: np.ndarray, substeps: int, p: np.ndarray, metho
             f"simulate: the RK4 step {h:.3g} s is near or beyond its stability limit for this "
             f"model (fastest mode |λ| = {fastest:.3g} rad/s, |λ|·h = {fastest * h:.2f} > 2.5); "
             f"use substeps >= {math.ceil(fastest * float(H.max()) / 1.0)} or method='cvodes'.",
-            SuspoptWarning, stacklevel=3)
+            SuspoptWarning,
+            stacklevel=3,
+        )
     elif fastest * h > 2 * math.pi / 10:
         warnings.warn(
             f"simulate: the time step {h:.3g} s is longer than a tenth of the fastest period "
             f"of the model ({2 * math.pi / fastest:.3g} s); the sampled inputs may be too coarse.",
-            SuspoptWarning, stacklevel=3)
+            SuspoptWarning,
+            stacklevel=3,
+        )
 
 
 def _cvodes(model: Model, x0, U, W, H, p, rtol: float, atol: float):
@@ -400,8 +414,9 @@ def simulate(
             zero = (np.zeros(model.nx), np.zeros(model.nu), np.zeros(model.nw), p)
             A, Bu, Bw = (np.array(m, dtype=float) for m in model.jacobians(*zero)[:3])
             n = model.nx
-            mats = discretize(A.reshape(n, n), Bu.reshape(n, model.nu),
-                              Bw.reshape(n, model.nw), float(H.mean()))
+            mats = discretize(
+                A.reshape(n, n), Bu.reshape(n, model.nu), Bw.reshape(n, model.nw), float(H.mean())
+            )
             # The model is affine: add the response to its constant term (zero when the
             # states are deviations from equilibrium, as for every suspopt builder).
             theta = np.concatenate([m.ravel(order="F") for m in mats])
@@ -421,5 +436,15 @@ def simulate(
             f"'{method}'; the step is too long for the model or a parameter is extreme "
             "(use substeps, a finer grid, or method='cvodes')."
         )
-    return Trajectory(tt, X, Y, U, W, model.state_names, model.output_names,
-                      model.input_names, model.disturbance_names, method)
+    return Trajectory(
+        tt,
+        X,
+        Y,
+        U,
+        W,
+        model.state_names,
+        model.output_names,
+        model.input_names,
+        model.disturbance_names,
+        method,
+    )

@@ -9,12 +9,14 @@ def quarter_car_matrices(ms, mu, ks, cs, kt, ct=0.0):
     m1 x1'' = -cs (x1' - x2') - ks (x1 - x2)
     m2 x2'' =  cs (x1' - x2') + ks (x1 - x2) - kt (x2 - z0) - ct (x2' - z0')
     """
-    A = np.array([
-        [0.0, 1.0, 0.0, 0.0],
-        [-ks / ms, -cs / ms, ks / ms, cs / ms],
-        [0.0, 0.0, 0.0, 1.0],
-        [ks / mu, cs / mu, -(ks + kt) / mu, -(cs + ct) / mu],
-    ])
+    A = np.array(
+        [
+            [0.0, 1.0, 0.0, 0.0],
+            [-ks / ms, -cs / ms, ks / ms, cs / ms],
+            [0.0, 0.0, 0.0, 1.0],
+            [ks / mu, cs / mu, -(ks + kt) / mu, -(cs + ct) / mu],
+        ]
+    )
     B = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [kt / mu, ct / mu]])
     return A, B
 

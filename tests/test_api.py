@@ -12,14 +12,28 @@ from suspopt import linear, models
 from suspopt.models import dampers, tyres
 
 PUBLIC_FUNCTIONS = [
-    so.simulate, models.quarter_car, models.single_dof, linear.linearize,
-    linear.invariant_points, linear.StateSpace.freqresp, linear.StateSpace.dcgain,
-    linear.StateSpace.subsystem, models.Model.linearize, models.Model.equilibrium,
+    so.simulate,
+    models.quarter_car,
+    models.single_dof,
+    linear.linearize,
+    linear.invariant_points,
+    linear.StateSpace.freqresp,
+    linear.StateSpace.dcgain,
+    linear.StateSpace.subsystem,
+    models.Model.linearize,
+    models.Model.equilibrium,
     models.Model.param_values,
 ]
-PUBLIC_CLASSES = [dampers.Linear, dampers.Coulomb, dampers.Asymmetric, dampers.Maxwell,
-                  tyres.PointContact,
-                  linear.InvariantPoint, so.Trajectory, linear.StateSpace]
+PUBLIC_CLASSES = [
+    dampers.Linear,
+    dampers.Coulomb,
+    dampers.Asymmetric,
+    dampers.Maxwell,
+    tyres.PointContact,
+    linear.InvariantPoint,
+    so.Trajectory,
+    linear.StateSpace,
+]
 
 
 @pytest.mark.parametrize("fn", PUBLIC_FUNCTIONS, ids=lambda f: f.__qualname__)
@@ -43,8 +57,9 @@ def test_unknown_keywords_raise_type_error():
     car = models.quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1e3))
     t = np.linspace(0.0, 0.1, 11)
     with pytest.raises(TypeError):
-        models.quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1e3),
-                           cs=100.0)
+        models.quarter_car(
+            ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1e3), cs=100.0
+        )
     with pytest.raises(TypeError):
         so.simulate(car, t, road={"zr": t})
     with pytest.raises(TypeError):

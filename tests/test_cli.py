@@ -38,12 +38,14 @@ def undamped_hz(ms, mu, ks, kt):
 
 def damped_modes(ms, mu, ks, cs, kt):
     """(|λ|/2π [Hz], -Re λ/|λ|) of the poles of the first-order quarter car, by |λ|."""
-    A = np.array([
-        [0.0, 1.0, 0.0, 0.0],
-        [-ks / ms, -cs / ms, ks / ms, cs / ms],
-        [0.0, 0.0, 0.0, 1.0],
-        [ks / mu, cs / mu, -(ks + kt) / mu, -cs / mu],
-    ])
+    A = np.array(
+        [
+            [0.0, 1.0, 0.0, 0.0],
+            [-ks / ms, -cs / ms, ks / ms, cs / ms],
+            [0.0, 0.0, 0.0, 1.0],
+            [ks / mu, cs / mu, -(ks + kt) / mu, -cs / mu],
+        ]
+    )
     lam = np.linalg.eigvals(A)
     lam = lam[lam.imag > 0]  # both modes are underdamped for the cars tested here
     lam = lam[np.argsort(np.abs(lam))]
@@ -82,8 +84,9 @@ def test_demo_summary_frequencies_match_numpy(demo_dir):
     s = json.loads((demo_dir / "summary.json").read_text())
     assert s["suspopt_version"] == suspopt.__version__
     assert s["params"] == pytest.approx({**DEFAULT, "ct": 0.0})
-    f, zeta = damped_modes(DEFAULT["ms"], DEFAULT["mu"], DEFAULT["ks"], DEFAULT["cs"],
-                           DEFAULT["kt"])
+    f, zeta = damped_modes(
+        DEFAULT["ms"], DEFAULT["mu"], DEFAULT["ks"], DEFAULT["cs"], DEFAULT["kt"]
+    )
     # rtol: eigenvalues of a well-conditioned 4x4 matrix, two implementations
     np.testing.assert_allclose(s["natural_frequencies_hz"], f, rtol=1e-9)
     np.testing.assert_allclose(s["damping_ratios"], zeta, rtol=1e-9)
@@ -158,18 +161,22 @@ def test_demo_with_vehicle_file(tmp_path):
     out = tmp_path / "demo"
     assert main(["demo", "--out", str(out), "--vehicle", str(car)]) == 0
     s = json.loads((out / "summary.json").read_text())
-    np.testing.assert_allclose(s["undamped_natural_frequencies_hz"],
-                               undamped_hz(250.0, 40.0, 20000.0, 160e3), rtol=1e-9)
+    np.testing.assert_allclose(
+        s["undamped_natural_frequencies_hz"], undamped_hz(250.0, 40.0, 20000.0, 160e3), rtol=1e-9
+    )
     hop = next(p for p in s["invariant_points"] if p["name"] == "wheel_hop")
     assert hop["f_hz"] == pytest.approx(math.sqrt(160e3 / 40.0) / (2 * math.pi), rel=1e-12)
 
 
-@pytest.mark.parametrize(("text", "c_equiv"), [
-    # Coulomb: slope F0 / v_eps of the smooth sign at rest (dampers.Coulomb docstring)
-    ("[damper]\ntype = 'coulomb'\nF0 = 10.0\nv_eps = 0.01\n", 10.0 / 0.01),
-    # Asymmetric: the linearisation at rest takes the bump branch (v <= 0)
-    ("[damper]\ntype = 'asymmetric'\nc_bump = 1000.0\nc_rebound = 2500.0\n", 1000.0),
-])
+@pytest.mark.parametrize(
+    ("text", "c_equiv"),
+    [
+        # Coulomb: slope F0 / v_eps of the smooth sign at rest (dampers.Coulomb docstring)
+        ("[damper]\ntype = 'coulomb'\nF0 = 10.0\nv_eps = 0.01\n", 10.0 / 0.01),
+        # Asymmetric: the linearisation at rest takes the bump branch (v <= 0)
+        ("[damper]\ntype = 'asymmetric'\nc_bump = 1000.0\nc_rebound = 2500.0\n", 1000.0),
+    ],
+)
 def test_other_damper_types(tmp_path, text, c_equiv):
     car = write(tmp_path, text)
     out = tmp_path / "m.json"
@@ -181,16 +188,19 @@ def test_other_damper_types(tmp_path, text, c_equiv):
     np.testing.assert_allclose(s["damping_ratios"], zeta, rtol=1e-9)
 
 
-@pytest.mark.parametrize(("text", "needles"), [
-    ("ms = 250.0\nkss = 16000.0\n", ["'kss'", "allowed", "ks"]),
-    ("[damper]\ntype = 'magic'\n", ["'magic'", "linear", "coulomb", "asymmetric"]),
-    ("ms = -250.0\n", ["ms", "-250", "> 0", "kg"]),
-    ("[damper]\ntype = 'linear'\nF0 = 100.0\n", ["'F0'", "[damper]", "c"]),
-    ("[damper]\ntype = 'coulomb'\n", ["'F0'", "coulomb"]),
-    ("model = 'half_car'\n", ["'half_car'", "quarter_car"]),
-    ("ms = 'heavy'\n", ["ms", "'heavy'"]),
-    ("ms = \n", ["not valid TOML"]),
-])
+@pytest.mark.parametrize(
+    ("text", "needles"),
+    [
+        ("ms = 250.0\nkss = 16000.0\n", ["'kss'", "allowed", "ks"]),
+        ("[damper]\ntype = 'magic'\n", ["'magic'", "linear", "coulomb", "asymmetric"]),
+        ("ms = -250.0\n", ["ms", "-250", "> 0", "kg"]),
+        ("[damper]\ntype = 'linear'\nF0 = 100.0\n", ["'F0'", "[damper]", "c"]),
+        ("[damper]\ntype = 'coulomb'\n", ["'F0'", "coulomb"]),
+        ("model = 'half_car'\n", ["'half_car'", "quarter_car"]),
+        ("ms = 'heavy'\n", ["ms", "'heavy'"]),
+        ("ms = \n", ["not valid TOML"]),
+    ],
+)
 def test_bad_vehicle_file_exit_2(tmp_path, capsys, text, needles):
     car = write(tmp_path, text)
     assert main(["linearize", "--vehicle", str(car)]) == 2
@@ -211,8 +221,20 @@ def test_missing_vehicle_file_exit_2(tmp_path, capsys):
 def test_bad_flags_exit_2(tmp_path, capsys):
     assert main(["simulate", "--vehicle", str(EXAMPLE), "--dt-s", "-1"]) == 2
     assert "--dt-s" in capsys.readouterr().err
-    assert main(["simulate", "--vehicle", str(EXAMPLE), "--step-at-s", "9",
-                 "--out", str(tmp_path / "s.csv")]) == 2
+    assert (
+        main(
+            [
+                "simulate",
+                "--vehicle",
+                str(EXAMPLE),
+                "--step-at-s",
+                "9",
+                "--out",
+                str(tmp_path / "s.csv"),
+            ]
+        )
+        == 2
+    )
     assert "--step-at-s" in capsys.readouterr().err
     assert main([]) == 2
     assert main(["no-such-command"]) == 2
@@ -230,16 +252,37 @@ def test_help_and_version(capsys):
 # --------------------------------------------------------------------------- simulate
 def test_simulate_csv(tmp_path, capsys):
     out = tmp_path / "sub" / "step.csv"
-    argv = ["simulate", "--vehicle", str(EXAMPLE), "--step-mm", "10", "--duration-s", "5",
-            "--dt-s", "1e-3", "--out", str(out)]
+    argv = [
+        "simulate",
+        "--vehicle",
+        str(EXAMPLE),
+        "--step-mm",
+        "10",
+        "--duration-s",
+        "5",
+        "--dt-s",
+        "1e-3",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     assert str(out) in capsys.readouterr().out
     with out.open() as fh:
         rows = list(csv.reader(fh))
     header, data = rows[0], np.array(rows[1:], dtype=float)
     assert header[0] == "t"
-    for name in ("body_acc", "susp_defl", "tyre_force", "damper_force", "damper_vel",
-                 "body_pos", "wheel_pos", "zs", "zu", "zr"):
+    for name in (
+        "body_acc",
+        "susp_defl",
+        "tyre_force",
+        "damper_force",
+        "damper_vel",
+        "body_pos",
+        "wheel_pos",
+        "zs",
+        "zu",
+        "zr",
+    ):
         assert name in header
     assert len(header) == len(set(header))
     t = data[:, 0]

@@ -53,11 +53,14 @@ def _n_figures() -> int:
 
 
 # ------------------------------------------------------------------------------ bode
-@pytest.mark.parametrize(("output", "ylabel"), [
-    ("body_acc", "|body_acc / zr| [1/s²]"),
-    ("susp_defl", "|susp_defl / zr| [m/m]"),
-    ("tyre_force", "|tyre_force / zr| [N/m]"),
-])
+@pytest.mark.parametrize(
+    ("output", "ylabel"),
+    [
+        ("body_acc", "|body_acc / zr| [1/s²]"),
+        ("susp_defl", "|susp_defl / zr| [m/m]"),
+        ("tyre_force", "|tyre_force / zr| [N/m]"),
+    ],
+)
 def test_plot_bode_labels_and_data(car, output, ylabel):
     ss = car.linearize()
     _, (ax,) = subplots()
@@ -72,8 +75,9 @@ def test_plot_bode_labels_and_data(car, output, ylabel):
     (line,) = ax.get_lines()
     assert line.get_label() == "nominal"
     np.testing.assert_array_equal(line.get_xdata(), f)
-    np.testing.assert_allclose(line.get_ydata(),
-                               np.abs(ss.freqresp(f, input="zr", output=output)), rtol=1e-12)
+    np.testing.assert_allclose(
+        line.get_ydata(), np.abs(ss.freqresp(f, input="zr", output=output)), rtol=1e-12
+    )
 
 
 def test_plot_bode_makes_figure_without_ax(car):
@@ -87,8 +91,15 @@ def test_plot_bode_unknown_unit_is_plain(car):
     ss = car.linearize()
     from suspopt.linear import StateSpace
 
-    renamed = StateSpace(ss.A, ss.B, ss.C, ss.D, ss.state_names, ss.input_names,
-                         tuple(f"sig{i}" for i in range(len(ss.output_names))))
+    renamed = StateSpace(
+        ss.A,
+        ss.B,
+        ss.C,
+        ss.D,
+        ss.state_names,
+        ss.input_names,
+        tuple(f"sig{i}" for i in range(len(ss.output_names))),
+    )
     ax = plot_bode(renamed, [1.0, 2.0], input="zr", output="sig0")
     assert ax.get_ylabel() == "|sig0 / zr|"
 
@@ -125,8 +136,9 @@ def test_plot_invariant_points_on_given_axes(car):
 
 def test_plot_invariant_points_skips_missing_output(car):
     _, (ax,) = subplots()
-    drawn = plot_invariant_points(invariant_points(car), ax_by_output={"body_acc": ax},
-                                  annotate=False, color="red")
+    drawn = plot_invariant_points(
+        invariant_points(car), ax_by_output={"body_acc": ax}, annotate=False, color="red"
+    )
     assert list(drawn) == ["body_acc"]
     assert len(ax.get_lines()) == 1 and not ax.texts
 
@@ -155,7 +167,10 @@ def test_plot_trajectory_labels_and_data(traj):
     assert ax.get_ylabel() == "body_pos, wheel_pos [m]; body_acc [m/s²]"
     lines = ax.get_lines()
     assert [ln.get_label() for ln in lines] == [
-        "body_pos [m] (cs=1500)", "wheel_pos [m] (cs=1500)", "body_acc [m/s²] (cs=1500)"]
+        "body_pos [m] (cs=1500)",
+        "wheel_pos [m] (cs=1500)",
+        "body_acc [m/s²] (cs=1500)",
+    ]
     np.testing.assert_array_equal(lines[0].get_xdata(), traj.t)
     np.testing.assert_array_equal(lines[2].get_ydata(), traj["body_acc"])
 
@@ -193,8 +208,11 @@ def test_subplots_does_not_touch_pyplot():
 
 
 def test_import_suspopt_does_not_import_matplotlib():
-    code = ("import sys, suspopt, suspopt.cli; "
-            "print('matplotlib' in sys.modules, 'suspopt.plotting' in sys.modules)")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=120)
+    code = (
+        "import sys, suspopt, suspopt.cli; "
+        "print('matplotlib' in sys.modules, 'suspopt.plotting' in sys.modules)"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
     assert res.stdout.split() == ["False", "False"]

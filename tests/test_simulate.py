@@ -49,8 +49,14 @@ def road10():
 def test_linear_simulation_equals_exact_discretisation(road10, method):
     t, zr = road10
     zr_dot = np.gradient(zr, t)
-    traj = so.simulate(linear_car(ct=50.0), t, w={"zr": zr, "zr_dot": zr_dot}, method=method,
-                       rtol=1e-10, atol=1e-12)
+    traj = so.simulate(
+        linear_car(ct=50.0),
+        t,
+        w={"zr": zr, "zr_dot": zr_dot},
+        method=method,
+        rtol=1e-10,
+        atol=1e-12,
+    )
     X = lsim_reference(t, zr, zr_dot, ct=50.0)
     for i, name in enumerate(("zs", "zs_dot", "zu", "zu_dot")):
         scale = np.max(np.abs(X[i]))
@@ -101,9 +107,17 @@ def test_nonlinear_rk4_matches_solve_ivp():
         return 0.02 * np.sin(2 * np.pi * 1.3 * tt) + 0.005 * np.sin(2 * np.pi * 9.0 * tt)
 
     traj = so.simulate(car, t, w={"zr": road}, method="rk4", substeps=2)
-    ref = scipy.integrate.solve_ivp(asymmetric_rhs, (0.0, 3.0), np.zeros(4), method="DOP853",
-                                    t_eval=t, rtol=1e-11, atol=1e-13, args=(road, cb, cr),
-                                    max_step=1e-3)
+    ref = scipy.integrate.solve_ivp(
+        asymmetric_rhs,
+        (0.0, 3.0),
+        np.zeros(4),
+        method="DOP853",
+        t_eval=t,
+        rtol=1e-11,
+        atol=1e-13,
+        args=(road, cb, cr),
+        max_step=1e-3,
+    )
     # the road is linear between the 0.2 ms samples on suspopt's side: an O(h^2) input error
     scale = np.max(np.abs(ref.y), axis=1)
     assert np.all(np.max(np.abs(traj.x - ref.y), axis=1) <= 2e-4 * scale)
@@ -194,7 +208,10 @@ def test_trajectory_indexing():
         (dict(t=[0.0, 0.2, 0.1]), r"t must be strictly increasing \[s\]; t\[1\]=0.2 >= t\[2\]=0.1"),
         (dict(t=[0.0]), r"t must be a 1-D array of at least 2 times"),
         (dict(t=[0.0, np.nan]), "t must be finite"),
-        (dict(w={"zr": np.zeros(7)}), r"w\['zr'\] must have one value per time sample \(11\); got shape \(7,\)"),
+        (
+            dict(w={"zr": np.zeros(7)}),
+            r"w\['zr'\] must have one value per time sample \(11\); got shape \(7,\)",
+        ),
         (dict(w={"z0": np.zeros(11)}), "unknown w name 'z0'; available: zr, zr_dot"),
         (dict(w={"zr": np.full(11, np.nan)}), r"w\['zr'\] contains NaN"),
         (dict(w=np.zeros((3, 11))), r"w must have shape \(2, 11\)"),
@@ -227,5 +244,6 @@ def test_divergence_raises_solver_error_and_warns_first():
         warnings.simplefilter("always")
         with pytest.raises(SolverError, match="state became non-finite at t = .* method 'rk4'"):
             so.simulate(stiff, t, w={"zr": 0.01 * np.ones_like(t)}, method="rk4")
-    assert any(issubclass(r.category, SuspoptWarning) and "stability limit" in str(r.message)
-               for r in rec)
+    assert any(
+        issubclass(r.category, SuspoptWarning) and "stability limit" in str(r.message) for r in rec
+    )

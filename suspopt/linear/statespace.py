@@ -62,7 +62,7 @@ class StateSpace:
         object.__setattr__(self, "output_names", tuple(self.output_names))
 
     # ---------------------------------------------------------------- naming
-    def _index(self, kind: str, which) -> tuple[list[int], bool]:
+    def _index(self, kind: str, which, where: str) -> tuple[list[int], bool]:
         names = self.input_names if kind == "input" else self.output_names
         if which is None:
             return list(range(len(names))), False
@@ -71,15 +71,17 @@ class StateSpace:
         idx = []
         for it in items:
             if it not in names:
-                raise ValueError(
-                    f"freqresp: unknown {kind} {it!r}; available: {', '.join(names)}."
-                )
+                raise ValueError(f"{where}: unknown {kind} {it!r}; available: {', '.join(names)}.")
             idx.append(names.index(it))
         return idx, single
 
     # ------------------------------------------------------------ frequency
-    def freqresp(self, f_hz, input: str | Sequence[str] | None = None,
-                 output: str | Sequence[str] | None = None) -> np.ndarray:
+    def freqresp(
+        self,
+        f_hz,
+        input: str | Sequence[str] | None = None,
+        output: str | Sequence[str] | None = None,
+    ) -> np.ndarray:
         """Frequency response G(j 2π f) = C (j 2π f I - A)^-1 B + D.
 
         Parameters
@@ -106,8 +108,8 @@ class StateSpace:
         f = np.asarray(f_hz, dtype=float).reshape(-1)
         if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f < 0):
             raise ValueError("freqresp: f_hz must be a non-empty array of finite values >= 0 [Hz].")
-        iin, s_in = self._index("input", input)
-        iout, s_out = self._index("output", output)
+        iin, s_in = self._index("input", input, "freqresp")
+        iout, s_out = self._index("output", output, "freqresp")
         B = self.B[:, iin]
         C = self.C[iout, :]
         D = self.D[np.ix_(iout, iin)]
@@ -123,8 +125,9 @@ class StateSpace:
             return G[0, 0]
         return G
 
-    def dcgain(self, input: str | Sequence[str] | None = None,
-               output: str | Sequence[str] | None = None) -> np.ndarray:
+    def dcgain(
+        self, input: str | Sequence[str] | None = None, output: str | Sequence[str] | None = None
+    ) -> np.ndarray:
         """Static gain -C A^-1 B + D, the response at 0 Hz (real).
 
         ``input`` and ``output`` select channels by name as in :meth:`freqresp`; the result
@@ -145,7 +148,9 @@ class StateSpace:
     def natural_frequencies(self) -> np.ndarray:
         """Undamped natural frequency |λ|/2π of each pole [Hz], one per conjugate pair.
 
-        Real poles count singly; sorted ascending.
+        Sorted ascending. A real pole counts singly, as a first-order mode with damping
+        ratio 1 (python-control's ``damp`` convention), so an overdamped mode shows as
+        two real poles rather than one frequency with a ratio above 1.
         """
         return np.abs(self._pole_pairs()) / (2 * np.pi)
 
@@ -167,23 +172,34 @@ class StateSpace:
 
         return scipy.signal.StateSpace(self.A, self.B, self.C, self.D)
 
-    def subsystem(self, inputs: Sequence[str] | None = None,
-                  outputs: Sequence[str] | None = None) -> StateSpace:
+    def subsystem(
+        self, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
+    ) -> StateSpace:
         """The system restricted to the named inputs and outputs (states kept)."""
-        iin, _ = self._index("input", inputs)
-        iout, _ = self._index("output", outputs)
+        iin, _ = self._index("input", inputs, "subsystem")
+        iout, _ = self._index("output", outputs, "subsystem")
         n_ctrl = sum(1 for i in iin if i < self.n_control)
-        return StateSpace(self.A, self.B[:, iin], self.C[iout, :], self.D[np.ix_(iout, iin)],
-                          self.state_names, tuple(self.input_names[i] for i in iin),
-                          tuple(self.output_names[i] for i in iout), n_ctrl)
+        return StateSpace(
+            self.A,
+            self.B[:, iin],
+            self.C[iout, :],
+            self.D[np.ix_(iout, iin)],
+            self.state_names,
+            tuple(self.input_names[i] for i in iin),
+            tuple(self.output_names[i] for i in iout),
+            n_ctrl,
+        )
 
     def __repr__(self) -> str:
-        return (f"StateSpace(states={list(self.state_names)}, inputs={list(self.input_names)}, "
-                f"outputs={list(self.output_names)})")
+        return (
+            f"StateSpace(states={list(self.state_names)}, inputs={list(self.input_names)}, "
+            f"outputs={list(self.output_names)})"
+        )
 
 
-def linearize(model: Model, x=None, u=None, w=None,
-              params: Mapping[str, float] | None = None) -> StateSpace:
+def linearize(
+    model: Model, x=None, u=None, w=None, params: Mapping[str, float] | None = None
+) -> StateSpace:
     """Exact linearisation of ``model`` by CasADi's algorithmic differentiation.
 
     Parameters
@@ -214,8 +230,11 @@ def linearize(model: Model, x=None, u=None, w=None,
     pp = model.param_values(params, where=where)
     xx = model.equilibrium(uu, ww, params) if x is None else model.vector("x", x, where=where)
     A, Bu, Bw, C, Du, Dw = (np.array(m, dtype=float) for m in model.jacobians(xx, uu, ww, pp))
-    bad = [n for n, m in zip("A Bu Bw C Du Dw".split(), (A, Bu, Bw, C, Du, Dw), strict=True)
-           if not np.all(np.isfinite(m))]
+    bad = [
+        n
+        for n, m in zip("A Bu Bw C Du Dw".split(), (A, Bu, Bw, C, Du, Dw), strict=True)
+        if not np.all(np.isfinite(m))
+    ]
     if bad:
         raise ValueError(
             f"{where}: the Jacobian ({', '.join(bad)}) is not finite at this operating point; "
@@ -224,8 +243,16 @@ def linearize(model: Model, x=None, u=None, w=None,
     n, m_u, m_w, p = model.nx, model.nu, model.nw, model.ny
     B = np.hstack([Bu.reshape(n, m_u), Bw.reshape(n, m_w)])
     D = np.hstack([Du.reshape(p, m_u), Dw.reshape(p, m_w)])
-    return StateSpace(A.reshape(n, n), B, C.reshape(p, n), D, model.state_names,
-                      model.input_names + model.disturbance_names, model.output_names, m_u)
+    return StateSpace(
+        A.reshape(n, n),
+        B,
+        C.reshape(p, n),
+        D,
+        model.state_names,
+        model.input_names + model.disturbance_names,
+        model.output_names,
+        m_u,
+    )
 
 
 def discretize(A: np.ndarray, B_zoh: np.ndarray, B_foh: np.ndarray, h: float):
@@ -245,12 +272,12 @@ def discretize(A: np.ndarray, B_zoh: np.ndarray, B_foh: np.ndarray, h: float):
     k = n + mz + 2 * mf
     M = np.zeros((k, k))
     M[:n, :n] = A * h
-    M[:n, n:n + mz] = B_zoh * h
-    M[:n, n + mz:n + mz + mf] = B_foh * h
-    M[n + mz:n + mz + mf, n + mz + mf:] = np.eye(mf)
+    M[:n, n : n + mz] = B_zoh * h
+    M[:n, n + mz : n + mz + mf] = B_foh * h
+    M[n + mz : n + mz + mf, n + mz + mf :] = np.eye(mf)
     E = scipy.linalg.expm(M)
     Phi = E[:n, :n]
-    Gz = E[:n, n:n + mz]
-    G0 = E[:n, n + mz:n + mz + mf]
-    G1 = E[:n, n + mz + mf:]
+    Gz = E[:n, n : n + mz]
+    G0 = E[:n, n + mz : n + mz + mf]
+    G1 = E[:n, n + mz + mf :]
     return Phi, Gz, G0, G1

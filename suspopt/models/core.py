@@ -227,7 +227,9 @@ class Model:
         return self.xdot_smooth is None
 
     # ------------------------------------------------------------- parameters
-    def param_values(self, params: Mapping[str, float] | None = None, *, where: str = "") -> np.ndarray:
+    def param_values(
+        self, params: Mapping[str, float] | None = None, *, where: str = ""
+    ) -> np.ndarray:
         """The numeric parameter vector: defaults overridden by ``params``.
 
         Parameters
@@ -349,7 +351,9 @@ class Model:
             ) from None
         return xe
 
-    def linearize(self, x=None, u=None, w=None, params: Mapping[str, float] | None = None) -> StateSpace:
+    def linearize(
+        self, x=None, u=None, w=None, params: Mapping[str, float] | None = None
+    ) -> StateSpace:
         """Exact (AD) linearisation about an operating point; default: static equilibrium.
 
         Parameters
@@ -377,8 +381,9 @@ class Model:
 
     def __repr__(self) -> str:
         return (
-            f"Model({self.name!r}, states={list(self.state_names)}, inputs={list(self.input_names)}, "
-            f"disturbances={list(self.disturbance_names)}, outputs={list(self.output_names)})"
+            f"Model({self.name!r}, states={list(self.state_names)}, "
+            f"inputs={list(self.input_names)}, disturbances={list(self.disturbance_names)}, "
+            f"outputs={list(self.output_names)})"
         )
 
 

@@ -145,7 +145,9 @@ class Asymmetric(Component):
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
         """Build the bilinear law and its smooth blend."""
-        cb = ctx.param("c_bump", self.c_bump, ParamInfo(_C, "damping in bump (compression)", 0.0, False))
+        cb = ctx.param(
+            "c_bump", self.c_bump, ParamInfo(_C, "damping in bump (compression)", 0.0, False)
+        )
         cr = ctx.param(
             "c_rebound", self.c_rebound, ParamInfo(_C, "damping in rebound (extension)", 0.0, False)
         )
@@ -162,9 +164,9 @@ class Asymmetric(Component):
 
 @dataclass(frozen=True)
 class Maxwell(Component):
-    """A viscous damper in series with a spring (a Maxwell element), e.g. a damper on a
-    compliant top mount or bush.
+    """A viscous damper in series with a spring (a Maxwell element).
 
+    A damper on a compliant top mount or bush.
     The dashpot's own stroke s is an internal state: the chain carries one force,
     k (x - s) = c s', so s' = k (x - s) / c and the force on the body is -k (x - s).
     Its dynamic stiffness is k c jω / (k + c jω): a damper at low frequency, a spring

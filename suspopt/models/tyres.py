@@ -40,7 +40,9 @@ class PointContact(Component):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kt", positive("tyres.PointContact", "kt", self.kt, unit="N/m"))
-        object.__setattr__(self, "ct", nonnegative("tyres.PointContact", "ct", self.ct, unit="N s/m"))
+        object.__setattr__(
+            self, "ct", nonnegative("tyres.PointContact", "ct", self.ct, unit="N s/m")
+        )
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
         """Build ``F = -kt defl - ct vel`` (force on the wheel)."""

@@ -29,8 +29,11 @@ def test_wheel_hop_and_rattle_space_points_hold_for_any_suspension(ks, cs):
 
 @pytest.mark.parametrize(
     "damper",
-    [dampers.Linear(c=1500.0), dampers.Asymmetric(c_bump=800.0, c_rebound=2400.0),
-     dampers.Coulomb(F0=80.0, v_eps=0.05)],
+    [
+        dampers.Linear(c=1500.0),
+        dampers.Asymmetric(c_bump=800.0, c_rebound=2400.0),
+        dampers.Coulomb(F0=80.0, v_eps=0.05),
+    ],
     ids=["linear", "asymmetric", "coulomb"],
 )
 def test_invariant_points_found_and_verified(damper):
@@ -49,8 +52,14 @@ def test_invariant_points_found_and_verified(damper):
 def test_points_move_off_with_tyre_damping():
     """With tyre damping there is no invariant point: the curves of different cs differ there."""
     f_wh = math.sqrt(KT / MU) / (2 * math.pi)
-    mags = [abs(quarter_car(ms=MS, mu=MU, ks=16e3, kt=KT, ct=300.0, damper=dampers.Linear(c=c))
-                .linearize().freqresp([f_wh], "zr", "body_acc")[0]) for c in (500.0, 3000.0)]
+    mags = [
+        abs(
+            quarter_car(ms=MS, mu=MU, ks=16e3, kt=KT, ct=300.0, damper=dampers.Linear(c=c))
+            .linearize()
+            .freqresp([f_wh], "zr", "body_acc")[0]
+        )
+        for c in (500.0, 3000.0)
+    ]
     assert abs(mags[0] - mags[1]) / mags[1] > 1e-3
     car = quarter_car(ms=MS, mu=MU, ks=16e3, kt=KT, ct=300.0, damper=dampers.Linear(c=1500.0))
     with pytest.raises(ValueError, match=r"only without tyre damping; got ct=300.0 N s/m"):

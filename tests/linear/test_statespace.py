@@ -14,8 +14,9 @@ F = np.logspace(-1, 2, 200)
 
 @pytest.fixture(scope="module")
 def ss():
-    car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, ct=100.0,
-                      damper=dampers.Linear(c=1500.0))
+    car = quarter_car(
+        ms=250.0, mu=35.0, ks=16e3, kt=160e3, ct=100.0, damper=dampers.Linear(c=1500.0)
+    )
     return car.linearize()
 
 
@@ -27,8 +28,13 @@ def test_freqresp_matches_scipy_signal_per_channel(ss):
         for i in range(len(ss.output_names)):
             num, den = scipy.signal.ss2tf(sys.A, sys.B, sys.C[[i]], sys.D[[i]])
             _, H = scipy.signal.freqs(num[0], den, worN=2 * np.pi * F)
-            np.testing.assert_allclose(G[i, j], H, rtol=1e-7, atol=1e-9 * np.abs(H).max(),
-                                       err_msg=f"{ss.output_names[i]}/{name}")
+            np.testing.assert_allclose(
+                G[i, j],
+                H,
+                rtol=1e-7,
+                atol=1e-9 * np.abs(H).max(),
+                err_msg=f"{ss.output_names[i]}/{name}",
+            )
 
 
 def test_freqresp_selection_shapes(ss):
@@ -39,17 +45,22 @@ def test_freqresp_selection_shapes(ss):
 
 
 def test_freqresp_bad_names_and_frequencies(ss):
-    with pytest.raises(ValueError, match="freqresp: unknown output 'z_b'; available: body_acc, susp_defl"):
+    with pytest.raises(
+        ValueError, match="freqresp: unknown output 'z_b'; available: body_acc, susp_defl"
+    ):
         ss.freqresp(F, input="zr", output="z_b")
     with pytest.raises(ValueError, match="freqresp: unknown input 'z0'; available: zr, zr_dot"):
         ss.freqresp(F, input="z0", output="body_acc")
-    with pytest.raises(ValueError, match=r"f_hz must be a non-empty array of finite values >= 0 \[Hz\]"):
+    with pytest.raises(
+        ValueError, match=r"f_hz must be a non-empty array of finite values >= 0 \[Hz\]"
+    ):
         ss.freqresp([-1.0, 2.0])
 
 
 def test_poles_and_scipy_export(ss):
-    np.testing.assert_allclose(np.sort_complex(ss.poles()),
-                               np.sort_complex(np.linalg.eigvals(ss.A)), rtol=1e-12)
+    np.testing.assert_allclose(
+        np.sort_complex(ss.poles()), np.sort_complex(np.linalg.eigvals(ss.A)), rtol=1e-12
+    )
     sys = ss.to_scipy()
     np.testing.assert_array_equal(sys.A, ss.A)
     lam = ss.poles()
@@ -59,8 +70,15 @@ def test_poles_and_scipy_export(ss):
 
 def test_statespace_validates_shapes():
     with pytest.raises(ValueError, match=r"StateSpace: B must have shape \(2, 1\); got \(2, 2\)"):
-        StateSpace(np.eye(2), np.ones((2, 2)), np.ones((1, 2)), np.zeros((1, 1)),
-                   ("a", "b"), ("u",), ("y",))
+        StateSpace(
+            np.eye(2),
+            np.ones((2, 2)),
+            np.ones((1, 2)),
+            np.zeros((1, 1)),
+            ("a", "b"),
+            ("u",),
+            ("y",),
+        )
 
 
 def test_discretize_matches_quadrature_of_the_convolution():
@@ -75,5 +93,6 @@ def test_discretize_matches_quadrature_of_the_convolution():
     np.testing.assert_allclose(Phi, scipy.linalg.expm(A * h), rtol=1e-12)
     np.testing.assert_allclose(Gz, scipy.integrate.trapezoid(E @ Bz, s, axis=0), rtol=1e-6)
     np.testing.assert_allclose(G0, scipy.integrate.trapezoid(E @ Bf, s, axis=0), rtol=1e-6)
-    np.testing.assert_allclose(G1, scipy.integrate.trapezoid((E @ Bf) * (s / h)[:, None, None], s, axis=0),
-                               rtol=1e-6)
+    np.testing.assert_allclose(
+        G1, scipy.integrate.trapezoid((E @ Bf) * (s / h)[:, None, None], s, axis=0), rtol=1e-6
+    )

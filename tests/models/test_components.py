@@ -30,21 +30,28 @@ def test_asymmetric_is_bilinear(v):
 @given(v=st.floats(-3.0, 3.0))
 def test_coulomb_smooth_sign(v):
     assert force_at(dampers.Coulomb(F0=120.0, v_eps=0.02), v) == pytest.approx(
-        -120.0 * np.tanh(v / 0.02), rel=1e-12, abs=1e-12)
+        -120.0 * np.tanh(v / 0.02), rel=1e-12, abs=1e-12
+    )
     assert force_at(dampers.Coulomb(F0=120.0, v_eps=0.0), v) == pytest.approx(
-        -120.0 * np.sign(v), abs=0.0)
+        -120.0 * np.sign(v), abs=0.0
+    )
 
 
 @given(v=st.floats(-3.0, 3.0), c=st.floats(0.0, 1e4))
 def test_passive_dampers_dissipate(v, c):
     """F v <= 0: a passive damper never pushes the body along its relative velocity."""
-    for d in (dampers.Linear(c=c), dampers.Asymmetric(c_bump=c, c_rebound=2 * c),
-              dampers.Coulomb(F0=c / 10.0)):
+    for d in (
+        dampers.Linear(c=c),
+        dampers.Asymmetric(c_bump=c, c_rebound=2 * c),
+        dampers.Coulomb(F0=c / 10.0),
+    ):
         assert force_at(d, v) * v <= 0.0
 
 
 def test_regularised_laws_for_variable_step_integrators():
-    m = quarter_car(**CAR, damper=dampers.Asymmetric(c_bump=1000.0, c_rebound=2500.0, v_smooth=1e-3))
+    m = quarter_car(
+        **CAR, damper=dampers.Asymmetric(c_bump=1000.0, c_rebound=2500.0, v_smooth=1e-3)
+    )
     assert not m.is_smooth and "tanh blend over 0.001 m/s" in m.smoothing
     import casadi as ca
 
@@ -94,7 +101,9 @@ def test_linearize_jacobians_match_finite_differences(damper, v):
 
 def test_linearize_bad_operating_point():
     m = quarter_car(**CAR, damper=dampers.Linear(c=1500.0))
-    with pytest.raises(ValueError, match=r"x must have 4 entries \(zs, zs_dot, zu, zu_dot\); got 3"):
+    with pytest.raises(
+        ValueError, match=r"x must have 4 entries \(zs, zs_dot, zu, zu_dot\); got 3"
+    ):
         m.linearize(x=[0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="unknown state 'z_b'; available: zs, zs_dot"):
         m.linearize(x={"z_b": 0.1})
@@ -110,8 +119,9 @@ def test_maxwell_damper_owns_a_state_and_matches_its_impedance():
     m = quarter_car(**CAR, damper=dampers.Maxwell(c=c, k=k))
     assert m.state_names[-1] == "s_damper" and m.params["k_series"] == k
     f = np.logspace(-1, 2, 300)
-    ref = quarter_car_tf(f, 250.0, 35.0, 16e3, 0.0, 160e3,
-                         damper_impedance=lambda s: k * c * s / (c * s + k))
+    ref = quarter_car_tf(
+        f, 250.0, 35.0, 16e3, 0.0, 160e3, damper_impedance=lambda s: k * c * s / (c * s + k)
+    )
     ss = m.linearize()
     for out in ("body_acc", "susp_defl", "tyre_force", "damper_force"):
         np.testing.assert_allclose(ss.freqresp(f, "zr", out), ref[out], rtol=1e-9)

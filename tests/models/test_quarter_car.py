@@ -23,11 +23,24 @@ def test_names_and_parameters():
     assert m.state_names == ("zs", "zs_dot", "zu", "zu_dot")
     assert m.disturbance_names == ("zr", "zr_dot")
     assert m.input_names == ()
-    for name in ("body_acc", "susp_defl", "tyre_force", "damper_force", "damper_vel",
-                 "body_pos", "wheel_pos"):
+    for name in (
+        "body_acc",
+        "susp_defl",
+        "tyre_force",
+        "damper_force",
+        "damper_vel",
+        "body_pos",
+        "wheel_pos",
+    ):
         assert name in m.output_names
-    assert dict(m.params) == {"ms": 250.0, "mu": 35.0, "ks": 16e3, "cs": 1500.0,
-                              "kt": 160e3, "ct": 0.0}
+    assert dict(m.params) == {
+        "ms": 250.0,
+        "mu": 35.0,
+        "ks": 16e3,
+        "cs": 1500.0,
+        "kt": 160e3,
+        "ct": 0.0,
+    }
     assert m.is_linear and m.is_smooth
 
 
@@ -51,8 +64,13 @@ def test_matrices_equal_seed_equations():
     np.testing.assert_allclose(ss.B, B, rtol=1e-14)
 
 
-@given(ms=S.sprung_mass, mu=S.unsprung_mass, ks=S.spring_stiffness, kt=S.tyre_stiffness,
-       cs=S.damping.filter(lambda c: c >= 10.0))
+@given(
+    ms=S.sprung_mass,
+    mu=S.unsprung_mass,
+    ks=S.spring_stiffness,
+    kt=S.tyre_stiffness,
+    cs=S.damping.filter(lambda c: c >= 10.0),
+)
 def test_passive_quarter_car_is_stable_with_unit_dc_gain(ms, mu, ks, kt, cs):
     ss = quarter_car(ms=ms, mu=mu, ks=ks, kt=kt, damper=dampers.Linear(c=cs)).linearize()
     assert ss.is_stable()
@@ -98,7 +116,9 @@ def test_bad_parameters_raise(kw, match):
 
 
 def test_bad_damper_values_raise():
-    with pytest.raises(ValueError, match=r"dampers.Linear: c must be finite and >= 0 \[N s/m\]; got -5"):
+    with pytest.raises(
+        ValueError, match=r"dampers.Linear: c must be finite and >= 0 \[N s/m\]; got -5"
+    ):
         dampers.Linear(c=-5.0)
     with pytest.raises(ValueError, match=r"dampers.Asymmetric: c_rebound must be finite"):
         dampers.Asymmetric(c_bump=1000.0, c_rebound=math.inf)
@@ -114,11 +134,14 @@ def test_single_dof_base_and_force_excitation_closed_form(c):
     s = 2j * np.pi * F
     base = single_dof(m=m, k=k, damper=dampers.Linear(c=c)).linearize()
     G = base.freqresp(F, input=["zr", "zr_dot"], output="body_pos")
-    np.testing.assert_allclose(G[0, 0] + s * G[0, 1], (c * s + k) / (m * s**2 + c * s + k),
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        G[0, 0] + s * G[0, 1], (c * s + k) / (m * s**2 + c * s + k), rtol=1e-9
+    )
     force = single_dof(m=m, k=k, damper=dampers.Linear(c=c), excitation="force").linearize()
     assert force.input_names == ("force",)
     H = force.freqresp(F, input="force", output="body_pos")
     np.testing.assert_allclose(H, 1.0 / (m * s**2 + c * s + k), rtol=1e-9)
-    with pytest.raises(ValueError, match="single_dof: unknown excitation 'road'; available: base, force"):
+    with pytest.raises(
+        ValueError, match="single_dof: unknown excitation 'road'; available: base, force"
+    ):
         single_dof(m=m, k=k, damper=dampers.Linear(c=c), excitation="road")
