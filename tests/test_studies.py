@@ -1,0 +1,46 @@
+"""Every study runs with --quick and writes its figure, data and metadata."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+STUDIES = sorted((Path(__file__).parents[1] / "studies").glob("*.py"))
+
+
+def load(path: Path):
+    spec = importlib.util.spec_from_file_location(f"study_{path.stem}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_there_are_studies():
+    assert STUDIES
+
+
+@pytest.mark.parametrize("path", STUDIES, ids=lambda p: p.stem)
+def test_study_runs_quick(path, tmp_path, capsys):
+    mod = load(path)
+    assert mod.__doc__ and "Question" in mod.__doc__ and "Writes" in mod.__doc__
+    assert mod.main(["--quick", "--out", str(tmp_path)]) == 0
+    files = {p.suffix for p in tmp_path.iterdir()}
+    assert {".png", ".csv", ".json"} <= files
+    meta = json.loads(next(tmp_path.glob("*.json")).read_text())
+    assert "suspopt_version" in meta
+    assert str(tmp_path) in capsys.readouterr().out
+
+
+def test_bump_study_numbers_follow_physics():
+    """More damping: less suspension travel and more body acceleration over the bump
+    (above the body-resonance range), and every run is stable and finite."""
+    mod = load(Path(__file__).parents[1] / "studies" / "quarter_car_bump.py")
+    res = mod.run(quick=True)
+    lin = [r for r in res["rows"] if r["family"] == "linear"]
+    travel = [r["max_compression"] for r in lin]
+    acc = [r["peak_body_acc"] for r in lin]
+    assert all(a > b for a, b in zip(travel, travel[1:], strict=False))
+    assert all(a < b for a, b in zip(acc, acc[1:], strict=False))
+    # the bump height bounds the static part: compression stays below bump + overshoot
+    assert max(travel) < 2 * mod.BUMP["height_m"]
