@@ -108,8 +108,7 @@ def _time_grid(t) -> np.ndarray:
     arr = np.asarray(t, dtype=float)
     if arr.ndim != 1 or arr.size < 2:
         raise ValueError(
-            "simulate: t must be a 1-D array of at least 2 times [s]; "
-            f"got shape {arr.shape}."
+            f"simulate: t must be a 1-D array of at least 2 times [s]; got shape {arr.shape}."
         )
     if not np.all(np.isfinite(arr)):
         raise ValueError("simulate: t must be finite [s]; it contains NaN or inf.")

@@ -83,7 +83,7 @@ def test_demo_prints_every_path(tmp_path, capsys):
 def test_demo_summary_frequencies_match_numpy(demo_dir):
     s = json.loads((demo_dir / "summary.json").read_text())
     assert s["suspopt_version"] == suspopt.__version__
-    assert s["params"] == pytest.approx({**DEFAULT, "ct": 0.0})
+    assert s["params"] == pytest.approx({**DEFAULT, "ct": 0.0, "g": 9.80665})
     f, zeta = damped_modes(
         DEFAULT["ms"], DEFAULT["mu"], DEFAULT["ks"], DEFAULT["cs"], DEFAULT["kt"]
     )

@@ -69,7 +69,7 @@ def invariant_points(model: Model, *, spread: float = 4.0, n: int = 7) -> list[I
     model : Model
         A quarter car (:func:`suspopt.models.quarter_car`) with any damper, ``ct = 0``.
     spread : float
-        The check varies every suspension parameter (all but ``ms, mu, kt, ct``: the
+        The check varies every suspension parameter (all but ``ms, mu, kt, ct, g``: the
         spring and the damper's) over [1/spread, spread] times the model's value, and
         also 0 where a parameter admits it; > 1.
     n : int
@@ -110,7 +110,7 @@ def invariant_points(model: Model, *, spread: float = 4.0, n: int = 7) -> list[I
         ("wheel_hop", "body_acc", math.sqrt(kt / mu) / (2 * math.pi), kt / ms),
         ("rattle_space", "susp_defl", math.sqrt(kt / (ms + mu)) / (2 * math.pi), (ms + mu) / ms),
     ]
-    varied = [k for k in model.param_names if k not in ("ms", "mu", "kt", "ct")]
+    varied = [k for k in model.param_names if k not in ("ms", "mu", "kt", "ct", "g")]
     factors = np.geomspace(1.0 / spread, spread, n)
     grids = []
     for k in varied:

@@ -119,6 +119,9 @@ class Model:
         What the regularisation does, in words (empty when there is none).
     corners : tuple of str
         Corner labels of the model (empty for a single-corner model).
+    static : Mapping[str, casadi.SX]
+        Static quantities as expressions of ``p``: each tyre's static load [N], keyed by
+        its ``tyre_force`` output name (see :meth:`static_loads`).
     """
 
     name: str
@@ -140,6 +143,7 @@ class Model:
     y_smooth: ca.SX | None = None
     smoothing: str = ""
     corners: tuple[str, ...] = field(default=())
+    static: Mapping[str, ca.SX] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         sizes = {
@@ -164,6 +168,7 @@ class Model:
             raise ValueError("Model: params and param_info must list exactly param_names.")
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
         object.__setattr__(self, "param_info", MappingProxyType(dict(self.param_info)))
+        object.__setattr__(self, "static", MappingProxyType(dict(self.static)))
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -277,6 +282,28 @@ class Model:
         for k, v in values.items():
             new[k] = _checked_param(f"{self.name}.with_params", k, v, self.param_info[k])
         return _replace(self, params=new)
+
+    def static_loads(self, params: Mapping[str, float] | None = None) -> dict[str, float]:
+        """Static load of each tyre [N], by its ``tyre_force`` output name.
+
+        Parameters
+        ----------
+        params : dict, optional
+            Parameter values overriding the defaults.
+
+        Returns
+        -------
+        dict
+            ``{"tyre_force[FL]": load, ...}``; the loads add up to the vehicle's weight.
+        """
+        pp = self.param_values(params, where=f"{self.name}.static_loads")
+        if not self.static:
+            return {}
+        fn = ca.Function("static", [self.p], list(self.static.values()))
+        return {
+            k: float(v)
+            for k, v in zip(self.static, fn(pp) if len(self.static) > 1 else [fn(pp)], strict=True)
+        }
 
     # --------------------------------------------------------- operating point
     def vector(self, kind: str, values, *, where: str = "") -> np.ndarray:
@@ -418,6 +445,11 @@ class Attachment:
         Time derivatives of the states the component declared, in declaration order.
     constraints : tuple of Constraint
         Admissible set of the component's inputs.
+    smoothing : str
+        What ``force_smooth`` changes, in words (shown as ``Model.smoothing``).
+    outputs : Mapping[str, casadi.SX]
+        Extra outputs by local name (``"airborne"``); the builder appends the corner
+        (``"airborne[FL]"``).
     """
 
     force: ca.SX
@@ -425,6 +457,7 @@ class Attachment:
     state_rhs: tuple[ca.SX, ...] = ()
     constraints: tuple[Constraint, ...] = ()
     smoothing: str = ""
+    outputs: Mapping[str, ca.SX] = field(default_factory=dict)
 
 
 class ComponentContext:
@@ -432,11 +465,16 @@ class ComponentContext:
 
     A builder creates one context per component position; ``rename`` maps the
     component's local names (``"c"``) to model names (``"cs"``, ``"c[FL]"``).
+    ``preload`` is the force the element carries at static equilibrium (an expression of
+    the parameters, N, positive when it pushes its upper body up: a tyre's static load).
     """
 
-    def __init__(self, builder: ModelBuilder, rename: Callable[[str], str]) -> None:
+    def __init__(
+        self, builder: ModelBuilder, rename: Callable[[str], str], preload: ca.SX | float = 0.0
+    ) -> None:
         self._builder = builder
         self._rename = rename
+        self.preload = preload
         self.states: list[ca.SX] = []
 
     def name(self, local: str) -> str:
@@ -484,11 +522,24 @@ class ModelBuilder:
         self._comp_states: list[tuple[ca.SX, ca.SX]] = []
         self._constraints: list[Constraint] = []
         self._smoothing: list[str] = []
+        self._comp_outputs: dict[str, ca.SX] = {}
+        self._static: dict[str, ca.SX] = {}
 
     def param(self, name: str, value: float, info: ParamInfo) -> ca.SX:
-        """Declare a parameter (validated against ``info``) and return its symbol."""
+        """Declare a parameter (validated against ``info``) and return its symbol.
+
+        Declaring a name again with the same value and meaning returns the same symbol:
+        that is how the two corners of an axle share ``c1``.
+        """
         if name in self._params:
-            raise ValueError(f"{self.name}: parameter {name!r} declared twice.")
+            sym, v0, info0 = self._params[name]
+            if v0 == float(value) and info0 == info:
+                return sym
+            raise ValueError(
+                f"{self.name}: parameter {name!r} given twice with different values "
+                f"({v0!r} and {value!r}); give both corners of an axle the same component or "
+                "a component per corner."
+            )
         v = _checked_param(self.name, name, value, info)
         s = ca.SX.sym(name)
         self._params[name] = (s, v, info)
@@ -512,17 +563,34 @@ class ModelBuilder:
         self._dist.append((name, s))
         return s
 
+    def static(self, name: str, expr: ca.SX) -> None:
+        """Declare a static quantity, an expression of the parameters (a tyre's load)."""
+        self._static[name] = expr
+
     def attach(
-        self, component: Component, defl: ca.SX, vel: ca.SX, rename: Callable[[str], str]
+        self,
+        component: Component,
+        defl: ca.SX,
+        vel: ca.SX,
+        rename: Callable[[str], str],
+        *,
+        corner: str | None = None,
+        preload: ca.SX | float = 0.0,
     ) -> Attachment:
-        """Attach a component between two points and record its states and constraints."""
+        """Attach a component between two points and record its states and constraints.
+
+        ``rename`` names its parameters and states; its extra outputs are named
+        ``<local>[<corner>]`` (plain ``<local>`` without a corner).
+        """
         if not isinstance(component, Component):
             raise TypeError(
                 f"{self.name}: expected a damper or tyre component (suspopt.models.dampers, "
                 f"suspopt.models.tyres); got {type(component).__name__}."
             )
-        ctx = ComponentContext(self, rename)
+        ctx = ComponentContext(self, rename, preload)
         att = component.attach(defl, vel, ctx)
+        for local, expr in att.outputs.items():
+            self._comp_outputs[local if corner is None else f"{local}[{corner}]"] = expr
         if len(att.state_rhs) != len(ctx.states):
             raise ValueError(
                 f"{self.name}: component {type(component).__name__} declared "
@@ -547,6 +615,7 @@ class ModelBuilder:
         ``smooth`` is False and the regularised ones when True.
         """
         rhs, outs = dynamics(False)
+        outs = {**outs, **self._comp_outputs}
         comp_x = [s for s, _ in self._comp_states]
         comp_rhs = [r for _, r in self._comp_states]
         xdot = ca.vertcat(*rhs, *comp_rhs)
@@ -554,6 +623,7 @@ class ModelBuilder:
         xdot_s = y_s = None
         if self._smoothing:
             rhs_s, outs_s = dynamics(True)
+            outs_s = {**outs_s, **self._comp_outputs}
             xdot_s = ca.vertcat(*rhs_s, *comp_rhs)
             y_s = ca.vertcat(*outs_s.values())
         names = list(self._params)
@@ -577,4 +647,5 @@ class ModelBuilder:
             y_smooth=y_s,
             smoothing="; ".join(self._smoothing),
             corners=corners,
+            static=dict(self._static),
         )

@@ -19,7 +19,8 @@ from .tyres import PointContact
 
 __all__ = ["quarter_car", "single_dof"]
 
-_MASS = ParamInfo("kg", "mass")
+G = 9.80665  # m/s², standard gravity (ISO 80000-3)
+GRAVITY = ParamInfo("m/s²", "gravitational acceleration")
 
 
 def _exact_or_smooth(att, smooth: bool) -> ca.SX:
@@ -27,7 +28,15 @@ def _exact_or_smooth(att, smooth: bool) -> ca.SX:
 
 
 def quarter_car(
-    ms: float, mu: float, ks: float, kt: float, damper: Component, ct: float = 0.0
+    ms: float,
+    mu: float,
+    ks: float,
+    kt: float,
+    damper: Component,
+    ct: float = 0.0,
+    *,
+    lift_off: bool = False,
+    g: float = G,
 ) -> Model:
     """Quarter car, 2DOF: sprung mass on a spring and damper, wheel on a tyre (eq. 2.7).
 
@@ -50,6 +59,13 @@ def quarter_car(
         keep their own parameter names (``c_bump``, ``F0``...).
     ct : float
         Tyre damping coefficient [N s/m], >= 0 (default 0).
+    lift_off : bool
+        Whether the tyre can leave the road (``tyres.PointContact(lift_off=True)``: the
+        total tyre force stays >= 0 and an output ``airborne`` is added). Default False:
+        a linear tyre that may pull.
+    g : float
+        Gravitational acceleration [m/s²], > 0 (default 9.80665, standard gravity); it sets
+        the static tyre load (ms + mu) g (:meth:`Model.static_loads`, lift-off).
 
     Returns
     -------
@@ -58,7 +74,7 @@ def quarter_car(
         disturbances ``zr, zr_dot`` [m, m/s]; outputs ``body_acc`` [m/s²],
         ``susp_defl`` [m], ``tyre_force`` [N], ``damper_force`` [N], ``damper_vel`` [m/s],
         ``body_pos`` [m], ``body_vel`` [m/s], ``wheel_pos`` [m], ``wheel_acc`` [m/s²];
-        parameters ``ms, mu, ks, kt, ct`` and the damper's.
+        parameters ``ms, mu, ks, kt, ct, g`` and the damper's.
 
     Examples
     --------
@@ -67,7 +83,9 @@ def quarter_car(
     >>> car.state_names
     ('zs', 'zs_dot', 'zu', 'zu_dot')
     >>> sorted(car.params)
-    ['cs', 'ct', 'ks', 'kt', 'ms', 'mu']
+    ['cs', 'ct', 'g', 'ks', 'kt', 'ms', 'mu']
+    >>> round(car.static_loads()["tyre_force"], 1)
+    2794.9
     """
     b = ModelBuilder("quarter_car")
     ms_ = b.param("ms", ms, ParamInfo("kg", "sprung (body) mass of the corner"))
@@ -77,8 +95,12 @@ def quarter_car(
     zu, vu = b.state("zu"), b.state("zu_dot")
     zr, vr = b.disturbance("zr"), b.disturbance("zr_dot")
     defl, vel = zs - zu, vs - vu
+    g_ = b.param("g", g, GRAVITY)
     d = b.attach(damper, defl, vel, lambda n: {"c": "cs"}.get(n, n))
-    t = b.attach(PointContact(kt=kt, ct=ct), zu - zr, vu - vr, lambda n: n)
+    static = (ms_ + mu_) * g_
+    b.static("tyre_force", static)
+    tyre = PointContact(kt=kt, ct=ct, lift_off=lift_off)
+    t = b.attach(tyre, zu - zr, vu - vr, lambda n: n, preload=static)
 
     def dynamics(smooth: bool):
         Fd = _exact_or_smooth(d, smooth)

@@ -28,15 +28,22 @@ class PointContact(Component):
         Vertical tyre stiffness [N/m], > 0.
     ct : float
         Tyre damping coefficient [N s/m], >= 0 (default 0; the seed's c_t in eq. 2.7b).
+    lift_off : bool
+        When True the tyre cannot pull the wheel down: the total force, static load plus
+        dynamic force, stays >= 0 (the dynamic force is clipped at minus the static
+        load), and an output ``airborne`` is 1 while the wheel is off the road, 0
+        otherwise (its mean over a run is the fraction of time airborne). The model is
+        then nonlinear. When False (default) the tyre is linear and may pull.
 
     Examples
     --------
     >>> PointContact(kt=160e3)
-    PointContact(kt=160000.0, ct=0.0)
+    PointContact(kt=160000.0, ct=0.0, lift_off=False)
     """
 
     kt: float
     ct: float = 0.0
+    lift_off: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kt", positive("tyres.PointContact", "kt", self.kt, unit="N/m"))
@@ -45,7 +52,17 @@ class PointContact(Component):
         )
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Build ``F = -kt defl - ct vel`` (force on the wheel)."""
+        """Build ``F = -kt defl - ct vel`` (force on the wheel), clipped when lifting off."""
+        if not isinstance(self.lift_off, bool):
+            raise TypeError(
+                f"tyres.PointContact: lift_off must be True or False; got {self.lift_off!r}."
+            )
         kt = ctx.param("kt", self.kt, ParamInfo("N/m", "tyre vertical stiffness"))
         ct = ctx.param("ct", self.ct, ParamInfo("N s/m", "tyre damping", 0.0, strict=False))
-        return Attachment(force=-kt * defl - ct * vel)
+        force = -kt * defl - ct * vel
+        if not self.lift_off:
+            return Attachment(force=force)
+        floor = -ctx.preload
+        return Attachment(
+            force=ca.fmax(force, floor), outputs={"airborne": ca.if_else(force < floor, 1, 0)}
+        )

@@ -40,6 +40,7 @@ def test_names_and_parameters():
         "cs": 1500.0,
         "kt": 160e3,
         "ct": 0.0,
+        "g": 9.80665,
     }
     assert m.is_linear and m.is_smooth
 
@@ -145,3 +146,30 @@ def test_single_dof_base_and_force_excitation_closed_form(c):
         ValueError, match="single_dof: unknown excitation 'road'; available: base, force"
     ):
         single_dof(m=m, k=k, damper=dampers.Linear(c=c), excitation="road")
+
+
+def test_static_load_is_the_corner_weight():
+    m = car()
+    assert m.static_loads() == {"tyre_force": pytest.approx((250.0 + 35.0) * 9.80665, rel=1e-15)}
+    assert m.static_loads({"ms": 400.0})["tyre_force"] == pytest.approx(435.0 * 9.80665)
+
+
+def test_lift_off_tyre_cannot_pull():
+    """A wheel dropped into a deep pothole leaves the road: the tyre force never goes below
+    minus the static load, and `airborne` flags the time off the road."""
+    import suspopt as so
+
+    m = quarter_car(**CAR, damper=dampers.Linear(c=1500.0), lift_off=True)
+    assert not m.is_linear and "airborne" in m.output_names
+    static = (250.0 + 35.0) * 9.80665
+    t = np.arange(0.0, 1.0, 1e-4)
+    zr = np.where((t > 0.2) & (t < 0.3), -0.08, 0.0)  # an 8 cm deep, 100 ms pothole
+    traj = so.simulate(m, t, w={"zr": zr})
+    F = traj["tyre_force"]
+    assert F.min() == pytest.approx(-static, rel=1e-12)
+    air = traj["airborne"].astype(bool)
+    assert 0.0 < air.mean() < 0.2
+    np.testing.assert_allclose(F[air], -static, rtol=1e-12)
+    # while airborne the wheel is in free flight: m_u z_u'' = spring + damper forces only
+    lin = so.simulate(car(), t, w={"zr": zr})
+    assert lin["tyre_force"].min() < -static  # the linear tyre pulls the wheel down
