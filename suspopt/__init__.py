@@ -18,7 +18,7 @@ from . import linear, models
 from ._version import __version__
 from .errors import SolverError, SuspoptError, SuspoptWarning
 from .linear import StateSpace, invariant_points, linearize
-from .models import Model, dampers, quarter_car, single_dof, tyres
+from .models import Model, dampers, full_car, half_car, quarter_car, single_dof, tyres
 from .simulate import Trajectory, simulate
 
 __all__ = [
@@ -30,6 +30,8 @@ __all__ = [
     "Trajectory",
     "__version__",
     "dampers",
+    "full_car",
+    "half_car",
     "invariant_points",
     "linear",
     "linearize",

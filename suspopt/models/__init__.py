@@ -2,6 +2,8 @@
 
 from . import dampers, tyres
 from .core import Attachment, Component, ComponentContext, Constraint, Model, ParamInfo
+from .full_car import full_car
+from .half_car import half_car
 from .quarter_car import quarter_car, single_dof
 
 __all__ = [
@@ -12,6 +14,8 @@ __all__ = [
     "Model",
     "ParamInfo",
     "dampers",
+    "full_car",
+    "half_car",
     "quarter_car",
     "single_dof",
     "tyres",

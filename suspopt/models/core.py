@@ -470,10 +470,15 @@ class ComponentContext:
     """
 
     def __init__(
-        self, builder: ModelBuilder, rename: Callable[[str], str], preload: ca.SX | float = 0.0
+        self,
+        builder: ModelBuilder,
+        rename: Callable[[str], str],
+        preload: ca.SX | float = 0.0,
+        state_rename: Callable[[str], str] | None = None,
     ) -> None:
         self._builder = builder
         self._rename = rename
+        self._state_rename = state_rename or rename
         self.preload = preload
         self.states: list[ca.SX] = []
 
@@ -487,7 +492,7 @@ class ComponentContext:
 
     def state(self, local: str) -> ca.SX:
         """Declare an internal state; its derivative goes in ``Attachment.state_rhs``."""
-        s = ca.SX.sym(self._rename(local))
+        s = ca.SX.sym(self._state_rename(local))
         self.states.append(s)
         return s
 
@@ -576,18 +581,20 @@ class ModelBuilder:
         *,
         corner: str | None = None,
         preload: ca.SX | float = 0.0,
+        state_rename: Callable[[str], str] | None = None,
     ) -> Attachment:
         """Attach a component between two points and record its states and constraints.
 
-        ``rename`` names its parameters and states; its extra outputs are named
-        ``<local>[<corner>]`` (plain ``<local>`` without a corner).
+        ``rename`` names its parameters (and its states unless ``state_rename`` is given:
+        parameters may be shared by the corners of an axle, states never are); its extra
+        outputs are named ``<local>[<corner>]`` (plain ``<local>`` without a corner).
         """
         if not isinstance(component, Component):
             raise TypeError(
                 f"{self.name}: expected a damper or tyre component (suspopt.models.dampers, "
                 f"suspopt.models.tyres); got {type(component).__name__}."
             )
-        ctx = ComponentContext(self, rename, preload)
+        ctx = ComponentContext(self, rename, preload, state_rename)
         att = component.attach(defl, vel, ctx)
         for local, expr in att.outputs.items():
             self._comp_outputs[local if corner is None else f"{local}[{corner}]"] = expr
