@@ -16,8 +16,9 @@ Run: ``.venv/bin/python benchmarks/simulate_quarter_car.py`` (``--quick`` for 10
 from __future__ import annotations
 
 import argparse
-import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import scipy.integrate
@@ -26,9 +27,11 @@ import scipy.signal
 import suspopt as so
 from suspopt.models import dampers, quarter_car
 
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import matched, rel_error, report, timed  # noqa: E402
+
 MS, MU, KS, KT, CS = 250.0, 35.0, 16e3, 160e3, 1500.0
 CB, CR = 1000.0, 2500.0
-RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 
 
 def road(t: np.ndarray, seed: int = 0) -> np.ndarray:
@@ -55,21 +58,6 @@ def numpy_rhs(tg: np.ndarray, zr_s: np.ndarray, asymmetric: bool):
     return rhs
 
 
-def timed(fn, repeats: int):
-    """Median wall time of ``repeats`` calls, and the last result."""
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
-
-
-def rel_error(x: np.ndarray, ref: np.ndarray) -> float:
-    """Worst state error over the run, relative to each state's peak."""
-    return float(np.max(np.max(np.abs(x - ref), axis=1) / np.max(np.abs(ref), axis=1)))
-
-
 def case(label: str, model, method: str, t, zr, ref, asymmetric: bool, repeats: int):
     """Time one suspopt method and solve_ivp at matched accuracy; print one row."""
     t0 = time.perf_counter()
@@ -78,31 +66,13 @@ def case(label: str, model, method: str, t, zr, ref, asymmetric: bool, repeats: 
     t_so, traj = timed(lambda: so.simulate(model, t, w={"zr": zr}, method=method), repeats)
     err_so = rel_error(traj.x, ref)
     rhs = numpy_rhs(t, zr, asymmetric)
-    chosen = None
-    for rtol in RTOLS:
-        t_ivp, sol = timed(
-            lambda rtol=rtol: scipy.integrate.solve_ivp(
-                rhs,
-                (t[0], t[-1]),
-                np.zeros(4),
-                method="RK45",
-                t_eval=t,
-                rtol=rtol,
-                atol=rtol * 1e-3,
-            ),
-            1,
-        )
-        err_ivp = rel_error(sol.y, ref)
-        chosen = (rtol, t_ivp, err_ivp)
-        if err_ivp <= err_so:
-            break
-    rtol, t_ivp, err_ivp = chosen
-    duration = t[-1] - t[0]
-    print(
-        f"{label:<28} {method:<6} {t_so * 1e3:9.2f} ms (first {first * 1e3:7.1f} ms) "
-        f"err {err_so:8.1e} | solve_ivp rtol {rtol:6.0e} {t_ivp:8.3f} s err {err_ivp:8.1e} | "
-        f"{t_ivp / t_so:8.0f}x faster, {duration / t_so:8.0f}x real time"
-    )
+
+    def solve(rtol):
+        return scipy.integrate.solve_ivp(rhs, (t[0], t[-1]), np.zeros(4), method="RK45",
+                                         t_eval=t, rtol=rtol, atol=rtol * 1e-3).y
+
+    ivp = matched(solve, ref, err_so)
+    report(label, method, t_so, first, err_so, ivp, t[-1] - t[0], "solve_ivp RK45")
 
 
 def main(argv=None) -> int:

@@ -20,6 +20,7 @@ from collections.abc import Mapping
 import casadi as ca
 
 from .._validation import nonnegative, positive
+from ._corners import namer, per_corner
 from .core import Attachment, Component, Model, ModelBuilder, ParamInfo
 from .dampers import Linear
 from .quarter_car import GRAVITY, G
@@ -42,38 +43,7 @@ def _force(att: Attachment, smooth: bool) -> ca.SX:
 
 def _damper_namer(component: Component, where: str):
     """``Linear.c`` gets the seed's name (``cf``...); anything else ``<local>[<where>]``."""
-    seed = _SEED_C[where]
-    is_linear = isinstance(component, Linear)
-
-    def rename(local: str) -> str:
-        if is_linear and local == "c":
-            return seed
-        return f"{local}[{where}]"
-
-    return rename
-
-
-def _tyre_namer(corner: str):
-    seed = {"kt": _SEED_KT[corner], "ct": _SEED_CT[corner]}
-    return lambda local: seed.get(local, f"{local}[{corner}]")
-
-
-def _damper_per_corner(dampers) -> dict[str, Component]:
-    if not isinstance(dampers, Mapping):
-        return dict.fromkeys(CORNERS, dampers)
-    unknown = [k for k in dampers if k not in CORNERS]
-    missing = [k for k in CORNERS if k not in dampers]
-    if unknown or missing:
-        what = []
-        if unknown:
-            what.append(f"unknown key {', '.join(map(repr, unknown))}")
-        if missing:
-            what.append(f"missing key {', '.join(map(repr, missing))}")
-        raise ValueError(
-            f"{WHERE}: dampers has {' and '.join(what)}; give one damper component for all "
-            f"three suspensions or a dict with exactly the keys {', '.join(CORNERS)}."
-        )
-    return {c: dampers[c] for c in CORNERS}
+    return namer(where, {"c": _SEED_C[where]} if isinstance(component, Linear) else None)
 
 
 def half_truck(
@@ -109,7 +79,8 @@ def half_truck(
     """Half truck, 7DOF: tractor and semitrailer in heave and pitch, three axles (eq. 2.31).
 
     Positions along each body are measured from its centre of gravity, positive towards
-    the rear; a point at s on a body moves by x + s θ (θ > 0 lifts the rear). The tractor
+    the rear; a point at s on a body moves by x + s θ (θ > 0 lifts the rear: nose down,
+    ISO 8855, as in ``half_car``). The tractor
     carries its front axle at -l1, its rear axle at +l2 and the fifth wheel at +l4; the
     trailer carries the fifth wheel at -l5 and its axle at +l6. With F the force each
     element exerts on the body (suspension spring ``F_s = -k defl``, damper component
@@ -238,6 +209,8 @@ def half_truck(
     ValueError
         A parameter outside its range, l4 off the tractor, or a dampers dict without
         exactly the keys front, rear, trailer.
+    TypeError
+        A damper that is not a component.
 
     References
     ----------
@@ -308,7 +281,7 @@ def half_truck(
             f"{WHERE}: give the fifth-wheel damping either as c5 or as fifth_wheel_damper, "
             f"not both; got c5={c5!r} and {fifth_wheel_damper!r}."
         )
-    per_corner = _damper_per_corner(dampers)
+    comps = per_corner(WHERE, "dampers", dampers, CORNERS)
 
     # --- states (about static equilibrium) and road inputs
     xc, vc = b.state("xc"), b.state("xc_dot")
@@ -345,7 +318,7 @@ def half_truck(
 
     # --- components
     damp = {
-        c: b.attach(per_corner[c], defl[c], vel[c], _damper_namer(per_corner[c], c), corner=c)
+        c: b.attach(comps[c], defl[c], vel[c], _damper_namer(comps[c], c), corner=c)
         for c in CORNERS
     }
     damp5 = b.attach(
@@ -360,7 +333,8 @@ def half_truck(
         xw, vw = wheel[c]
         zr, vr = road[c]
         comp = PointContact(kt=tyre_k[c], ct=tyre_c[c], lift_off=lift_off)
-        tyre[c] = b.attach(comp, xw - zr, vw - vr, _tyre_namer(c), corner=c, preload=static[c])
+        rename = namer(c, {"kt": _SEED_KT[c], "ct": _SEED_CT[c]})
+        tyre[c] = b.attach(comp, xw - zr, vw - vr, rename, corner=c, preload=static[c])
     mu = {"front": mu1_, "rear": mu2_, "trailer": mu3_}
 
     def dynamics(smooth: bool):
