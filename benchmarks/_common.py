@@ -42,10 +42,20 @@ def matched(solve: Callable[[float], np.ndarray], ref: np.ndarray, target: float
     return chosen
 
 
-def report(label: str, method: str, t_so: float, first: float, err_so: float,
-           ivp: tuple[float, float, float], duration_s: float, ivp_name: str) -> None:
+def report(
+    label: str,
+    method: str,
+    t_so: float,
+    first: float,
+    err_so: float,
+    ivp: tuple[float, float, float],
+    duration_s: float,
+    ivp_name: str,
+) -> None:
     """Print one row: suspopt's time and error, the alternative's, their ratio."""
     rtol, t_ivp, err_ivp = ivp
-    print(f"{label:<28} {method:<6} {t_so * 1e3:9.2f} ms (first {first * 1e3:7.1f} ms) "
-          f"err {err_so:8.1e} | {ivp_name} rtol {rtol:6.0e} {t_ivp:8.3f} s err {err_ivp:8.1e} | "
-          f"{t_ivp / t_so:8.0f}x faster, {duration_s / t_so:8.0f}x real time")
+    print(
+        f"{label:<28} {method:<6} {t_so * 1e3:9.2f} ms (first {first * 1e3:7.1f} ms) "
+        f"err {err_so:8.1e} | {ivp_name} rtol {rtol:6.0e} {t_ivp:8.3f} s err {err_ivp:8.1e} | "
+        f"{t_ivp / t_so:8.0f}x faster, {duration_s / t_so:8.0f}x real time"
+    )

@@ -1,5 +1,7 @@
-"""Full car (7DOF, rigid rear axle, 14 states) with an asymmetric damper at each corner,
-60 s of sampled road at 1 kHz per wheel: suspopt.simulate against scipy solve_ivp.
+"""Full car with asymmetric dampers, 60 s of road at 1 kHz: suspopt against solve_ivp.
+
+The model: 7DOF, rigid rear axle, 14 states, an asymmetric damper at each corner, a
+sampled road under each wheel.
 
 The plain alternative is scipy ``solve_ivp`` (LSODA) with a numpy right-hand side written
 the obvious way from eq. 2.10-2.30 (z = P q, forces on the eight points, M q'' = Pᵀ f),
@@ -29,8 +31,23 @@ from suspopt.models import dampers, full_car
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import matched, rel_error, report, timed  # noqa: E402
 
-CAR = dict(m=1200.0, m1=40.0, m2=80.0, J_alpha=2000.0, J_beta=500.0, J_beta2=60.0, a=1.2,
-           b=1.5, d1=0.75, d2=0.70, E=1.5, k1=30e3, k2=25e3, k01=200e3, k02=220e3)
+CAR = dict(
+    m=1200.0,
+    m1=40.0,
+    m2=80.0,
+    J_alpha=2000.0,
+    J_beta=500.0,
+    J_beta2=60.0,
+    a=1.2,
+    b=1.5,
+    d1=0.75,
+    d2=0.70,
+    E=1.5,
+    k1=30e3,
+    k2=25e3,
+    k01=200e3,
+    k02=220e3,
+)
 CB, CR = 1200.0, 3000.0  # bump and rebound damping [N s/m]
 SPEED = 20.0  # m/s
 
@@ -47,11 +64,19 @@ def track(t: np.ndarray, seed: int) -> np.ndarray:
 def seed_matrices():
     """P (eq. 2.15) and the diagonal of M (eq. 2.19), q = [z, z5, z6, z'', α, β, β']."""
     a, b, d1, d2, E = (CAR[k] for k in ("a", "b", "d1", "d2", "E"))
-    P = np.array([
-        [1, 0, 0, 0, -a, d1, 0], [1, 0, 0, 0, -a, -d1, 0],
-        [1, 0, 0, 0, b, d2, 0], [1, 0, 0, 0, b, -d2, 0],
-        [0, 1, 0, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0, 0],
-        [0, 0, 0, 1, 0, 0, E / 2], [0, 0, 0, 1, 0, 0, -E / 2]], dtype=float)
+    P = np.array(
+        [
+            [1, 0, 0, 0, -a, d1, 0],
+            [1, 0, 0, 0, -a, -d1, 0],
+            [1, 0, 0, 0, b, d2, 0],
+            [1, 0, 0, 0, b, -d2, 0],
+            [0, 1, 0, 0, 0, 0, 0],
+            [0, 0, 1, 0, 0, 0, 0],
+            [0, 0, 0, 1, 0, 0, E / 2],
+            [0, 0, 0, 1, 0, 0, -E / 2],
+        ],
+        dtype=float,
+    )
     M = np.array([CAR[k] for k in ("m", "m1", "m1", "m2", "J_alpha", "J_beta", "J_beta2")])
     return P, M
 
@@ -94,11 +119,21 @@ def main(argv=None) -> int:
     roads = np.vstack([left, right, track(t - delay, 1), track(t - delay, 2)])
     w = {f"zr[{c}]": r for c, r in zip(("FL", "FR", "RL", "RR"), roads, strict=True)}
     car = full_car(**CAR, dampers=dampers.Asymmetric(c_bump=CB, c_rebound=CR))
-    print(f"full car, {car.nx} states, asymmetric dampers, {duration:g} s of road at 1 kHz "
-          f"per wheel ({t.size} samples)")
+    print(
+        f"full car, {car.nx} states, asymmetric dampers, {duration:g} s of road at 1 kHz "
+        f"per wheel ({t.size} samples)"
+    )
     rhs = numpy_rhs(t, roads)
-    ref = scipy.integrate.solve_ivp(rhs, (t[0], t[-1]), np.zeros(14), method="DOP853",
-                                    t_eval=t, rtol=1e-12, atol=1e-15, max_step=1e-3).y
+    ref = scipy.integrate.solve_ivp(
+        rhs,
+        (t[0], t[-1]),
+        np.zeros(14),
+        method="DOP853",
+        t_eval=t,
+        rtol=1e-12,
+        atol=1e-15,
+        max_step=1e-3,
+    ).y
     for substeps in (1, 2):
         t0 = time.perf_counter()
         so.simulate(car, t, w=w, substeps=substeps)
@@ -107,12 +142,27 @@ def main(argv=None) -> int:
         err_so = rel_error(traj.x[TO_SEED], ref)
 
         def solve(rtol):
-            return scipy.integrate.solve_ivp(rhs, (t[0], t[-1]), np.zeros(14), method="LSODA",
-                                             t_eval=t, rtol=rtol, atol=rtol * 1e-3).y
+            return scipy.integrate.solve_ivp(
+                rhs,
+                (t[0], t[-1]),
+                np.zeros(14),
+                method="LSODA",
+                t_eval=t,
+                rtol=rtol,
+                atol=rtol * 1e-3,
+            ).y
 
         ivp = matched(solve, ref, err_so)
-        report(f"asymmetric (RK4 x{substeps})", "rk4", t_so, first, err_so, ivp, duration,
-               "solve_ivp LSODA")
+        report(
+            f"asymmetric (RK4 x{substeps})",
+            "rk4",
+            t_so,
+            first,
+            err_so,
+            ivp,
+            duration,
+            "solve_ivp LSODA",
+        )
     return 0
 
 

@@ -68,8 +68,9 @@ def case(label: str, model, method: str, t, zr, ref, asymmetric: bool, repeats: 
     rhs = numpy_rhs(t, zr, asymmetric)
 
     def solve(rtol):
-        return scipy.integrate.solve_ivp(rhs, (t[0], t[-1]), np.zeros(4), method="RK45",
-                                         t_eval=t, rtol=rtol, atol=rtol * 1e-3).y
+        return scipy.integrate.solve_ivp(
+            rhs, (t[0], t[-1]), np.zeros(4), method="RK45", t_eval=t, rtol=rtol, atol=rtol * 1e-3
+        ).y
 
     ivp = matched(solve, ref, err_so)
     report(label, method, t_so, first, err_so, ivp, t[-1] - t[0], "solve_ivp RK45")

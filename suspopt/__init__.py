@@ -18,7 +18,16 @@ from . import linear, models
 from ._version import __version__
 from .errors import SolverError, SuspoptError, SuspoptWarning
 from .linear import StateSpace, invariant_points, linearize
-from .models import Model, dampers, full_car, half_car, quarter_car, single_dof, tyres
+from .models import (
+    Model,
+    dampers,
+    full_car,
+    half_car,
+    half_truck,
+    quarter_car,
+    single_dof,
+    tyres,
+)
 from .simulate import Trajectory, simulate
 
 __all__ = [
@@ -32,6 +41,7 @@ __all__ = [
     "dampers",
     "full_car",
     "half_car",
+    "half_truck",
     "invariant_points",
     "linear",
     "linearize",

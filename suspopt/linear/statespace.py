@@ -10,7 +10,40 @@ import scipy.linalg
 
 from ..models.core import Model
 
-__all__ = ["StateSpace", "linearize", "discretize"]
+__all__ = ["Mode", "StateSpace", "linearize", "discretize"]
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One vibration mode of a linear model.
+
+    Attributes
+    ----------
+    f_hz : float
+        Undamped natural frequency |λ|/2π [Hz].
+    damping_ratio : float
+        -Re λ / |λ|.
+    pole : complex
+        The eigenvalue λ [rad/s] (upper half-plane for an oscillatory mode).
+    shape : Mapping[str, complex]
+        Eigenvector entries of the position co-ordinates (states ``q`` that have a
+        ``q_dot``), scaled so the largest has magnitude 1 and phase 0.
+    dominant : str
+        The co-ordinate with the largest entry (angles in rad count as metres at 1 m
+        lever arm).
+    """
+
+    f_hz: float
+    damping_ratio: float
+    pole: complex
+    shape: Mapping[str, complex]
+    dominant: str
+
+
+def _rate_name(state: str) -> str:
+    """The name of a position state's rate: ``z`` -> ``z_dot``, ``zu[FL]`` -> ``zu_dot[FL]``."""
+    base, bracket, rest = state.partition("[")
+    return f"{base}_dot{bracket}{rest}"
 
 
 def _frozen(a) -> np.ndarray:
@@ -160,6 +193,45 @@ class StateSpace:
         mag = np.abs(lam)
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 1.0)
+
+    def modes(self) -> list[Mode]:
+        """The modes, one per conjugate pair or real pole, sorted by natural frequency.
+
+        Returns
+        -------
+        list of Mode
+            Natural frequency, damping ratio and shape of each; the shape lists the
+            position co-ordinates (states ``q`` with a matching ``q_dot``, or all states
+            when there are none).
+
+        Examples
+        --------
+        >>> from suspopt.models import quarter_car, dampers
+        >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+        >>> [m.dominant for m in car.linearize().modes()]
+        ['zs', 'zu']
+        """
+        lam, vec = np.linalg.eig(self.A)
+        keep = lam.imag >= -1e-12 * np.maximum(1.0, np.abs(lam))
+        names = self.state_names
+        pos = [i for i, n in enumerate(names) if _rate_name(n) in names]
+        pos = pos or list(range(len(names)))
+        out = []
+        for k in np.flatnonzero(keep):
+            v = vec[pos, k]
+            j = int(np.argmax(np.abs(v)))
+            v = v / v[j] if abs(v[j]) > 0 else v
+            mag = abs(lam[k])
+            out.append(
+                Mode(
+                    float(mag / (2 * np.pi)),
+                    float(-lam[k].real / mag) if mag else 1.0,
+                    complex(lam[k]),
+                    {names[i]: complex(x) for i, x in zip(pos, v, strict=True)},
+                    names[pos[j]],
+                )
+            )
+        return sorted(out, key=lambda m: (m.f_hz, m.dominant))
 
     def is_stable(self) -> bool:
         """Whether every pole has a negative real part."""

@@ -4,6 +4,7 @@ from . import dampers, tyres
 from .core import Attachment, Component, ComponentContext, Constraint, Model, ParamInfo
 from .full_car import full_car
 from .half_car import half_car
+from .half_truck import half_truck
 from .quarter_car import quarter_car, single_dof
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "dampers",
     "full_car",
     "half_car",
+    "half_truck",
     "quarter_car",
     "single_dof",
     "tyres",

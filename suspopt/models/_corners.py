@@ -33,9 +33,7 @@ def per_corner(
     return dict.fromkeys(corners, value)
 
 
-def namer(
-    group: str, seed_names: Mapping[str, str] | None = None
-) -> Callable[[str], str]:
+def namer(group: str, seed_names: Mapping[str, str] | None = None) -> Callable[[str], str]:
     """Name a component's local parameters for a corner or an axle.
 
     A local name listed in ``seed_names`` takes the seed's symbol (``c`` -> ``c1``);
@@ -52,8 +50,11 @@ def axle_namer(
     axle_name: str,
     seed_names: Mapping[str, str],
 ) -> Callable[[str], str]:
-    """Parameter names for ``corner``: shared by the axle when both its corners have equal
-    components (``c1``, ``c_bump[front]``), per corner otherwise (``c[FL]``)."""
+    """Parameter names for ``corner``, shared by its axle where possible.
+
+    Shared (``c1``, ``c_bump[front]``) when both corners of the axle have equal components,
+    per corner (``c[FL]``) otherwise.
+    """
     left, right = axle
     if comps[left] == comps[right]:
         return namer(axle_name, seed_names)

@@ -28,8 +28,12 @@ from .tyres import PointContact
 __all__ = ["full_car", "CORNERS"]
 
 CORNERS = ("FL", "FR", "RL", "RR")
-_AXLES = {"FL": ("front", ("FL", "FR")), "FR": ("front", ("FL", "FR")),
-          "RL": ("rear", ("RL", "RR")), "RR": ("rear", ("RL", "RR"))}
+_AXLES = {
+    "FL": ("front", ("FL", "FR")),
+    "FR": ("front", ("FL", "FR")),
+    "RL": ("rear", ("RL", "RR")),
+    "RR": ("rear", ("RL", "RR")),
+}
 
 
 def full_car(
@@ -167,7 +171,9 @@ def full_car(
     ]:
         P[name] = bld.param(name, value, info)
     if rigid:
-        P["J_beta2"] = bld.param("J_beta2", J_beta2, ParamInfo("kg m²", "roll inertia of the rear axle"))
+        P["J_beta2"] = bld.param(
+            "J_beta2", J_beta2, ParamInfo("kg m²", "roll inertia of the rear axle")
+        )
         P["E"] = bld.param("E", E, ParamInfo("m", "distance between the rear wheels"))
 
     # generalised co-ordinates (ISO 8855 signs) and their masses
@@ -192,14 +198,20 @@ def full_car(
             s = (bld.state(f"zu[{c}]"), bld.state(f"zu_dot[{c}]"))
             q.append((*s, P["m2"]))
             wheel[c] = s
-    lever = {"FL": (-P["a"], P["d1"]), "FR": (-P["a"], -P["d1"]),
-             "RL": (P["b"], P["d2"]), "RR": (P["b"], -P["d2"])}  # rows 1-4 of eq. 2.15
+    lever = {
+        "FL": (-P["a"], P["d1"]),
+        "FR": (-P["a"], -P["d1"]),
+        "RL": (P["b"], P["d2"]),
+        "RR": (P["b"], -P["d2"]),
+    }  # rows 1-4 of eq. 2.15
     body = {c: (z + x * al + y * be, vz + x * val + y * vbe) for c, (x, y) in lever.items()}
     mg = P["m"] * P["g"]
     wb = P["a"] + P["b"]
     m_rear = P["m2"] / 2 if rigid else P["m2"]
-    static = {"FL": mg * P["b"] / (2 * wb) + P["m1"] * P["g"],
-              "RL": mg * P["a"] / (2 * wb) + m_rear * P["g"]}
+    static = {
+        "FL": mg * P["b"] / (2 * wb) + P["m1"] * P["g"],
+        "RL": mg * P["a"] / (2 * wb) + m_rear * P["g"],
+    }
     static["FR"], static["RR"] = static["FL"], static["RL"]
 
     atts = {}
@@ -207,13 +219,25 @@ def full_car(
         axle_name, axle = _AXLES[c]
         i = 1 if axle_name == "front" else 2
         defl, vel = body[c][0] - wheel[c][0], body[c][1] - wheel[c][1]
-        d = bld.attach(comps[c], defl, vel, axle_namer(comps, c, axle, axle_name, {"c": f"c{i}"}),
-                       corner=c, state_rename=lambda n, c=c: f"{n}[{c}]")
+        d = bld.attach(
+            comps[c],
+            defl,
+            vel,
+            axle_namer(comps, c, axle, axle_name, {"c": f"c{i}"}),
+            corner=c,
+            state_rename=lambda n, c=c: f"{n}[{c}]",
+        )
         tyre = PointContact(kt=(k01, k02)[i - 1], ct=(c01, c02)[i - 1], lift_off=lift_off)
         zr, vr = bld.disturbance(f"zr[{c}]"), bld.disturbance(f"zr_dot[{c}]")
         bld.static(f"tyre_force[{c}]", static[c])
-        t = bld.attach(tyre, wheel[c][0] - zr, wheel[c][1] - vr,
-                       {"kt": f"k0{i}", "ct": f"c0{i}"}.get, corner=c, preload=static[c])
+        t = bld.attach(
+            tyre,
+            wheel[c][0] - zr,
+            wheel[c][1] - vr,
+            {"kt": f"k0{i}", "ct": f"c0{i}"}.get,
+            corner=c,
+            preload=static[c],
+        )
         atts[c] = (defl, vel, d, t)
     springs = {"FL": P["k1"], "FR": P["k1"], "RL": P["k2"], "RR": P["k2"]}
     bars = {"front": (P["k_arb1"], P["d1"], "FL", "FR"), "rear": (P["k_arb2"], P["d2"], "RL", "RR")}
@@ -227,9 +251,15 @@ def full_car(
             Fd = d.force_smooth if (smooth and d.force_smooth is not None) else d.force
             F = -springs[c] * defl + Fd
             f_body[c], f_wheel[c] = F, t.force - F
-            outs_c.update({f"susp_defl[{c}]": defl, f"tyre_force[{c}]": t.force,
-                           f"damper_force[{c}]": Fd, f"damper_vel[{c}]": vel,
-                           f"wheel_pos[{c}]": wheel[c][0]})
+            outs_c.update(
+                {
+                    f"susp_defl[{c}]": defl,
+                    f"tyre_force[{c}]": t.force,
+                    f"damper_force[{c}]": Fd,
+                    f"damper_vel[{c}]": vel,
+                    f"wheel_pos[{c}]": wheel[c][0],
+                }
+            )
         for k_bar, half, left, right in bars.values():
             moment = k_bar * (atts[left][0] - atts[right][0]) / (2 * half)
             f_body[left] -= moment / (2 * half)
@@ -246,8 +276,14 @@ def full_car(
             acc = gen[k] / mass
             rhs += [v, acc]
             accs.append(acc)
-        outs = {"body_acc": accs[0], "pitch_acc": accs[1], "roll_acc": accs[2],
-                "body_pos": z, "pitch": al, "roll": be}
+        outs = {
+            "body_acc": accs[0],
+            "pitch_acc": accs[1],
+            "roll_acc": accs[2],
+            "body_pos": z,
+            "pitch": al,
+            "roll": be,
+        }
         return rhs, {**outs, **outs_c}
 
     return bld.build(dynamics, corners=CORNERS)

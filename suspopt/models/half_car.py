@@ -7,10 +7,6 @@ Reference chapter "Dampers and Vehicle Modelling", §2.5.2, eq. 2.9 and Fig. 2.1
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
-import casadi as ca
-
 from .._validation import one_of
 from ._corners import namer, per_corner
 from .core import Component, Model, ModelBuilder, ParamInfo
@@ -75,8 +71,9 @@ def half_car(
     k01, k02 : float
         Front (left) and rear (right) tyre stiffnesses [N/m], > 0.
     damper_front, damper_rear : Component
-        Damper components at the two corners. ``dampers.Linear(c)`` becomes parameter
-        ``c1`` (front) or ``c2`` (rear); another law's parameter ``p`` becomes
+        Damper components at the two corners. A damper's coefficient ``c``
+        (``dampers.Linear``, ``dampers.Maxwell``) becomes parameter ``c1`` (front) or
+        ``c2`` (rear); any other parameter ``p`` becomes
         ``p[front]``/``p[rear]`` (``p[left]``/``p[right]`` in roll mode).
     mode : {"pitch", "roll"}
         Which rotation the model describes.
@@ -109,18 +106,23 @@ def half_car(
     """
     one_of("half_car", "mode", mode, tuple(_MODES))
     corners, rot, rot_out, sign = _MODES[mode]
-    comps = per_corner("half_car", "damper", {corners[0]: damper_front, corners[1]: damper_rear},
-                       corners)
+    comps = per_corner(
+        "half_car", "damper", {corners[0]: damper_front, corners[1]: damper_rear}, corners
+    )
     bld = ModelBuilder("half_car")
     length = "half-track" if mode == "roll" else "distance of the axle from the centre of gravity"
     m_ = bld.param("m", m, ParamInfo("kg", "sprung (body) mass"))
     J_ = bld.param("J", J, ParamInfo("kg m²", f"{rot_out} inertia of the body"))
-    masses = (bld.param("m1", m1, ParamInfo("kg", f"{corners[0]} unsprung mass")),
-              bld.param("m2", m2, ParamInfo("kg", f"{corners[1]} unsprung mass")))
+    masses = (
+        bld.param("m1", m1, ParamInfo("kg", f"{corners[0]} unsprung mass")),
+        bld.param("m2", m2, ParamInfo("kg", f"{corners[1]} unsprung mass")),
+    )
     a_ = bld.param("a", a, ParamInfo("m", f"{corners[0]} {length}"))
     b_ = bld.param("b", b, ParamInfo("m", f"{corners[1]} {length}"))
-    springs = (bld.param("k1", k1, ParamInfo("N/m", f"{corners[0]} suspension stiffness")),
-               bld.param("k2", k2, ParamInfo("N/m", f"{corners[1]} suspension stiffness")))
+    springs = (
+        bld.param("k1", k1, ParamInfo("N/m", f"{corners[0]} suspension stiffness")),
+        bld.param("k2", k2, ParamInfo("N/m", f"{corners[1]} suspension stiffness")),
+    )
     g_ = bld.param("g", g, GRAVITY)
     z, vz = bld.state("z"), bld.state("z_dot")
     th, vth = bld.state(rot), bld.state(f"{rot}_dot")
@@ -134,8 +136,14 @@ def half_car(
         d = bld.attach(comps[c], defl, vel, namer(c, {"c": f"c{i + 1}"}), corner=c)
         tyre = PointContact(kt=(k01, k02)[i], ct=(c01, c02)[i], lift_off=lift_off)
         bld.static(f"tyre_force[{c}]", statics[i])
-        t = bld.attach(tyre, zu - zr, vu - vr, {"kt": f"k0{i + 1}", "ct": f"c0{i + 1}"}.get,
-                       corner=c, preload=statics[i])
+        t = bld.attach(
+            tyre,
+            zu - zr,
+            vu - vr,
+            {"kt": f"k0{i + 1}", "ct": f"c0{i + 1}"}.get,
+            corner=c,
+            preload=statics[i],
+        )
         wheels.append((zu, vu, defl, vel))
         atts.append((d, t))
 
@@ -151,9 +159,15 @@ def half_car(
             moment += arms[i] * F
             acc_u = (t.force - F) / masses[i]
             rhs_w += [vu, acc_u]
-            outs_c.update({f"susp_defl[{c}]": defl, f"tyre_force[{c}]": t.force,
-                           f"damper_force[{c}]": Fd, f"damper_vel[{c}]": vel,
-                           f"wheel_pos[{c}]": zu})
+            outs_c.update(
+                {
+                    f"susp_defl[{c}]": defl,
+                    f"tyre_force[{c}]": t.force,
+                    f"damper_force[{c}]": Fd,
+                    f"damper_vel[{c}]": vel,
+                    f"wheel_pos[{c}]": zu,
+                }
+            )
         acc, acc_th = force / m_, moment / J_
         outs = {"body_acc": acc, f"{rot_out}_acc": acc_th, "body_pos": z, rot_out: th}
         return [vz, acc, vth, acc_th, *rhs_w], {**outs, **outs_c}

@@ -41,9 +41,9 @@ def _force(att: Attachment, smooth: bool) -> ca.SX:
     return att.force_smooth if (smooth and att.force_smooth is not None) else att.force
 
 
-def _damper_namer(component: Component, where: str):
-    """``Linear.c`` gets the seed's name (``cf``...); anything else ``<local>[<where>]``."""
-    return namer(where, {"c": _SEED_C[where]} if isinstance(component, Linear) else None)
+def _damper_namer(where: str):
+    """Name a damper's parameters: ``c`` as the seed's (``cf``...), others ``p[<where>]``."""
+    return namer(where, {"c": _SEED_C[where]})
 
 
 def half_truck(
@@ -161,14 +161,15 @@ def half_truck(
         Distance from the trailer's centre of gravity back to the trailer axle [m], > 0.
     dampers : Component or dict of Component
         One damper component for all three suspensions, or a dict with exactly the keys
-        ``"front"``, ``"rear"``, ``"trailer"``. A ``dampers.Linear`` becomes parameter
-        ``cf``, ``cr`` or ``ct`` (the seed's names, [N s/m]); any other component's
-        parameter or state ``p`` becomes ``p[front]`` (``c_bump[rear]``,
+        ``"front"``, ``"rear"``, ``"trailer"``. A damper's coefficient ``c``
+        (``dampers.Linear``, ``dampers.Maxwell``) becomes parameter ``cf``, ``cr`` or
+        ``ct`` (the seed's names, [N s/m]); any other parameter or state ``p`` becomes
+        ``p[front]`` (``c_bump[rear]``,
         ``s_damper[trailer]``...). The rear and trailer components are the seed's
         controlled forces F_c_rear and F_c_trailer.
     fifth_wheel_damper : Component, optional
         The damper in parallel with k5 at the fifth wheel (default ``dampers.Linear(c5)``).
-        A ``dampers.Linear`` becomes parameter ``c5``; any other component's parameter
+        A damper's coefficient ``c`` becomes parameter ``c5``; any other parameter
         ``p`` becomes ``p[fifth_wheel]``. Its ``defl`` is the trailer's fifth-wheel point
         minus the tractor's and its force acts on the trailer.
     c5 : float
@@ -317,15 +318,12 @@ def half_truck(
         b.static(f"tyre_force[{c}]", static[c])
 
     # --- components
-    damp = {
-        c: b.attach(comps[c], defl[c], vel[c], _damper_namer(comps[c], c), corner=c)
-        for c in CORNERS
-    }
+    damp = {c: b.attach(comps[c], defl[c], vel[c], _damper_namer(c), corner=c) for c in CORNERS}
     damp5 = b.attach(
         fifth_wheel_damper,
         defl5,
         vel5,
-        _damper_namer(fifth_wheel_damper, FIFTH_WHEEL),
+        _damper_namer(FIFTH_WHEEL),
         corner=FIFTH_WHEEL,
     )
     tyre = {}

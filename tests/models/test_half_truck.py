@@ -154,12 +154,11 @@ def test_names_parameters_and_outputs():
         dampers=dampers.Maxwell(c=1e4, k=5e6),
         fifth_wheel_damper=dampers.Maxwell(c=1e5, k=1e8),
     )
-    assert m2.state_names[14:] == tuple(
-        f"s_damper[{c}]" for c in (*CORNERS, "fifth_wheel")
-    )
+    assert m2.state_names[14:] == tuple(f"s_damper[{c}]" for c in (*CORNERS, "fifth_wheel"))
+    # a damper's coefficient c takes the seed's name whatever the law, as in every builder
+    assert [m2.params[k] for k in ("cf", "cr", "ct", "c5")] == [1e4, 1e4, 1e4, 1e5]
     for c in (*CORNERS, "fifth_wheel"):
-        assert m2.params[f"c[{c}]"] in (1e4, 1e5) and f"k_series[{c}]" in m2.params
-    assert "cf" not in m2.params and "c5" not in m2.params
+        assert f"k_series[{c}]" in m2.params
     # a single Linear gets the seed's three names; an explicit Linear fifth wheel is c5
     m3 = truck(dampers=dampers.Linear(c=1.5e4), fifth_wheel_damper=dampers.Linear(c=3e4))
     assert [m3.params[k] for k in ("cf", "cr", "ct", "c5")] == [1.5e4, 1.5e4, 1.5e4, 3e4]

@@ -9,16 +9,32 @@ from suspopt.models import dampers, full_car, half_car, quarter_car
 
 G0 = 9.80665
 # A mid-size car (typical values): body 1200 kg, wheelbase 2.7 m, track 1.5 m.
-CAR = dict(m=1200.0, m1=40.0, J_alpha=2000.0, J_beta=500.0, a=1.2, b=1.5, d1=0.75, d2=0.70,
-           k1=30e3, k2=25e3, k01=200e3, k02=220e3)
+CAR = dict(
+    m=1200.0,
+    m1=40.0,
+    J_alpha=2000.0,
+    J_beta=500.0,
+    a=1.2,
+    b=1.5,
+    d1=0.75,
+    d2=0.70,
+    k1=30e3,
+    k2=25e3,
+    k01=200e3,
+    k02=220e3,
+)
 C1, C2 = 2500.0, 2200.0
 F = np.logspace(-1, 1.7, 120)
 
 
 def make_full(rear="rigid", dampers_=None, **kw):
     extra = dict(m2=80.0, J_beta2=60.0, E=1.5) if rear == "rigid" else dict(m2=40.0)
-    d = dampers_ or {"FL": dampers.Linear(c=C1), "FR": dampers.Linear(c=C1),
-                     "RL": dampers.Linear(c=C2), "RR": dampers.Linear(c=C2)}
+    d = dampers_ or {
+        "FL": dampers.Linear(c=C1),
+        "FR": dampers.Linear(c=C1),
+        "RL": dampers.Linear(c=C2),
+        "RR": dampers.Linear(c=C2),
+    }
     return full_car(**{**CAR, **extra, **kw}, dampers=d, rear=rear)
 
 
@@ -29,11 +45,19 @@ def seed_full_car_matrices(p, rear, c01=0.0, c02=0.0):
     c1, c2 = p["c1"], p["c2"]
     if rear == "rigid":
         E = p["E"]
-        P = np.array([
-            [1, 0, 0, 0, -a, d1, 0], [1, 0, 0, 0, -a, -d1, 0],
-            [1, 0, 0, 0, b, d2, 0], [1, 0, 0, 0, b, -d2, 0],
-            [0, 1, 0, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0, 0],
-            [0, 0, 0, 1, 0, 0, E / 2], [0, 0, 0, 1, 0, 0, -E / 2]], dtype=float)
+        P = np.array(
+            [
+                [1, 0, 0, 0, -a, d1, 0],
+                [1, 0, 0, 0, -a, -d1, 0],
+                [1, 0, 0, 0, b, d2, 0],
+                [1, 0, 0, 0, b, -d2, 0],
+                [0, 1, 0, 0, 0, 0, 0],
+                [0, 0, 1, 0, 0, 0, 0],
+                [0, 0, 0, 1, 0, 0, E / 2],
+                [0, 0, 0, 1, 0, 0, -E / 2],
+            ],
+            dtype=float,
+        )
         M = np.diag([p["m"], p["m1"], p["m1"], p["m2"], p["J_alpha"], p["J_beta"], p["J_beta2"]])
     else:  # q = [z, zFL, zFR, zRL, zRR, alpha, beta]
         P = np.zeros((8, 7))
@@ -83,10 +107,20 @@ def test_full_car_matches_half_car_on_identical_tracks():
     the axles' masses, springs, dampers and tyres lumped (m1, k, c, k0 doubled)."""
     for rear, m2_half in (("rigid", 80.0), ("independent", 80.0)):
         full = make_full(rear) if rear == "rigid" else make_full(rear)
-        half = half_car(m=CAR["m"], J=CAR["J_alpha"], m1=2 * CAR["m1"], m2=m2_half, a=CAR["a"],
-                        b=CAR["b"], k1=2 * CAR["k1"], k2=2 * CAR["k2"], k01=2 * CAR["k01"],
-                        k02=2 * CAR["k02"], damper_front=dampers.Linear(c=2 * C1),
-                        damper_rear=dampers.Linear(c=2 * C2))
+        half = half_car(
+            m=CAR["m"],
+            J=CAR["J_alpha"],
+            m1=2 * CAR["m1"],
+            m2=m2_half,
+            a=CAR["a"],
+            b=CAR["b"],
+            k1=2 * CAR["k1"],
+            k2=2 * CAR["k2"],
+            k01=2 * CAR["k01"],
+            k02=2 * CAR["k02"],
+            damper_front=dampers.Linear(c=2 * C1),
+            damper_rear=dampers.Linear(c=2 * C2),
+        )
         fs, hs = full.linearize(), half.linearize()
         for out in ("body_acc", "pitch_acc", "body_pos", "pitch"):
             Gf = fs.freqresp(F, input=["zr[FL]", "zr[FR]", "zr[RL]", "zr[RR]"], output=out)[0]
@@ -98,19 +132,30 @@ def test_full_car_matches_half_car_on_identical_tracks():
 
 
 def test_half_car_equals_eq_2_9_with_iso_pitch_sign():
-    p = dict(m=1100.0, J=1800.0, m1=45.0, m2=50.0, a=1.1, b=1.4, k1=28e3, k2=24e3,
-             k01=190e3, k02=200e3)
+    p = dict(
+        m=1100.0, J=1800.0, m1=45.0, m2=50.0, a=1.1, b=1.4, k1=28e3, k2=24e3, k01=190e3, k02=200e3
+    )
     c1, c2 = 2100.0, 1900.0
     car = half_car(**p, damper_front=dampers.Linear(c=c1), damper_rear=dampers.Linear(c=c2))
     # eq. 2.9 in q = [z, alpha_seed, z3, z4] with alpha_seed = -alpha_ISO
     m, J, m1, m2, a, b = (p[k] for k in ("m", "J", "m1", "m2", "a", "b"))
     k1, k2, k01, k02 = (p[k] for k in ("k1", "k2", "k01", "k02"))
-    K = np.array([[k1 + k2, a * k1 - b * k2, -k1, -k2],
-                  [a * k1 - b * k2, a * a * k1 + b * b * k2, -a * k1, b * k2],
-                  [-k1, -a * k1, k1 + k01, 0], [-k2, b * k2, 0, k2 + k02]])
-    C = np.array([[c1 + c2, a * c1 - b * c2, -c1, -c2],
-                  [a * c1 - b * c2, a * a * c1 + b * b * c2, -a * c1, b * c2],
-                  [-c1, -a * c1, c1, 0], [-c2, b * c2, 0, c2]])
+    K = np.array(
+        [
+            [k1 + k2, a * k1 - b * k2, -k1, -k2],
+            [a * k1 - b * k2, a * a * k1 + b * b * k2, -a * k1, b * k2],
+            [-k1, -a * k1, k1 + k01, 0],
+            [-k2, b * k2, 0, k2 + k02],
+        ]
+    )
+    C = np.array(
+        [
+            [c1 + c2, a * c1 - b * c2, -c1, -c2],
+            [a * c1 - b * c2, a * a * c1 + b * b * c2, -a * c1, b * c2],
+            [-c1, -a * c1, c1, 0],
+            [-c2, b * c2, 0, c2],
+        ]
+    )
     M = np.diag([m, J, m1, m2])
     A_seed = first_order(M, K, C)  # states [z, a, z3, z4, z', a', z3', z4']
     S = np.diag([1, -1, 1, 1, 1, -1, 1, 1.0])  # flip the pitch angle to ISO 8855
@@ -121,9 +166,20 @@ def test_half_car_equals_eq_2_9_with_iso_pitch_sign():
 
 def test_symmetric_half_car_heave_equals_quarter_car():
     """a = b, equal axles: in-phase inputs excite no pitch; heave is a quarter car's."""
-    half = half_car(m=1000.0, J=1500.0, m1=40.0, m2=40.0, a=1.3, b=1.3, k1=25e3, k2=25e3,
-                    k01=200e3, k02=200e3, damper_front=dampers.Linear(c=2000.0),
-                    damper_rear=dampers.Linear(c=2000.0))
+    half = half_car(
+        m=1000.0,
+        J=1500.0,
+        m1=40.0,
+        m2=40.0,
+        a=1.3,
+        b=1.3,
+        k1=25e3,
+        k2=25e3,
+        k01=200e3,
+        k02=200e3,
+        damper_front=dampers.Linear(c=2000.0),
+        damper_rear=dampers.Linear(c=2000.0),
+    )
     quarter = quarter_car(ms=500.0, mu=40.0, ks=25e3, kt=200e3, damper=dampers.Linear(c=2000.0))
     G = half.linearize().freqresp(F, input=["zr[front]", "zr[rear]"], output="body_acc")[0]
     Gq = quarter.linearize().freqresp(F, input="zr", output="body_acc")
@@ -133,9 +189,21 @@ def test_symmetric_half_car_heave_equals_quarter_car():
 
 
 def test_roll_mode_names_and_antisymmetric_input_is_pure_roll():
-    car = half_car(m=1000.0, J=450.0, m1=40.0, m2=40.0, a=0.75, b=0.75, k1=25e3, k2=25e3,
-                   k01=200e3, k02=200e3, damper_front=dampers.Linear(c=2000.0),
-                   damper_rear=dampers.Linear(c=2000.0), mode="roll")
+    car = half_car(
+        m=1000.0,
+        J=450.0,
+        m1=40.0,
+        m2=40.0,
+        a=0.75,
+        b=0.75,
+        k1=25e3,
+        k2=25e3,
+        k01=200e3,
+        k02=200e3,
+        damper_front=dampers.Linear(c=2000.0),
+        damper_rear=dampers.Linear(c=2000.0),
+        mode="roll",
+    )
     assert car.corners == ("left", "right") and "roll_acc" in car.output_names
     assert "beta" in car.state_names
     G = car.linearize().freqresp(F, input=["zr[left]", "zr[right]"], output=["body_acc", "roll"])
@@ -145,14 +213,24 @@ def test_roll_mode_names_and_antisymmetric_input_is_pure_roll():
     assert G[1, 0, 0].real > 0
 
 
-@given(m=st.floats(800.0, 2500.0), k1=st.floats(1.5e4, 6e4), k2=st.floats(1.5e4, 6e4),
-       c1=st.floats(500.0, 6000.0), c2=st.floats(500.0, 6000.0), a=st.floats(0.9, 1.8),
-       rear=st.sampled_from(["rigid", "independent"]))
+@given(
+    m=st.floats(800.0, 2500.0),
+    k1=st.floats(1.5e4, 6e4),
+    k2=st.floats(1.5e4, 6e4),
+    c1=st.floats(500.0, 6000.0),
+    c2=st.floats(500.0, 6000.0),
+    a=st.floats(0.9, 1.8),
+    rear=st.sampled_from(["rigid", "independent"]),
+)
 def test_full_car_properties_for_any_parameters(m, k1, k2, c1, c2, a, rear):
     """Stable; all wheels in phase: DC gain 1 for heave, 0 for angles and accelerations;
     a symmetric car on identical tracks does not roll; static loads sum to the weight."""
-    d = {"FL": dampers.Linear(c=c1), "FR": dampers.Linear(c=c1),
-         "RL": dampers.Linear(c=c2), "RR": dampers.Linear(c=c2)}
+    d = {
+        "FL": dampers.Linear(c=c1),
+        "FR": dampers.Linear(c=c1),
+        "RL": dampers.Linear(c=c2),
+        "RR": dampers.Linear(c=c2),
+    }
     car = make_full(rear, dampers_=d, m=m, k1=k1, k2=k2, a=a)
     ss = car.linearize()
     assert ss.is_stable()
@@ -171,10 +249,22 @@ def test_static_loads_follow_the_axle_moment_balance():
     front_axle = CAR["m"] * G0 * CAR["b"] / (CAR["a"] + CAR["b"])
     assert loads["tyre_force[FL]"] == pytest.approx(front_axle / 2 + 40.0 * G0, rel=1e-12)
     assert loads["tyre_force[RR]"] == pytest.approx(
-        (CAR["m"] * G0 - front_axle) / 2 + 40.0 * G0, rel=1e-12)
-    half = half_car(m=1000.0, J=1500.0, m1=40.0, m2=45.0, a=1.0, b=1.5, k1=25e3, k2=25e3,
-                    k01=200e3, k02=200e3, damper_front=dampers.Linear(c=2000.0),
-                    damper_rear=dampers.Linear(c=2000.0))
+        (CAR["m"] * G0 - front_axle) / 2 + 40.0 * G0, rel=1e-12
+    )
+    half = half_car(
+        m=1000.0,
+        J=1500.0,
+        m1=40.0,
+        m2=45.0,
+        a=1.0,
+        b=1.5,
+        k1=25e3,
+        k2=25e3,
+        k01=200e3,
+        k02=200e3,
+        damper_front=dampers.Linear(c=2000.0),
+        damper_rear=dampers.Linear(c=2000.0),
+    )
     assert half.static_loads()["tyre_force[front]"] == pytest.approx((600.0 + 40.0) * G0)
 
 
@@ -182,10 +272,15 @@ def test_damper_naming_by_axle_or_corner():
     shared = make_full("independent", dampers_=dampers.Asymmetric(c_bump=1000.0, c_rebound=3000.0))
     assert {"c_bump[front]", "c_rebound[rear]"} <= set(shared.params)
     assert "c_bump[FL]" not in shared.params
-    per = make_full("rigid", dampers_={"FL": dampers.Linear(c=2000.0),
-                                       "FR": dampers.Linear(c=2400.0),
-                                       "RL": dampers.Maxwell(c=2000.0, k=1e5),
-                                       "RR": dampers.Maxwell(c=2000.0, k=1e5)})
+    per = make_full(
+        "rigid",
+        dampers_={
+            "FL": dampers.Linear(c=2000.0),
+            "FR": dampers.Linear(c=2400.0),
+            "RL": dampers.Maxwell(c=2000.0, k=1e5),
+            "RR": dampers.Maxwell(c=2000.0, k=1e5),
+        },
+    )
     assert {"c[FL]", "c[FR]", "c2", "k_series[rear]"} <= set(per.params)
     assert {"s_damper[RL]", "s_damper[RR]"} <= set(per.state_names)
     # the corners of an axle share the symbol: changing c2 changes both rear dampers
@@ -213,16 +308,50 @@ def test_full_car_bad_input(kwargs, match):
 
 def test_bad_corner_dicts():
     base = dict(**CAR, m2=40.0, rear="independent")
-    with pytest.raises(ValueError, match=r"dampers by corner must name exactly FL, FR, RL, RR; "
-                                         r"missing 'RR'; unknown 'rr'"):
-        full_car(**base, dampers={"FL": dampers.Linear(c=1.0), "FR": dampers.Linear(c=1.0),
-                                  "RL": dampers.Linear(c=1.0), "rr": dampers.Linear(c=1.0)})
+    with pytest.raises(
+        ValueError,
+        match=r"dampers by corner must name exactly FL, FR, RL, RR; "
+        r"missing 'RR'; unknown 'rr'",
+    ):
+        full_car(
+            **base,
+            dampers={
+                "FL": dampers.Linear(c=1.0),
+                "FR": dampers.Linear(c=1.0),
+                "RL": dampers.Linear(c=1.0),
+                "rr": dampers.Linear(c=1.0),
+            },
+        )
     with pytest.raises(TypeError, match="dampers must be a component"):
         full_car(**base, dampers=2500.0)
     with pytest.raises(ValueError, match="half_car: a must be finite and > 0"):
-        half_car(m=1e3, J=1e3, m1=40.0, m2=40.0, a=-1.0, b=1.0, k1=1e4, k2=1e4, k01=1e5,
-                 k02=1e5, damper_front=dampers.Linear(c=1.0), damper_rear=dampers.Linear(c=1.0))
+        half_car(
+            m=1e3,
+            J=1e3,
+            m1=40.0,
+            m2=40.0,
+            a=-1.0,
+            b=1.0,
+            k1=1e4,
+            k2=1e4,
+            k01=1e5,
+            k02=1e5,
+            damper_front=dampers.Linear(c=1.0),
+            damper_rear=dampers.Linear(c=1.0),
+        )
     with pytest.raises(ValueError, match="half_car: unknown mode 'yaw'"):
-        half_car(m=1e3, J=1e3, m1=40.0, m2=40.0, a=1.0, b=1.0, k1=1e4, k2=1e4, k01=1e5,
-                 k02=1e5, damper_front=dampers.Linear(c=1.0), damper_rear=dampers.Linear(c=1.0),
-                 mode="yaw")
+        half_car(
+            m=1e3,
+            J=1e3,
+            m1=40.0,
+            m2=40.0,
+            a=1.0,
+            b=1.0,
+            k1=1e4,
+            k2=1e4,
+            k01=1e5,
+            k02=1e5,
+            damper_front=dampers.Linear(c=1.0),
+            damper_rear=dampers.Linear(c=1.0),
+            mode="yaw",
+        )
