@@ -164,22 +164,16 @@ def test_half_car_equals_eq_2_9_with_iso_pitch_sign():
     np.testing.assert_allclose(car.linearize().A, A_ref, rtol=1e-12, atol=1e-9)
 
 
+def symmetric_half_car(J, a, **kw):
+    """A half car with equal corners: 1000 kg body, a = b, 40 kg wheels, 25 and 200 kN/m."""
+    return half_car(m=1000.0, J=J, m1=40.0, m2=40.0, a=a, b=a, k1=25e3, k2=25e3, k01=200e3,
+                    k02=200e3, damper_front=dampers.Linear(c=2000.0),
+                    damper_rear=dampers.Linear(c=2000.0), **kw)
+
+
 def test_symmetric_half_car_heave_equals_quarter_car():
     """a = b, equal axles: in-phase inputs excite no pitch; heave is a quarter car's."""
-    half = half_car(
-        m=1000.0,
-        J=1500.0,
-        m1=40.0,
-        m2=40.0,
-        a=1.3,
-        b=1.3,
-        k1=25e3,
-        k2=25e3,
-        k01=200e3,
-        k02=200e3,
-        damper_front=dampers.Linear(c=2000.0),
-        damper_rear=dampers.Linear(c=2000.0),
-    )
+    half = symmetric_half_car(J=1500.0, a=1.3)
     quarter = quarter_car(ms=500.0, mu=40.0, ks=25e3, kt=200e3, damper=dampers.Linear(c=2000.0))
     G = half.linearize().freqresp(F, input=["zr[front]", "zr[rear]"], output="body_acc")[0]
     Gq = quarter.linearize().freqresp(F, input="zr", output="body_acc")
@@ -189,21 +183,7 @@ def test_symmetric_half_car_heave_equals_quarter_car():
 
 
 def test_roll_mode_names_and_antisymmetric_input_is_pure_roll():
-    car = half_car(
-        m=1000.0,
-        J=450.0,
-        m1=40.0,
-        m2=40.0,
-        a=0.75,
-        b=0.75,
-        k1=25e3,
-        k2=25e3,
-        k01=200e3,
-        k02=200e3,
-        damper_front=dampers.Linear(c=2000.0),
-        damper_rear=dampers.Linear(c=2000.0),
-        mode="roll",
-    )
+    car = symmetric_half_car(J=450.0, a=0.75, mode="roll")
     assert car.corners == ("left", "right") and "roll_acc" in car.output_names
     assert "beta" in car.state_names
     G = car.linearize().freqresp(F, input=["zr[left]", "zr[right]"], output=["body_acc", "roll"])
