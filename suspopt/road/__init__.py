@@ -1,0 +1,46 @@
+"""Road models: profiles in space, their spectra, and the time signals they make at a speed.
+
+This package knows nothing of vehicles: wheels are offsets along the road and tracks
+across it.
+"""
+
+from .deterministic import SMOOTH_HIGHWAY, flat, multi_harmonic, sine, square, swept_sine, triangle
+from .events import Event, bump, pothole, ramp, step
+from .profile import RoadInput, RoadProfile
+from .spectral import (
+    ISO8608_CLASSES,
+    Classification,
+    classify_iso8608,
+    iso8608,
+    iso8608_psd,
+    isotropic_coherence,
+    psd,
+    spatial_to_temporal,
+    two_tracks,
+)
+
+__all__ = [
+    "ISO8608_CLASSES",
+    "SMOOTH_HIGHWAY",
+    "Classification",
+    "classify_iso8608",
+    "iso8608",
+    "iso8608_psd",
+    "isotropic_coherence",
+    "psd",
+    "spatial_to_temporal",
+    "two_tracks",
+    "Event",
+    "RoadInput",
+    "RoadProfile",
+    "bump",
+    "flat",
+    "multi_harmonic",
+    "pothole",
+    "ramp",
+    "sine",
+    "square",
+    "step",
+    "swept_sine",
+    "triangle",
+]
