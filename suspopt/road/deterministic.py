@@ -1,5 +1,6 @@
-"""Deterministic road profiles: flat, periodic waves, swept sine and the seed's
-pseudo-random multi-harmonic profiles (§2.7, eq. 2.33, Fig. 2.20).
+"""Deterministic road profiles: flat, periodic waves, swept sine, pseudo-random sums.
+
+The pseudo-random multi-harmonic profiles are the seed's (§2.7, eq. 2.33, Fig. 2.20).
 """
 
 from __future__ import annotations
@@ -12,8 +13,7 @@ import numpy as np
 from .._validation import nonnegative, positive
 from .profile import RoadProfile
 
-__all__ = ["flat", "multi_harmonic", "sine", "square", "swept_sine", "triangle",
-           "SMOOTH_HIGHWAY"]
+__all__ = ["flat", "multi_harmonic", "sine", "square", "swept_sine", "triangle", "SMOOTH_HIGHWAY"]
 
 #: Smooth highway, S(Ω) = C Ω^-n with C = 4.8e-7 m²/(cycle/m), n = 2.1 (Ω in cycle/m;
 #: Wong, Theory of Ground Vehicles, 3rd ed., 2001, Table 3.7, after the SAE data).
@@ -26,7 +26,9 @@ def grid(where: str, length_m: float, dx_m: float) -> np.ndarray:
     dx = positive(where, "dx_m", dx_m, unit="m")
     n = int(round(L / dx))
     if n < 2:
-        raise ValueError(f"{where}: length_m must span at least 2 samples of dx_m; got {L!r}, {dx!r}.")
+        raise ValueError(
+            f"{where}: length_m must span at least 2 samples of dx_m; got {L!r}, {dx!r}."
+        )
     return np.arange(n + 1) * dx
 
 
@@ -49,8 +51,14 @@ def flat(length_m: float, dx_m: float = 0.01) -> RoadProfile:
     return RoadProfile(x, np.zeros_like(x), "flat")
 
 
-def _periodic(where: str, wave: Callable[[np.ndarray], np.ndarray], wavelength_m: float,
-              amplitude_m: float, length_m: float, dx_m: float) -> RoadProfile:
+def _periodic(
+    where: str,
+    wave: Callable[[np.ndarray], np.ndarray],
+    wavelength_m: float,
+    amplitude_m: float,
+    length_m: float,
+    dx_m: float,
+) -> RoadProfile:
     lam = positive(where, "wavelength_m", wavelength_m, unit="m")
     amp = positive(where, "amplitude_m", amplitude_m, unit="m")
     x = grid(where, length_m, dx_m)
@@ -62,7 +70,9 @@ def _periodic(where: str, wave: Callable[[np.ndarray], np.ndarray], wavelength_m
     return RoadProfile(x, amp * wave(x / lam), f"{where} {lam:g} m, {amp:g} m")
 
 
-def sine(wavelength_m: float, amplitude_m: float, length_m: float, dx_m: float = 0.01) -> RoadProfile:
+def sine(
+    wavelength_m: float, amplitude_m: float, length_m: float, dx_m: float = 0.01
+) -> RoadProfile:
     """Sinusoidal road z = A sin(2π x / λ).
 
     Parameters
@@ -82,11 +92,14 @@ def sine(wavelength_m: float, amplitude_m: float, length_m: float, dx_m: float =
     >>> round(float(p.z[100]), 6)
     0.01
     """
-    return _periodic("sine", lambda u: np.sin(2 * np.pi * u), wavelength_m, amplitude_m,
-                     length_m, dx_m)
+    return _periodic(
+        "sine", lambda u: np.sin(2 * np.pi * u), wavelength_m, amplitude_m, length_m, dx_m
+    )
 
 
-def square(wavelength_m: float, amplitude_m: float, length_m: float, dx_m: float = 0.01) -> RoadProfile:
+def square(
+    wavelength_m: float, amplitude_m: float, length_m: float, dx_m: float = 0.01
+) -> RoadProfile:
     """Square wave ±A of wavelength λ (+A over the first half-period).
 
     Parameters
@@ -99,11 +112,19 @@ def square(wavelength_m: float, amplitude_m: float, length_m: float, dx_m: float
     >>> sorted(set(square(2.0, 0.01, 4.0).z.tolist()))
     [-0.01, 0.01]
     """
-    return _periodic("square", lambda u: np.where((u % 1.0) < 0.5, 1.0, -1.0), wavelength_m,
-                     amplitude_m, length_m, dx_m)
+    return _periodic(
+        "square",
+        lambda u: np.where((u % 1.0) < 0.5, 1.0, -1.0),
+        wavelength_m,
+        amplitude_m,
+        length_m,
+        dx_m,
+    )
 
 
-def triangle(wavelength_m: float, amplitude_m: float, length_m: float, dx_m: float = 0.01) -> RoadProfile:
+def triangle(
+    wavelength_m: float, amplitude_m: float, length_m: float, dx_m: float = 0.01
+) -> RoadProfile:
     """Triangle wave between -A and A of wavelength λ (0 at x = 0, rising).
 
     Parameters
@@ -116,12 +137,23 @@ def triangle(wavelength_m: float, amplitude_m: float, length_m: float, dx_m: flo
     >>> float(triangle(4.0, 0.02, 8.0).z[100])
     0.02
     """
-    return _periodic("triangle", lambda u: 2.0 / np.pi * np.arcsin(np.sin(2 * np.pi * u)),
-                     wavelength_m, amplitude_m, length_m, dx_m)
+    return _periodic(
+        "triangle",
+        lambda u: 2.0 / np.pi * np.arcsin(np.sin(2 * np.pi * u)),
+        wavelength_m,
+        amplitude_m,
+        length_m,
+        dx_m,
+    )
 
 
-def swept_sine(wavelength_start_m: float, wavelength_end_m: float, amplitude_m: float,
-               length_m: float, dx_m: float = 0.01) -> RoadProfile:
+def swept_sine(
+    wavelength_start_m: float,
+    wavelength_end_m: float,
+    amplitude_m: float,
+    length_m: float,
+    dx_m: float = 0.01,
+) -> RoadProfile:
     """Sine whose spatial frequency sweeps linearly from 1/λ_start to 1/λ_end.
 
     At a constant speed V the wheel sees a chirp from V/λ_start to V/λ_end Hz.
@@ -214,7 +246,9 @@ def multi_harmonic(
     hi = positive(where, "band[1]", band[1], unit="cycle/m")
     off = nonnegative(where, "offset", offset, unit="cycle/m")
     if not lo < hi:
-        raise ValueError(f"{where}: band must be (low, high) with low < high [cycle/m]; got {band!r}.")
+        raise ValueError(
+            f"{where}: band must be (low, high) with low < high [cycle/m]; got {band!r}."
+        )
     x = grid(where, length_m, dx_m)
     if hi > 0.5 / dx_m:
         raise ValueError(

@@ -62,8 +62,12 @@ def bump(length_m: float, height_m: float) -> Event:
     """
     L = positive("bump", "length_m", length_m, unit="m")
     h = positive("bump", "height_m", height_m, unit="m")
-    return Event(f"bump {L:g} m x {h:g} m", L, False,
-                 lambda s: np.where(s <= L, h * np.sin(np.pi * np.clip(s, 0, L) / L), 0.0))
+    return Event(
+        f"bump {L:g} m x {h:g} m",
+        L,
+        False,
+        lambda s: np.where(s <= L, h * np.sin(np.pi * np.clip(s, 0, L) / L), 0.0),
+    )
 
 
 def pothole(length_m: float, depth_m: float, *, shape: str = "rectangular") -> Event:
@@ -87,11 +91,16 @@ def pothole(length_m: float, depth_m: float, *, shape: str = "rectangular") -> E
     L = positive("pothole", "length_m", length_m, unit="m")
     d = positive("pothole", "depth_m", depth_m, unit="m")
     if shape == "rectangular":
-        return Event(f"pothole {L:g} m x {d:g} m", L, False,
-                     lambda s: np.where((s >= 0) & (s < L), -d, 0.0))
+        return Event(
+            f"pothole {L:g} m x {d:g} m", L, False, lambda s: np.where((s >= 0) & (s < L), -d, 0.0)
+        )
     if shape == "half_sine":
-        return Event(f"pothole {L:g} m x {d:g} m (half-sine)", L, False,
-                     lambda s: np.where(s <= L, -d * np.sin(np.pi * np.clip(s, 0, L) / L), 0.0))
+        return Event(
+            f"pothole {L:g} m x {d:g} m (half-sine)",
+            L,
+            False,
+            lambda s: np.where(s <= L, -d * np.sin(np.pi * np.clip(s, 0, L) / L), 0.0),
+        )
     raise ValueError(f"pothole: unknown shape {shape!r}; available: rectangular, half_sine.")
 
 

@@ -54,7 +54,9 @@ class RoadProfile:
         x = np.asarray(self.x, dtype=float)
         z = np.asarray(self.z, dtype=float)
         if x.ndim != 1 or x.size < 2:
-            raise ValueError(f"RoadProfile: x must be 1-D with at least 2 points [m]; got shape {x.shape}.")
+            raise ValueError(
+                f"RoadProfile: x must be 1-D with at least 2 points [m]; got shape {x.shape}."
+            )
         if not np.all(np.isfinite(x)):
             raise ValueError("RoadProfile: x must be finite [m].")
         dx = np.diff(x)
@@ -89,7 +91,8 @@ class RoadProfile:
         """Elevation of track ``i`` [m], shape (n,)."""
         if not (isinstance(i, (int, np.integer)) and 0 <= i < self.n_tracks):
             raise ValueError(
-                f"RoadProfile.track: track must be an integer in [0, {self.n_tracks - 1}]; got {i!r}."
+                "RoadProfile.track: track must be an integer in "
+                f"[0, {self.n_tracks - 1}]; got {i!r}."
             )
         return self.z if self.z.ndim == 1 else self.z[i]
 
@@ -114,7 +117,9 @@ class RoadProfile:
         from .events import Event
 
         if not isinstance(event, Event):
-            raise TypeError(f"with_event: event must be a suspopt.road event; got {type(event).__name__}.")
+            raise TypeError(
+                f"with_event: event must be a suspopt.road event; got {type(event).__name__}."
+            )
         at = float(at_m)
         end = at + (0.0 if event.persistent else event.length_m)
         if not (math.isfinite(at) and self.x[0] <= at and end <= self.x[-1] + 1e-9):
@@ -199,10 +204,14 @@ class RoadProfile:
             raise ValueError(f"{where}: t must be a finite, increasing 1-D array [s].")
         offs = [float(o) for o in offsets_m]
         if not offs or any(not math.isfinite(o) or o < 0 for o in offs):
-            raise ValueError(f"{where}: offsets_m must be finite and >= 0 [m]; got {tuple(offsets_m)!r}.")
+            raise ValueError(
+                f"{where}: offsets_m must be finite and >= 0 [m]; got {tuple(offsets_m)!r}."
+            )
         trk = list(tracks) if tracks is not None else [0] * len(offs)
         if len(trk) != len(offs):
-            raise ValueError(f"{where}: tracks needs one entry per offset ({len(offs)}); got {len(trk)}.")
+            raise ValueError(
+                f"{where}: tracks needs one entry per offset ({len(offs)}); got {len(trk)}."
+            )
         for i in trk:
             self.track(i)
         if names is None:
@@ -210,7 +219,9 @@ class RoadProfile:
         else:
             labels = [str(n) for n in names]
             if len(labels) != len(offs):
-                raise ValueError(f"{where}: names needs one entry per offset ({len(offs)}); got {len(labels)}.")
+                raise ValueError(
+                    f"{where}: names needs one entry per offset ({len(offs)}); got {len(labels)}."
+                )
         x0 = self.x[0] + max(offs) if start_m is None else float(start_m)
         pos = x0 + v * (tt - tt[0])
         signals: dict[str, np.ndarray] = {}

@@ -1,5 +1,7 @@
-"""Random roads by their spectra: ISO 8608 classes, generation, two correlated tracks,
-spectral estimation and classification (seed §2.7, eq. 2.34-2.35).
+"""Random roads by their spectra (seed §2.7, eq. 2.34-2.35).
+
+ISO 8608 classes, generation, two correlated tracks, spectral estimation and
+classification.
 
 Conventions
 -----------
@@ -72,8 +74,14 @@ def _gd0(where: str, road_class: str | None, level: str, Gd0: float | None) -> f
     return ISO8608_CLASSES[key][_LEVELS[level]]
 
 
-def iso8608_psd(n, road_class: str | None = "C", *, level: str = "mean",
-                Gd0: float | None = None, w: float = 2.0) -> np.ndarray:
+def iso8608_psd(
+    n,
+    road_class: str | None = "C",
+    *,
+    level: str = "mean",
+    Gd0: float | None = None,
+    w: float = 2.0,
+) -> np.ndarray:
     """The ISO 8608 displacement PSD Gd(n) = Gd(n0) (n/n0)^-w [m³].
 
     Parameters
@@ -142,14 +150,27 @@ def _spectrum(where, road_class, length_m, dx_m, band, level, Gd0, w):
     return N, dx, lo, hi, g0, ww
 
 
+def _band_power(a, b, g0: float, w: float):
+    """∫_a^b Gd(n) dn [m²] in closed form, for Gd = g0 (n/n0)^-w."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if abs(w - 1.0) < 1e-12:
+        return g0 * N0 * np.log(b / a)
+    return g0 * N0**w * (b ** (1 - w) - a ** (1 - w)) / (1 - w)
+
+
 def _ifft_tracks(N, dx, lo, hi, g0, w, phases: np.ndarray, mix=None) -> np.ndarray:
-    """Inverse FFT of amplitudes sqrt(2 Gd Δn) with the given phases (rows: tracks)."""
+    """Inverse FFT with the given phases (rows: tracks).
+
+    Each bin carries the exact power of its share [n_k - Δn/2, n_k + Δn/2] of the band.
+    """
     dn = 1.0 / (N * dx)
     k = np.arange(N // 2 + 1)
     n = k * dn
-    inside = (n >= lo) & (n <= hi) & (k > 0) & (k < N / 2)
+    a = np.clip(n - dn / 2, lo, hi)
+    b = np.clip(n + dn / 2, lo, hi)
+    inside = (b > a) & (k > 0) & (k < N / 2)
     amp = np.zeros(n.size)
-    amp[inside] = np.sqrt(2.0 * g0 * (n[inside] / N0) ** (-w) * dn)
+    amp[inside] = np.sqrt(2.0 * _band_power(a[inside], b[inside], g0, w))
     spectra = np.exp(1j * phases[:, : n.size])
     if mix is not None:  # second track: coherent part of track 1 plus an independent part
         gamma = np.zeros(n.size)
@@ -160,9 +181,21 @@ def _ifft_tracks(N, dx, lo, hi, g0, w, phases: np.ndarray, mix=None) -> np.ndarr
 
 def _cosines(N, dx, lo, hi, g0, w, n_waves, rng) -> np.ndarray:
     """Sum of cosines, frequencies jittered within log-spaced bands (non-periodic)."""
-    edges = np.geomspace(lo, hi, n_waves + 1)
-    n = edges[:-1] + rng.uniform(0.0, 1.0, n_waves) * np.diff(edges)
-    amp = np.sqrt(2.0 * g0 * (n / N0) ** (-w) * np.diff(edges))
+    # log-spaced bands, none narrower than 1/length (narrower ones would beat over the
+    # record and make its variance scatter)
+    ratio = (hi / lo) ** (1.0 / n_waves)
+    width_min = 1.0 / (N * dx)
+    edges = [lo]
+    while edges[-1] < hi:
+        edges.append(min(hi, edges[-1] + max(edges[-1] * (ratio - 1.0), width_min)))
+    edges = np.array(edges)
+    n_waves = edges.size - 1
+    widths = np.diff(edges)
+    # on the 1/length grid the cosines are orthogonal over the record (exact variance, as
+    # the inverse FFT); wider bands get a random frequency inside (no common period)
+    jitter = np.where(widths > 1.5 * width_min, rng.uniform(0.0, 1.0, n_waves), 0.0)
+    n = edges[:-1] + jitter * widths
+    amp = np.sqrt(2.0 * _band_power(edges[:-1], edges[1:], g0, w))
     phase = rng.uniform(0.0, 2 * np.pi, n_waves)
     x = np.arange(N) * dx
     z = np.zeros(N)
@@ -202,10 +235,13 @@ def iso8608(
         grid supports: 1/length to the Nyquist frequency 1/(2 dx)). An explicit band the
         grid cannot support raises ``ValueError``.
     method : {"ifft", "cosines"}
-        ``"ifft"``: exact amplitudes sqrt(2 Gd(n_k) Δn) on the FFT grid n_k = k/length
-        with random phases, inverse FFT (periodic over the length, fast).
-        ``"cosines"``: ``n_waves`` cosines with random phases, frequencies jittered within
-        log-spaced bands (never periodic; slower).
+        ``"ifft"``: on the FFT grid n_k = k/length, amplitudes sqrt(2 ∫Gd dn) over each
+        bin (so the variance is the band integral exactly) with random phases, inverse
+        FFT (periodic over the length, fast).
+        ``"cosines"``: up to ``n_waves`` cosines with random phases in log-spaced bands
+        no narrower than 1/length; where the bands are that narrow (long wavelengths) the
+        frequencies sit on the 1/length grid, elsewhere at a random point of their band,
+        so the short-wave part has no common period (slower).
     level : {"mean", "lower", "upper"}
         Which Gd(n0) of the class: geometric mean (default) or a bound.
     Gd0 : float, optional
@@ -322,13 +358,19 @@ def two_tracks(
     B = positive(where, "track_m", track_m, unit="m")
     if isinstance(coherence, str):
         if coherence != "isotropic":
-            raise ValueError(f"{where}: unknown coherence {coherence!r}; available: isotropic, or a callable.")
+            raise ValueError(
+                f"{where}: unknown coherence {coherence!r}; available: isotropic, or a callable."
+            )
         coh = lambda n: isotropic_coherence(n, B, ww)  # noqa: E731
     elif callable(coherence):
+
         def coh(n):
             c = np.asarray(coherence(n), dtype=float)
             if c.shape != n.shape or np.any(~np.isfinite(c)) or np.any((c < 0) | (c > 1)):
-                raise ValueError(f"{where}: the coherence callable must return values in [0, 1], one per frequency.")
+                raise ValueError(
+                    f"{where}: the coherence callable must return values in [0, 1], "
+                    "one per frequency."
+                )
             return c
     else:
         raise TypeError(f"{where}: coherence must be 'isotropic' or a callable; got {coherence!r}.")
@@ -392,8 +434,13 @@ class Classification:
     band: tuple[float, float]
 
 
-def classify_iso8608(profile: RoadProfile, *, track: int = 0, band: tuple[float, float] = (0.011, 2.83),
-                     fit_w: bool = False) -> Classification:
+def classify_iso8608(
+    profile: RoadProfile,
+    *,
+    track: int = 0,
+    band: tuple[float, float] = (0.011, 2.83),
+    fit_w: bool = False,
+) -> Classification:
     """Class of a profile by the Gd(n0) fitted to its Welch PSD.
 
     Parameters
@@ -416,6 +463,11 @@ def classify_iso8608(profile: RoadProfile, *, track: int = 0, band: tuple[float,
     >>> classify_iso8608(iso8608("D", 2000.0, 0.05, seed=3)).road_class
     'D'
     """
+    if profile.length_m < 1.0 / band[0]:
+        raise ValueError(
+            f"classify_iso8608: the profile ({profile.length_m:g} m) is too short for the band "
+            f"from {band[0]:g} cycle/m (needs >= {1.0 / band[0]:g} m); pass a narrower band."
+        )
     n, G = psd(profile, track=track)
     sel = (n >= band[0]) & (n <= band[1]) & (G > 0)
     if sel.sum() < 4:
