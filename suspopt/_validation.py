@@ -27,7 +27,7 @@ def real_scalar(where: str, name: str, value: object, *, unit: str = "", rule: s
 
 def positive(where: str, name: str, value: object, *, unit: str = "") -> float:
     """A finite number > 0."""
-    v = real_scalar(where, name, value, unit=unit)
+    v = real_scalar(where, name, value, unit=unit, rule=f"finite and > 0{_u(unit)}")
     if not v > 0.0:
         raise ValueError(f"{where}: {name} must be finite and > 0{_u(unit)}; got {v!r}.")
     return v
@@ -35,7 +35,7 @@ def positive(where: str, name: str, value: object, *, unit: str = "") -> float:
 
 def nonnegative(where: str, name: str, value: object, *, unit: str = "") -> float:
     """A finite number >= 0."""
-    v = real_scalar(where, name, value, unit=unit)
+    v = real_scalar(where, name, value, unit=unit, rule=f"finite and >= 0{_u(unit)}")
     if not v >= 0.0:
         raise ValueError(f"{where}: {name} must be finite and >= 0{_u(unit)}; got {v!r}.")
     return v

@@ -6,6 +6,7 @@ across it.
 
 from .deterministic import SMOOTH_HIGHWAY, flat, multi_harmonic, sine, square, swept_sine, triangle
 from .events import Event, bump, pothole, ramp, step
+from .iri import GOLDEN_CAR, IRI_SPEED_MPS, iri, iri_response
 from .profile import RoadInput, RoadProfile
 from .spectral import (
     ISO8608_CLASSES,
@@ -20,10 +21,14 @@ from .spectral import (
 )
 
 __all__ = [
+    "GOLDEN_CAR",
+    "IRI_SPEED_MPS",
     "ISO8608_CLASSES",
     "SMOOTH_HIGHWAY",
     "Classification",
     "classify_iso8608",
+    "iri",
+    "iri_response",
     "iso8608",
     "iso8608_psd",
     "isotropic_coherence",
