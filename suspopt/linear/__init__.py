@@ -1,6 +1,25 @@
 """Linear analysis of any model: state-space form, frequency response, invariant points."""
 
 from .invariant import InvariantPoint, invariant_points
+from .spectra import WheelLayout, output_psd, rms, road_damage, wheel_layout
 from .statespace import Mode, StateSpace, discretize, linearize
+from .weighting import WEIGHTINGS, comfort_reaction, vdv, weight_time_history, weighting
 
-__all__ = ["InvariantPoint", "Mode", "StateSpace", "discretize", "invariant_points", "linearize"]
+__all__ = [
+    "WEIGHTINGS",
+    "WheelLayout",
+    "comfort_reaction",
+    "output_psd",
+    "rms",
+    "road_damage",
+    "vdv",
+    "weight_time_history",
+    "weighting",
+    "wheel_layout",
+    "InvariantPoint",
+    "Mode",
+    "StateSpace",
+    "discretize",
+    "invariant_points",
+    "linearize",
+]

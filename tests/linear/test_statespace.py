@@ -103,14 +103,20 @@ def test_modes_of_a_half_car_are_labelled_by_their_coordinate():
     M^-1 K (eq. 2.9); each wheel-hop mode is dominated by its own wheel."""
     from suspopt.models import half_car
 
-    p = dict(m=1100.0, J=1800.0, m1=45.0, m2=50.0, a=1.1, b=1.4, k1=28e3, k2=24e3,
-             k01=190e3, k02=200e3)
+    p = dict(
+        m=1100.0, J=1800.0, m1=45.0, m2=50.0, a=1.1, b=1.4, k1=28e3, k2=24e3, k01=190e3, k02=200e3
+    )
     car = half_car(**p, damper_front=dampers.Linear(c=0.0), damper_rear=dampers.Linear(c=0.0))
     modes = car.linearize().modes()
     k1, k2, a, b = p["k1"], p["k2"], p["a"], p["b"]
-    K = np.array([[k1 + k2, a * k1 - b * k2, -k1, -k2],
-                  [a * k1 - b * k2, a * a * k1 + b * b * k2, -a * k1, b * k2],
-                  [-k1, -a * k1, k1 + p["k01"], 0], [-k2, b * k2, 0, k2 + p["k02"]]])
+    K = np.array(
+        [
+            [k1 + k2, a * k1 - b * k2, -k1, -k2],
+            [a * k1 - b * k2, a * a * k1 + b * b * k2, -a * k1, b * k2],
+            [-k1, -a * k1, k1 + p["k01"], 0],
+            [-k2, b * k2, 0, k2 + p["k02"]],
+        ]
+    )
     M = np.diag([p["m"], p["J"], p["m1"], p["m2"]])
     f_ref = np.sort(np.sqrt(np.linalg.eigvals(np.linalg.solve(M, K)).real)) / (2 * np.pi)
     np.testing.assert_allclose([m.f_hz for m in modes], f_ref, rtol=1e-9)

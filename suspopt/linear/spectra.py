@@ -1,0 +1,433 @@
+"""Random-road response of linear(ised) vehicles: output PSDs, RMS, road damage.
+
+A vehicle at speed V on a random road sees at wheel i the road of its track, delayed by
+its offset d_i behind the first axle: Z_i(f) = e^{-j2πf d_i/V} R_track(f). The wheels'
+cross-spectral matrix is therefore
+
+    S_ij(f) = G(f) K_ij(f) e^{-j2πf (d_i - d_j)/V},
+
+with G(f) = Gd(f/V)/V the temporal road PSD (eq. 2.34-2.35, with the 1/V the seed's
+eq. 2.35 omits), K_ij = 1 on the same track and ρ(f/V) between tracks (ρ² the
+coherence, :func:`suspopt.road.isotropic_coherence`). With h(f) the transfer matrix from
+the wheels' road displacements to the outputs (road velocity inputs folded in as
+j2πf), the output PSD matrix is h S hᴴ (eq. 2.36 in its multi-input form); its diagonal
+gives each output's PSD and their integrals the mean squares.
+
+For a single road input with waviness w = 2 the road velocity is white, with one-sided
+PSD (2π n0)² Gd(n0) V, so :func:`rms` can also solve one Lyapunov equation for the exact
+stationary covariance (``method="covariance"``), with a first-order low cut at the band's
+lower edge so displacements stay finite.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ..models.core import Model
+from ..road.spectral import DEFAULT_BAND, N0, iso8608_psd, isotropic_coherence
+from .statespace import StateSpace
+from .weighting import weighting as weighting_filter
+
+__all__ = ["WheelLayout", "output_psd", "rms", "road_damage", "wheel_layout"]
+
+
+@dataclass(frozen=True)
+class WheelLayout:
+    """Where a vehicle's wheels run on the road.
+
+    Attributes
+    ----------
+    labels : tuple of str or None
+        Disturbance label of each wheel (``"FL"`` for ``zr[FL]``; None for plain ``zr``).
+    offsets_m : tuple of float
+        Distance of each wheel behind the first axle [m].
+    tracks : tuple of int
+        Track of each wheel (0 left, 1 right).
+    track_m : float
+        Distance between the two tracks [m] (for their coherence).
+    """
+
+    labels: tuple[str | None, ...]
+    offsets_m: tuple[float, ...]
+    tracks: tuple[int, ...]
+    track_m: float = 1.5
+
+
+def wheel_layout(model: Model, params: Mapping[str, float] | None = None) -> WheelLayout:
+    """The wheel layout of a suspopt vehicle, from its geometry parameters.
+
+    Quarter car and 1DOF: one wheel. Half car: front and rear a + b apart (pitch) or left
+    and right on two tracks a + b apart (roll). Full car: FL, FR at 0, RL, RR at a + b,
+    left wheels on track 0, right on track 1, 2 d1 apart. Half truck: front, rear at
+    l1 + l2, trailer at l1 + l4 + l5 + l6, one track.
+
+    Parameters
+    ----------
+    model : Model
+        A vehicle from :mod:`suspopt.models`.
+    params : dict, optional
+        Parameter values overriding the defaults.
+
+    Returns
+    -------
+    WheelLayout
+
+    Examples
+    --------
+    >>> from suspopt.models import dampers, half_car
+    >>> car = half_car(m=1200.0, J=2000.0, m1=40.0, m2=40.0, a=1.2, b=1.5, k1=30e3, k2=25e3,
+    ...                k01=200e3, k02=200e3, damper_front=dampers.Linear(c=2500.0),
+    ...                damper_rear=dampers.Linear(c=2200.0))
+    >>> wheel_layout(car).offsets_m
+    (0.0, 2.7)
+    """
+    p = dict(model.params)
+    if params:
+        p.update(params)
+    name = model.name
+    if name in ("quarter_car", "single_dof") and "zr" in model.disturbance_names:
+        return WheelLayout((None,), (0.0,), (0,))
+    if name == "half_car":
+        L = p["a"] + p["b"]
+        if model.corners == ("left", "right"):
+            return WheelLayout(model.corners, (0.0, 0.0), (0, 1), L)
+        return WheelLayout(model.corners, (0.0, L), (0, 0))
+    if name == "full_car":
+        L = p["a"] + p["b"]
+        return WheelLayout(("FL", "FR", "RL", "RR"), (0.0, 0.0, L, L), (0, 1, 0, 1), 2 * p["d1"])
+    if name == "half_truck":
+        rear = p["l1"] + p["l2"]
+        trailer = p["l1"] + p["l4"] + p["l5"] + p["l6"]
+        return WheelLayout(("front", "rear", "trailer"), (0.0, rear, trailer), (0, 0, 0))
+    raise ValueError(
+        f"wheel_layout: no road layout known for model {name!r}; pass layout=WheelLayout(...)."
+    )
+
+
+def _road_spectrum(road_class, level, Gd0, w, speed_mps):
+    V = float(speed_mps)
+    if not (math.isfinite(V) and V > 0):
+        raise ValueError(f"rms: speed_mps must be finite and > 0 [m/s]; got {speed_mps!r}.")
+
+    def G(f):
+        return iso8608_psd(f / V, road_class, level=level, Gd0=Gd0, w=w) / V
+
+    g0 = float(iso8608_psd(N0, road_class, level=level, Gd0=Gd0, w=w))
+    return V, G, g0
+
+
+def _wheel_response(ss: StateSpace, layout: WheelLayout, f: np.ndarray) -> np.ndarray:
+    """h: transfer from each wheel's road displacement to every output, (n_out, n_wheel, n_f)."""
+    names = []
+    for lab in layout.labels:
+        sfx = "" if lab is None else f"[{lab}]"
+        names += [f"zr{sfx}", f"zr_dot{sfx}"]
+    missing = [n for n in names if n not in ss.input_names]
+    if missing:
+        raise ValueError(f"rms: the model has no road input {', '.join(missing)} for this layout.")
+    G = ss.freqresp(f, input=names)  # (n_out, 2 n_wheel, n_f)
+    jw = 2j * np.pi * f
+    return G[:, 0::2, :] + jw * G[:, 1::2, :]
+
+
+def _prepare(model_or_ss, params, layout):
+    if isinstance(model_or_ss, Model):
+        ss = model_or_ss.linearize(params=params)
+        lay = layout or wheel_layout(model_or_ss, params)
+    elif isinstance(model_or_ss, StateSpace):
+        ss = model_or_ss
+        if layout is None:
+            if "zr" not in ss.input_names:
+                raise ValueError("rms: a StateSpace with several road inputs needs layout=.")
+            layout = WheelLayout((None,), (0.0,), (0,))
+        lay = layout
+    else:
+        raise TypeError(f"rms: expected a Model or a StateSpace; got {type(model_or_ss).__name__}.")
+    return ss, lay
+
+
+def _select(where: str, result: dict, outputs: Sequence[str] | None) -> dict:
+    """The requested outputs of ``result`` (all when ``outputs`` is None)."""
+    if outputs is None:
+        return result
+    unknown = [o for o in outputs if o not in result]
+    if unknown:
+        raise ValueError(
+            f"{where}: unknown output {', '.join(map(repr, unknown))}; "
+            f"available: {', '.join(result)}."
+        )
+    return {o: result[o] for o in outputs}
+
+
+def _weighted(ss: StateSpace, weighting: Mapping[str, str] | None):
+    """The outputs to weight, checked: {output: filter StateSpace}."""
+    out = {}
+    for o, name in (weighting or {}).items():
+        if o not in ss.output_names:
+            raise ValueError(
+                f"rms: unknown output {o!r} to weight; available: {', '.join(ss.output_names)}."
+            )
+        out[o] = weighting_filter(name)
+    return out
+
+
+def output_psd(
+    model_or_ss: Model | StateSpace,
+    f_hz,
+    road_class: str | None = "C",
+    speed_mps: float = 20.0,
+    *,
+    level: str = "mean",
+    Gd0: float | None = None,
+    w: float = 2.0,
+    outputs: Sequence[str] | None = None,
+    weighting: Mapping[str, str] | None = None,
+    params: Mapping[str, float] | None = None,
+    layout: WheelLayout | None = None,
+) -> dict[str, np.ndarray]:
+    """One-sided PSD of each output on an ISO 8608 road at a speed (eq. 2.36, multi-input).
+
+    Parameters
+    ----------
+    model_or_ss : Model or StateSpace
+        The vehicle (linearised about static equilibrium) or its linear model.
+    f_hz : array_like
+        Frequencies [Hz], > 0.
+    road_class, level, Gd0, w
+        The road spectrum, as :func:`suspopt.road.iso8608_psd`.
+    speed_mps : float
+        Forward speed [m/s], > 0.
+    outputs : sequence of str, optional
+        Which outputs (default all).
+    weighting : dict, optional
+        ISO 2631-1 weightings to apply, e.g. ``{"body_acc": "Wk"}``: adds ``body_acc_w``.
+    params : dict, optional
+        Parameter overrides for a Model.
+    layout : WheelLayout, optional
+        Where the wheels run (default :func:`wheel_layout`).
+
+    Returns
+    -------
+    dict
+        Output name -> PSD [unit²/Hz], shape (n_freq,).
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> S = output_psd(car, [1.0, 10.0], "C", 20.0)
+    >>> S["body_acc"].shape
+    (2,)
+    """
+    ss, lay = _prepare(model_or_ss, params, layout)
+    f = np.asarray(f_hz, dtype=float).reshape(-1)
+    if f.size == 0 or np.any(~np.isfinite(f)) or np.any(f <= 0):
+        raise ValueError("output_psd: f_hz must be finite and > 0 [Hz].")
+    V, G, _ = _road_spectrum(road_class, level, Gd0, w, speed_mps)
+    h = _wheel_response(ss, lay, f)  # (n_out, n_wheel, n_f)
+    d = np.asarray(lay.offsets_m)
+    tr = np.asarray(lay.tracks)
+    phase = np.exp(-2j * np.pi * f[None, :] * d[:, None] / V)  # (n_wheel, n_f)
+    same = tr[:, None] == tr[None, :]
+    rho = np.sqrt(isotropic_coherence(f / V, lay.track_m, w)) if not same.all() else np.ones_like(f)
+    K = np.where(same[:, :, None], 1.0, rho[None, None, :])  # (n_wheel, n_wheel, n_f)
+    hp = h * phase[None, :, :]
+    S = np.einsum("oif,ijf,ojf->of", hp, K, hp.conj()).real * G(f)[None, :]
+    S = np.maximum(S, 0.0)
+    names = list(ss.output_names)
+    result = {n: S[i] for i, n in enumerate(names)}
+    for o, filt in _weighted(ss, weighting).items():
+        result[f"{o}_w"] = result[o] * np.abs(filt.freqresp(f, "a", "a_w")) ** 2
+    return _select("output_psd", result, outputs)
+
+
+def rms(
+    model_or_ss: Model | StateSpace,
+    road_class: str | None = "C",
+    speed_mps: float = 20.0,
+    *,
+    level: str = "mean",
+    Gd0: float | None = None,
+    w: float = 2.0,
+    band: tuple[float, float] = DEFAULT_BAND,
+    outputs: Sequence[str] | None = None,
+    weighting: Mapping[str, str] | None = None,
+    method: str = "auto",
+    params: Mapping[str, float] | None = None,
+    layout: WheelLayout | None = None,
+    n_freq: int = 4000,
+) -> dict[str, float]:
+    """RMS of each output on an ISO 8608 road at a speed.
+
+    Parameters
+    ----------
+    model_or_ss : Model or StateSpace
+        The vehicle (linearised about static equilibrium) or its linear model.
+    road_class, level, Gd0, w
+        The road spectrum, as :func:`suspopt.road.iso8608_psd`.
+    speed_mps : float
+        Forward speed [m/s], > 0.
+    band : (float, float)
+        Spatial band of the road [cycle/m] (default 0.01-10). ``"psd"`` integrates over it;
+        ``"covariance"`` uses its lower edge as a first-order low cut and no upper limit.
+    outputs : sequence of str, optional
+        Which outputs (default all, plus the weighted ones).
+    weighting : dict, optional
+        ISO 2631-1 weightings, e.g. ``{"body_acc": "Wk"}`` adds ``body_acc_w``.
+    method : {"auto", "psd", "covariance"}
+        ``"covariance"``: one Lyapunov equation (single road input, w = 2 only);
+        ``"psd"``: integral of :func:`output_psd` over the band on ``n_freq`` log-spaced
+        frequencies; ``"auto"``: covariance where it applies, else psd.
+    params : dict, optional
+        Parameter overrides for a Model.
+    layout : WheelLayout, optional
+        Where the wheels run (default :func:`wheel_layout`).
+    n_freq : int
+        Frequencies of the PSD integral, >= 100.
+
+    Returns
+    -------
+    dict
+        Output name -> RMS value (SI units); ``inf`` for an output with a direct white
+        road-velocity term (tyre force with tyre damping, under ``"covariance"``).
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> r = rms(car, "C", 20.0, weighting={"body_acc": "Wk"})
+    >>> round(r["body_acc"], 2), round(r["body_acc_w"], 2)
+    (1.52, 1.33)
+    """
+    if method not in ("auto", "psd", "covariance"):
+        raise ValueError(f"rms: unknown method {method!r}; available: auto, psd, covariance.")
+    ss, lay = _prepare(model_or_ss, params, layout)
+    lo, hi = float(band[0]), float(band[1])
+    if not (0 < lo < hi and math.isfinite(hi)):
+        raise ValueError(
+            f"rms: band must be (low, high) with 0 < low < high [cycle/m]; got {band!r}."
+        )
+    single = len(lay.labels) == 1
+    if method == "covariance" and not (single and w == 2.0):
+        raise ValueError(
+            "rms: method='covariance' needs one road input and waviness w = 2 (white road "
+            f"velocity); this case has {len(lay.labels)} wheels and w = {w!r}: use method='psd'."
+        )
+    if method == "covariance" or (method == "auto" and single and w == 2.0):
+        result = _covariance_rms(ss, lay, road_class, level, Gd0, speed_mps, lo, weighting)
+    else:
+        if isinstance(n_freq, bool) or not isinstance(n_freq, int) or n_freq < 100:
+            raise ValueError(f"rms: n_freq must be an integer >= 100; got {n_freq!r}.")
+        V = float(speed_mps)
+        f = np.geomspace(lo * V, hi * V, n_freq) if V > 0 else np.array([1.0])
+        S = output_psd(
+            ss, f, road_class, speed_mps, level=level, Gd0=Gd0, w=w, weighting=weighting, layout=lay
+        )
+        result = {k: float(np.sqrt(np.trapezoid(v, f))) for k, v in S.items()}
+    return _select("rms", result, outputs)
+
+
+def _covariance_rms(ss, lay, road_class, level, Gd0, speed_mps, n_cut, weighting):
+    """Exact stationary RMS: white road velocity through a first-order low cut."""
+    V, _, g0 = _road_spectrum(road_class, level, Gd0, 2.0, speed_mps)
+    phi = (2 * np.pi * N0) ** 2 * g0 * V  # one-sided PSD of the road velocity [m²/s²/Hz]
+    wc = 2 * np.pi * n_cut * V
+    lab = lay.labels[0]
+    sfx = "" if lab is None else f"[{lab}]"
+    iz, iv = ss.input_names.index(f"zr{sfx}"), ss.input_names.index(f"zr_dot{sfx}")
+    A, B, C, D = ss.A, ss.B, ss.C, ss.D
+    n = A.shape[0]
+    # road state r: r' = -wc r + xi; the road velocity input is r' itself
+    Aa = np.zeros((n + 1, n + 1))
+    Aa[:n, :n] = A
+    Aa[:n, n] = B[:, iz] - wc * B[:, iv]
+    Aa[n, n] = -wc
+    Ga = np.concatenate([B[:, iv], [1.0]])  # noise input
+    Ca = np.hstack([C, (D[:, iz] - wc * D[:, iv])[:, None]])
+    Da = D[:, iv]  # direct white-noise feedthrough of each output
+    rows = {name: (Ca[i], Da[i]) for i, name in enumerate(ss.output_names)}
+    extra = []
+    for o, filt in _weighted(ss, weighting).items():
+        c_o, d_o = rows[o]
+        extra.append((f"{o}_w", filt, c_o, d_o))
+    # assemble the filters in series with their outputs
+    m = Aa.shape[0] + sum(f.A.shape[0] for _, f, _, _ in extra)
+    A_all = np.zeros((m, m))
+    A_all[: n + 1, : n + 1] = Aa
+    G_all = np.zeros(m)
+    G_all[: n + 1] = Ga
+    C_rows = {name: (np.concatenate([c, np.zeros(m - n - 1)]), d) for name, (c, d) in rows.items()}
+    k = n + 1
+    for name, filt, c_o, d_o in extra:
+        nf = filt.A.shape[0]
+        A_all[k : k + nf, k : k + nf] = filt.A
+        A_all[k : k + nf, : n + 1] = np.outer(filt.B[:, 0], c_o)
+        G_all[k : k + nf] = filt.B[:, 0] * d_o
+        c = np.zeros(m)
+        c[k : k + nf] = filt.C[0]
+        c[: n + 1] += filt.D[0, 0] * c_o
+        C_rows[name] = (c, filt.D[0, 0] * d_o)
+        k += nf
+    if np.max(np.linalg.eigvals(A_all).real) >= 0:
+        raise ValueError("rms: the linear model is not asymptotically stable; no stationary RMS.")
+    q = phi / 2.0  # intensity of white noise with one-sided PSD phi
+    P = scipy.linalg.solve_continuous_lyapunov(A_all, -q * np.outer(G_all, G_all))
+    out = {}
+    for name, (c, d) in C_rows.items():
+        out[name] = (
+            math.inf
+            if abs(d) > 1e-12 * max(1.0, np.abs(c).max())
+            else float(np.sqrt(max(c @ P @ c, 0.0)))
+        )
+    return out
+
+
+def road_damage(model: Model, road_class: str | None = "C", speed_mps: float = 20.0, **kw) -> dict:
+    """Dynamic load coefficient and fourth-power road-damage factor of each tyre.
+
+    DLC = RMS dynamic tyre force / static tyre load. With a Gaussian dynamic load the
+    mean fourth power of the total load is the static load's times 1 + 6 DLC² + 3 DLC⁴
+    (the fourth-power law of pavement damage; Cebon, Handbook of Vehicle-Road
+    Interaction, 1999).
+
+    Parameters
+    ----------
+    model : Model
+        A vehicle with ``tyre_force`` outputs and static loads (any suspopt vehicle).
+    road_class : str, optional
+        ISO 8608 class.
+    speed_mps : float
+        Speed [m/s], > 0.
+    **kw
+        Passed on to :func:`rms` (``level``, ``Gd0``, ``w``, ``band``, ``method``...).
+
+    Returns
+    -------
+    dict
+        Tyre name -> ``{"dlc": ..., "damage_factor": ..., "static_load_N": ...}``.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> round(road_damage(car, "C", 20.0)["tyre_force"]["dlc"], 3)
+    0.232
+    """
+    static = model.static_loads(kw.get("params"))
+    if not static:
+        raise ValueError(f"road_damage: model {model.name!r} declares no static tyre loads.")
+    r = rms(model, road_class, speed_mps, outputs=list(static), **kw)
+    out = {}
+    for name, load in static.items():
+        dlc = r[name] / load
+        out[name] = {
+            "dlc": dlc,
+            "damage_factor": 1 + 6 * dlc**2 + 3 * dlc**4,
+            "static_load_N": load,
+        }
+    return out

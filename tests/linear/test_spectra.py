@@ -1,0 +1,173 @@
+"""Road-PSD response: closed forms, independent numpy constructions, a long simulation."""
+
+import numpy as np
+import pytest
+import scipy.integrate
+
+import suspopt as so
+from suspopt.linear import WheelLayout, output_psd, rms, road_damage, wheel_layout
+from suspopt.models import dampers, full_car, half_car, quarter_car
+from suspopt.road import iso8608, iso8608_psd, isotropic_coherence
+from tests.oracles import quarter_car_tf
+
+QC = dict(ms=250.0, mu=35.0, ks=16e3, kt=160e3)
+F = np.geomspace(0.2, 200.0, 500)
+
+
+def qcar(c=1500.0, **kw):
+    return quarter_car(**{**QC, **kw}, damper=dampers.Linear(c=c))
+
+
+def test_quarter_car_output_psd_is_closed_form_times_road_psd():
+    """S_y = |H|² G with G(f) = Gd(f/V)/V (eq. 2.36 with the correct eq. 2.35)."""
+    V = 25.0
+    S = output_psd(qcar(ct=100.0), F, "D", V)
+    H = quarter_car_tf(F, 250.0, 35.0, 16e3, 1500.0, 160e3, 100.0)
+    G = iso8608_psd(F / V, "D") / V
+    for out in ("body_acc", "susp_defl", "tyre_force"):
+        np.testing.assert_allclose(S[out], np.abs(H[out]) ** 2 * G, rtol=1e-9)
+
+
+@pytest.mark.parametrize("c", [500.0, 1500.0, 4000.0])
+def test_covariance_rms_equals_psd_integral(c):
+    """One Lyapunov equation against the integral of the PSD of the same road spectrum
+    (low cut at 0.001 cycle/m, integral to 1000 cycle/m): 1 %."""
+    car = qcar(c)
+    cov = rms(car, "C", 20.0, method="covariance", band=(0.001, 10.0), weighting={"body_acc": "Wk"})
+    f = np.geomspace(0.02, 20000.0, 30000)
+    S = output_psd(car, f, "C", 20.0, weighting={"body_acc": "Wk"})
+    for out in ("body_acc", "body_acc_w", "susp_defl", "tyre_force", "wheel_acc"):
+        assert cov[out] == pytest.approx(np.sqrt(scipy.integrate.trapezoid(S[out], f)), rel=0.01)
+
+
+def test_white_road_velocity_closed_form_for_a_1dof_body():
+    """1DOF on a w = 2 road: x = z - zr obeys x'' + (c/m) x' + (k/m) x = -zr'' with white
+    zr' (one-sided PSD Φ = (2π n0)² Gd(n0) V, intensity Φ/2). For X/Ξ = -s/(s² + a s + b),
+    ∫|H|² dω/2π = 1/(2a): σ²_x = Φ m / (4 c). Body acceleration and relative velocity
+    have a direct white term (c/m): their variance is infinite."""
+    m, k, c = 300.0, 2e4, 1500.0
+    model = so.single_dof(m=m, k=k, damper=dampers.Linear(c=c))
+    V, g0 = 20.0, 256e-6
+    phi = (2 * np.pi * 0.1) ** 2 * g0 * V
+    r = rms(model, "C", V, method="covariance", band=(1e-7, 10.0))
+    assert r["susp_defl"] == pytest.approx(np.sqrt(phi * m / (4 * c)), rel=1e-5)
+    assert r["body_acc"] == np.inf and r["damper_vel"] == np.inf
+
+
+def test_half_car_wheelbase_delay_and_full_car_tracks():
+    """Independent numpy: h from C (sI-A)^-1 B of the linearised model is not independent, so
+    compare structure: on identical-track roads the full car's heave PSD equals the half
+    car's (lumped axles) including the wheelbase delay; the full car rolls only through the
+    left/right incoherence, and not at all with a fully coherent pair of tracks."""
+    L = 2.7
+    full = full_car(
+        m=1200.0,
+        m1=40.0,
+        m2=40.0,
+        J_alpha=2000.0,
+        J_beta=500.0,
+        a=1.2,
+        b=1.5,
+        d1=0.75,
+        d2=0.75,
+        k1=30e3,
+        k2=25e3,
+        k01=200e3,
+        k02=200e3,
+        dampers=dampers.Linear(c=2500.0),
+        rear="independent",
+    )
+    half = half_car(
+        m=1200.0,
+        J=2000.0,
+        m1=80.0,
+        m2=80.0,
+        a=1.2,
+        b=1.5,
+        k1=60e3,
+        k2=50e3,
+        k01=400e3,
+        k02=400e3,
+        damper_front=dampers.Linear(c=5000.0),
+        damper_rear=dampers.Linear(c=5000.0),
+    )
+    V = 20.0
+    coherent = WheelLayout(("FL", "FR", "RL", "RR"), (0, 0, L, L), (0, 0, 0, 0))
+    Sf = output_psd(full, F, "C", V, layout=coherent)
+    Sh = output_psd(half, F, "C", V)
+    np.testing.assert_allclose(Sf["body_acc"], Sh["body_acc"], rtol=1e-8)
+    np.testing.assert_allclose(Sf["pitch_acc"], Sh["pitch_acc"], rtol=1e-8)
+    assert np.max(Sf["roll_acc"]) < 1e-12 * np.max(Sh["body_acc"])  # rounding only
+    # the delay: the half car's body PSD from the closed-form sum of front and rear paths
+    ss = half.linearize()
+    G = ss.freqresp(
+        F, input=["zr[front]", "zr_dot[front]", "zr[rear]", "zr_dot[rear]"], output="body_acc"
+    )[0]
+    jw = 2j * np.pi * F
+    hf, hr = G[0] + jw * G[1], G[2] + jw * G[3]
+    expect = np.abs(hf + hr * np.exp(-jw * L / V)) ** 2 * iso8608_psd(F / V, "C") / V
+    np.testing.assert_allclose(Sh["body_acc"], expect, rtol=1e-9)
+    # two tracks with the isotropic coherence: roll appears, heave drops at short waves
+    S2 = output_psd(full, F, "C", V)
+    assert wheel_layout(full).track_m == pytest.approx(1.5)
+    assert np.max(S2["roll_acc"]) > 0
+    rho = np.sqrt(isotropic_coherence(F / V, 1.5))
+    assert np.all(S2["body_acc"] <= Sf["body_acc"] * (1 + 1e-9))
+    assert rho[-1] < 0.1
+
+
+def test_rms_agrees_with_a_long_simulation():
+    """Quarter car on a generated class C road at 20 m/s, 180 s: RMS within 3 %."""
+    V = 20.0
+    road = iso8608("C", 4000.0, 0.05, seed=5)
+    t = np.arange(0.0, 190.0, 1e-3)
+    car = qcar(ct=0.0)
+    traj = so.simulate(car, t, w=road.at_speed(V, t))
+    steady = t > 10.0
+    r = rms(car, "C", V, method="psd")
+    for out in ("body_acc", "susp_defl", "tyre_force"):
+        sim = np.sqrt(np.mean(traj[out][steady] ** 2))
+        assert sim == pytest.approx(r[out], rel=0.03), out
+
+
+def test_road_damage_factor_is_the_gaussian_fourth_moment():
+    car = qcar()
+    dmg = road_damage(car, "D", 25.0)["tyre_force"]
+    static = (250.0 + 35.0) * 9.80665
+    assert dmg["static_load_N"] == pytest.approx(static)
+    dlc = rms(car, "D", 25.0)["tyre_force"] / static
+    assert dmg["dlc"] == pytest.approx(dlc)
+    x = np.linspace(-10, 10, 20001)
+    pdf = np.exp(-(x**2) / 2) / np.sqrt(2 * np.pi)
+    moment = scipy.integrate.trapezoid((1 + dlc * x) ** 4 * pdf, x)
+    assert dmg["damage_factor"] == pytest.approx(moment, rel=1e-9)
+
+
+def test_bad_input():
+    car = qcar()
+    with pytest.raises(ValueError, match="unknown method 'lyap'"):
+        rms(car, method="lyap")
+    with pytest.raises(ValueError, match=r"speed_mps must be finite and > 0 \[m/s\]; got -1"):
+        rms(car, "C", -1.0)
+    with pytest.raises(ValueError, match="unknown output 'z' to weight"):
+        rms(car, weighting={"z": "Wk"})
+    with pytest.raises(ValueError, match="unknown road_class 'K'"):
+        rms(car, "K")
+    half = half_car(
+        m=1200.0,
+        J=2000.0,
+        m1=80.0,
+        m2=80.0,
+        a=1.2,
+        b=1.5,
+        k1=60e3,
+        k2=50e3,
+        k01=400e3,
+        k02=400e3,
+        damper_front=dampers.Linear(c=5000.0),
+        damper_rear=dampers.Linear(c=5000.0),
+    )
+    with pytest.raises(ValueError, match="method='covariance' needs one road input"):
+        rms(half, method="covariance")
+    with pytest.raises(ValueError, match=r"f_hz must be finite and > 0 \[Hz\]"):
+        output_psd(car, [0.0, 1.0])
