@@ -14,7 +14,7 @@ Examples
 (5,)
 """
 
-from . import linear, models
+from . import linear, models, road
 from ._version import __version__
 from .errors import SolverError, SuspoptError, SuspoptWarning
 from .linear import StateSpace, invariant_points, linearize
@@ -46,6 +46,7 @@ __all__ = [
     "linear",
     "linearize",
     "models",
+    "road",
     "quarter_car",
     "simulate",
     "single_dof",

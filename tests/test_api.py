@@ -40,6 +40,14 @@ PUBLIC_CLASSES = [
 ]
 
 
+PUBLIC_FUNCTIONS += [
+    getattr(pkg, name)
+    for pkg in (so.road, linear)
+    for name in pkg.__all__
+    if inspect.isfunction(getattr(pkg, name)) and getattr(pkg, name) not in PUBLIC_FUNCTIONS
+]
+
+
 @pytest.mark.parametrize("fn", PUBLIC_FUNCTIONS, ids=lambda f: f.__qualname__)
 def test_docstring_lists_every_parameter(fn):
     doc = inspect.getdoc(fn) or ""

@@ -149,14 +149,42 @@ class StateSpace:
         n = self.A.shape[0]
         s = 2j * np.pi * f
         if n:
-            M = s[:, None, None] * np.eye(n) - self.A  # (n_f, n, n)
-            X = np.linalg.solve(M, np.broadcast_to(B, (f.size, *B.shape)))
-            G = np.einsum("on,fni->oif", C, X) + D[:, :, None]
+            G = self._modal_response(s, B, C)
+            if G is None:  # defective or ill-conditioned modes: solve at every frequency
+                M = s[:, None, None] * np.eye(n) - self.A  # (n_f, n, n)
+                X = np.linalg.solve(M, np.broadcast_to(B, (f.size, *B.shape)))
+                G = np.einsum("on,fni->oif", C, X)
+            G = G + D[:, :, None]
         else:
             G = np.repeat(D[:, :, None].astype(complex), f.size, axis=2)
         if s_in and s_out:
             return G[0, 0]
         return G
+
+    def _modal_response(self, s: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray | None:
+        """C (sI - A)^-1 B by the eigen-decomposition A = V Λ V^-1.
+
+        None when V is ill-conditioned (the caller then solves the linear systems).
+        """
+        lam, V = self._eig()
+        if lam is None:
+            return None
+        CV = C @ V  # (p, n)
+        VinvB = np.linalg.solve(V, B)  # (n, m)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            R = 1.0 / (s[None, :] - lam[:, None])  # (n, n_f)
+        X = VinvB[:, :, None] * R[:, None, :]  # (n, m, n_f)
+        n, m, nf = X.shape
+        return (CV @ X.reshape(n, m * nf)).reshape(C.shape[0], m, nf)
+
+    def _eig(self):
+        """Eigen-decomposition of A, cached; (None, None) when V is ill-conditioned."""
+        cached = self.__dict__.get("_eig_cache")
+        if cached is None:
+            lam, V = np.linalg.eig(self.A)
+            cached = (lam, V) if np.linalg.cond(V) < 1e8 else (None, None)
+            object.__setattr__(self, "_eig_cache", cached)
+        return cached
 
     def dcgain(
         self, input: str | Sequence[str] | None = None, output: str | Sequence[str] | None = None
@@ -334,10 +362,28 @@ def discretize(A: np.ndarray, B_zoh: np.ndarray, B_foh: np.ndarray, h: float):
     x(h) = Φ x(0) + Γz u + Γ0 w(0) + Γ1 (w(h) - w(0)), all from one matrix exponential
     (Van Loan's block form).
 
+    Parameters
+    ----------
+    A : ndarray
+        State matrix, shape (n, n).
+    B_zoh : ndarray
+        Input matrix of the zero-order-hold inputs, shape (n, mu).
+    B_foh : ndarray
+        Input matrix of the first-order-hold inputs, shape (n, mw).
+    h : float
+        Sample interval [s], > 0.
+
     Returns
     -------
     Phi, Gz, G0, G1 : ndarray
         Shapes (n, n), (n, mu), (n, mw), (n, mw).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Phi, Gz, G0, G1 = discretize(np.array([[-1.0]]), np.ones((1, 1)), np.ones((1, 1)), 0.1)
+    >>> round(float(Phi[0, 0]), 6)
+    0.904837
     """
     n = A.shape[0]
     mz, mf = B_zoh.shape[1], B_foh.shape[1]

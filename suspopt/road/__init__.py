@@ -5,6 +5,7 @@ across it.
 """
 
 from .deterministic import SMOOTH_HIGHWAY, flat, multi_harmonic, sine, square, swept_sine, triangle
+from .envelopment import contact_length, moving_average, radial_spring, spring_deflections
 from .events import Event, bump, pothole, ramp, step
 from .iri import GOLDEN_CAR, IRI_SPEED_MPS, iri, iri_response
 from .profile import RoadInput, RoadProfile
@@ -27,19 +28,23 @@ __all__ = [
     "SMOOTH_HIGHWAY",
     "Classification",
     "classify_iso8608",
+    "contact_length",
     "iri",
     "iri_response",
     "iso8608",
     "iso8608_psd",
     "isotropic_coherence",
     "psd",
+    "radial_spring",
     "spatial_to_temporal",
+    "spring_deflections",
     "two_tracks",
     "Event",
     "RoadInput",
     "RoadProfile",
     "bump",
     "flat",
+    "moving_average",
     "multi_harmonic",
     "pothole",
     "ramp",
