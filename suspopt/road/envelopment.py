@@ -402,7 +402,8 @@ def radial_spring(
     Parameters
     ----------
     profile : RoadProfile
-        The road [m]. Its spacing ``dx_m`` must be at most a third of the contact length (3 samples per patch).
+        The road [m]. Its spacing ``dx_m`` must be at most a third of the contact
+        length (3 samples per patch).
     radius_m : float
         Unloaded tyre radius R [m], > 0 (default 0.3 m).
     static_deflection_m : float
