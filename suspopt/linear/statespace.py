@@ -272,6 +272,88 @@ class StateSpace:
 
         return scipy.signal.StateSpace(self.A, self.B, self.C, self.D)
 
+    def to_control(self):
+        """The same system as a python-control ``StateSpace`` with the signal names.
+
+        Needs the optional package ``control`` (``pip install control``).
+        """
+        try:
+            import control
+        except ImportError:
+            raise ImportError(
+                "StateSpace.to_control needs the optional package 'control' (pip install control)."
+            ) from None
+        return control.ss(
+            self.A,
+            self.B,
+            self.C,
+            self.D,
+            states=list(self.state_names),
+            inputs=list(self.input_names),
+            outputs=list(self.output_names),
+        )
+
+    def bode(self, f_hz, input: str, output: str):
+        """Magnitude [dB] and phase [deg] of one channel (the transmissibility for a
+        displacement-to-displacement channel).
+
+        Parameters
+        ----------
+        f_hz : array_like
+            Frequencies [Hz], >= 0.
+        input, output : str
+            The channel.
+
+        Returns
+        -------
+        mag_db, phase_deg : ndarray
+            20 log10 |G| and the unwrapped phase of G, shape (n_freq,).
+
+        Examples
+        --------
+        >>> from suspopt.models import quarter_car, dampers
+        >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+        >>> mag, ph = car.linearize().bode([0.0], "zr", "body_pos")
+        >>> float(round(mag[0], 9)), float(round(ph[0], 9))
+        (0.0, 0.0)
+        """
+        if not (isinstance(input, str) and isinstance(output, str)):
+            raise ValueError("bode: input and output must each be one signal name.")
+        G = self.freqresp(f_hz, input, output)
+        return 20 * np.log10(np.abs(G)), np.degrees(np.unwrap(np.angle(G)))
+
+    def zeros(self, input: str, output: str) -> np.ndarray:
+        """Transmission zeros of one channel [rad/s] (finite generalised eigenvalues of the
+        Rosenbrock pencil [[A, b], [c, d]] - s [[I, 0], [0, 0]]).
+
+        Parameters
+        ----------
+        input, output : str
+            The channel.
+
+        Returns
+        -------
+        ndarray
+            Complex zeros, sorted by magnitude.
+
+        Examples
+        --------
+        >>> from suspopt.models import quarter_car, dampers
+        >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+        >>> z = car.linearize().zeros("zr", "body_pos")
+        >>> float(round(abs(z[0]), 6))  # ks / cs
+        10.666667
+        """
+        (i,), _ = self._index("input", [input], "zeros")
+        (o,), _ = self._index("output", [output], "zeros")
+        n = self.A.shape[0]
+        M = np.block([[self.A, self.B[:, [i]]], [self.C[[o], :], self.D[[o]][:, [i]]]])
+        N = np.zeros_like(M)
+        N[:n, :n] = np.eye(n)
+        z = scipy.linalg.eigvals(M, N)
+        z = z[np.isfinite(z)]
+        return z[np.lexsort((z.imag, np.abs(z)))]
+
     def subsystem(
         self, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
     ) -> StateSpace:

@@ -124,3 +124,31 @@ def test_modes_of_a_half_car_are_labelled_by_their_coordinate():
     assert [m.dominant for m in modes][2:] == ["zu[rear]", "zu[front]"]
     assert all(abs(m.damping_ratio) < 1e-9 for m in modes)
     assert max(abs(v) for v in modes[0].shape.values()) == pytest.approx(1.0)
+
+
+def test_zeros_and_bode_of_the_quarter_car_closed_form():
+    """Zs/Zr = (cs s + ks)(ct s + kt) / Δ: zeros -ks/cs and -kt/ct."""
+    car = quarter_car(
+        ms=250.0, mu=35.0, ks=16e3, kt=160e3, ct=200.0, damper=dampers.Linear(c=1500.0)
+    )
+    full = car.linearize()
+    # the channel zr -> body_pos alone has numerator (cs s + ks) kt: one zero at -ks/cs
+    z = full.zeros("zr", "body_pos")
+    np.testing.assert_allclose(z, [-16e3 / 1500.0], rtol=1e-9)
+    # zr_dot -> body_pos: (cs s + ks) ct: the same zero
+    np.testing.assert_allclose(full.zeros("zr_dot", "body_pos"), [-16e3 / 1500.0], rtol=1e-9)
+    mag, ph = full.bode(np.array([0.0, 1.0]), "zr", "body_pos")
+    assert mag[0] == pytest.approx(0.0, abs=1e-9) and ph[0] == pytest.approx(0.0, abs=1e-9)
+    with pytest.raises(ValueError, match="zeros: unknown input 'z0'"):
+        full.zeros("z0", "body_pos")
+
+
+def test_to_control_where_python_control_is_installed():
+    control = pytest.importorskip("control", reason="python-control is an optional extra")
+    car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    ss = car.linearize()
+    sys = ss.to_control()
+    resp = control.frequency_response(sys, 2 * np.pi * F)
+    np.testing.assert_allclose(
+        np.asarray(resp.magnitude)[0, 0], np.abs(ss.freqresp(F)[0, 0]), rtol=1e-9
+    )
