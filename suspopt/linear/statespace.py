@@ -294,8 +294,9 @@ class StateSpace:
         )
 
     def bode(self, f_hz, input: str, output: str):
-        """Magnitude [dB] and phase [deg] of one channel (the transmissibility for a
-        displacement-to-displacement channel).
+        """Magnitude [dB] and phase [deg] of one channel.
+
+        For a displacement-to-displacement channel this is the transmissibility.
 
         Parameters
         ----------
@@ -323,8 +324,10 @@ class StateSpace:
         return 20 * np.log10(np.abs(G)), np.degrees(np.unwrap(np.angle(G)))
 
     def zeros(self, input: str, output: str) -> np.ndarray:
-        """Transmission zeros of one channel [rad/s] (finite generalised eigenvalues of the
-        Rosenbrock pencil [[A, b], [c, d]] - s [[I, 0], [0, 0]]).
+        """Transmission zeros of one channel [rad/s].
+
+        The finite generalised eigenvalues of the Rosenbrock pencil
+        [[A, b], [c, d]] - s [[I, 0], [0, 0]].
 
         Parameters
         ----------
