@@ -44,3 +44,16 @@ def test_bump_study_numbers_follow_physics():
     assert all(a < b for a, b in zip(acc, acc[1:], strict=False))
     # the bump height bounds the static part: compression stays below bump + overshoot
     assert max(travel) < 2 * mod.BUMP["height_m"]
+
+
+def test_frequency_studies_show_the_classic_results():
+    """Comfort-optimal damping is below road-holding-optimal damping (quarter car); the
+    weighted RMS doubles from one ISO class to the next (Gd x 4, linear model)."""
+    studies = Path(__file__).parents[1] / "studies"
+    qc = load(studies / "quarter_car_frequency.py").run(quick=True)
+    assert qc["best"]["body_acc_w"] < qc["best"]["tyre_load_ratio"]
+    fc = load(studies / "full_car_psd.py").run(quick=True)
+    by = {(r["class"], r["speed_mps"]): r["body_acc_w"] for r in fc["rows"]}
+    for v in fc["speeds"]:
+        assert by[("B", v)] / by[("A", v)] == pytest.approx(2.0, rel=1e-9)
+        assert by[("D", v)] / by[("C", v)] == pytest.approx(2.0, rel=1e-9)
