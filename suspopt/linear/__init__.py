@@ -1,6 +1,6 @@
 """Linear analysis of any model: state-space form, frequency response, invariant points."""
 
-from .invariant import InvariantPoint, invariant_points
+from .invariant import InvariantPoint, find_invariant_points, invariant_points
 from .spectra import WheelLayout, output_psd, rms, road_damage, wheel_layout
 from .statespace import Mode, StateSpace, discretize, linearize
 from .weighting import WEIGHTINGS, comfort_reaction, vdv, weight_time_history, weighting
@@ -9,6 +9,7 @@ __all__ = [
     "WEIGHTINGS",
     "WheelLayout",
     "comfort_reaction",
+    "find_invariant_points",
     "output_psd",
     "rms",
     "road_damage",

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..models.core import Model
 
-__all__ = ["InvariantPoint", "invariant_points"]
+__all__ = ["InvariantPoint", "find_invariant_points", "invariant_points"]
 
 
 @dataclass(frozen=True)
@@ -131,3 +131,112 @@ def invariant_points(model: Model, *, spread: float = 4.0, n: int = 7) -> list[I
         InvariantPoint(name, output, "zr", f_hz, mag, float(worst[i]), len(variants))
         for i, (name, output, f_hz, mag) in enumerate(points)
     ]
+
+
+def find_invariant_points(
+    model: Model,
+    output: str,
+    input: str,
+    params: dict[str, tuple[float, float]],
+    *,
+    f_range_hz: tuple[float, float] = (0.1, 100.0),
+    n_freq: int = 2000,
+    n_check: int = 30,
+    tol: float = 1e-6,
+    seed: int = 0,
+) -> list[InvariantPoint]:
+    """Frequencies where |output/input| does not depend on the chosen parameters.
+
+    A numerical finder for any model and any set of parameters (the quarter car's
+    Hedrick-Butsuen points are the special case ``params={"ks": ..., "cs": ...}``): the
+    transfer function is evaluated for the corners and centre of the parameter box; the
+    variance of log|G| across them is minimised over frequency from every local minimum
+    of a dense grid; a point is kept when that variance is (numerically) zero, and then
+    checked on ``n_check`` random parameter sets from the box.
+
+    Parameters
+    ----------
+    model : Model
+        Any model (linearised about static equilibrium).
+    output, input : str
+        The channel.
+    params : dict
+        Parameter name -> (low, high) range of values [SI units].
+    f_range_hz : (float, float)
+        Frequency range searched [Hz].
+    n_freq : int
+        Points of the dense search grid, >= 100.
+    n_check : int
+        Random parameter sets of the final check, >= 1.
+    tol : float
+        Largest relative spread of |G| across the box corners for a point to count, > 0.
+    seed : int
+        Seed of the random check.
+
+    Returns
+    -------
+    list of InvariantPoint
+        Named ``"invariant"``; ``magnitude`` the common |G|, ``max_deviation`` the worst
+        relative deviation over the random check; sorted by frequency.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> box = {"ks": (1e4, 3e4), "cs": (500.0, 4000.0)}
+    >>> pts = find_invariant_points(car, "body_acc", "zr", box)
+    >>> [round(p.f_hz, 3) for p in pts]
+    [10.761]
+    """
+    import itertools
+
+    from scipy.optimize import minimize_scalar
+
+    where = "find_invariant_points"
+    if not params:
+        raise ValueError(
+            f"{where}: params must name at least one parameter with a (low, high) range."
+        )
+    for k, (lo, hi) in params.items():
+        if k not in model.param_names:
+            raise ValueError(
+                f"{where}: unknown parameter {k!r}; available: {', '.join(model.param_names)}."
+            )
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(
+                f"{where}: range of {k!r} must be finite with low < high; got ({lo!r}, {hi!r})."
+            )
+    names = list(params)
+    corners = [dict(zip(names, c, strict=True)) for c in itertools.product(*params.values())]
+    corners.append({k: 0.5 * (lo + hi) for k, (lo, hi) in params.items()})
+    systems = [model.linearize(params=p) for p in corners]
+
+    def spread(f: np.ndarray) -> np.ndarray:
+        logs = np.log([np.abs(ss.freqresp(f, input=input, output=output)) for ss in systems])
+        return np.var(logs, axis=0)
+
+    grid = np.geomspace(f_range_hz[0], f_range_hz[1], n_freq)
+    s = spread(grid)
+    minima = [i for i in range(1, grid.size - 1) if s[i] <= s[i - 1] and s[i] <= s[i + 1]]
+    found = []
+    for i in minima:
+        res = minimize_scalar(
+            lambda lf: float(spread(np.array([math.exp(lf)]))[0]),
+            bounds=(math.log(grid[i - 1]), math.log(grid[i + 1])),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
+        f0 = math.exp(res.x)
+        mags = np.array([abs(ss.freqresp([f0], input=input, output=output)[0]) for ss in systems])
+        if np.ptp(mags) <= tol * mags.mean():
+            found.append((f0, float(mags.mean())))
+    rng = np.random.default_rng(seed)
+    out = []
+    for f0, mag in found:
+        worst = 0.0
+        for _ in range(n_check):
+            p = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in params.items()}
+            H = model.linearize(params=p).freqresp([f0], input=input, output=output)
+            worst = max(worst, abs(abs(H[0]) - mag) / mag)
+        out.append(InvariantPoint("invariant", output, input, f0, mag, worst, n_check))
+    return out

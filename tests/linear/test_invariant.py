@@ -73,3 +73,46 @@ def test_invariant_points_needs_a_quarter_car():
     with pytest.raises(ValueError, match="spread must be finite and > 1; got 0.5"):
         invariant_points(car, spread=0.5)
     assert np.isfinite(invariant_points(car, n=2)[0].max_deviation)
+
+
+def test_numerical_finder_recovers_the_quarter_car_points():
+    from suspopt.linear import find_invariant_points
+
+    car = quarter_car(ms=MS, mu=MU, ks=16e3, kt=KT, damper=dampers.Linear(c=1500.0))
+    box = {"ks": (1e4, 3e4), "cs": (500.0, 4000.0)}
+    (wh,) = find_invariant_points(car, "body_acc", "zr", box)
+    assert wh.f_hz == pytest.approx(math.sqrt(KT / MU) / (2 * math.pi), rel=1e-6)
+    assert wh.magnitude == pytest.approx(KT / MS, rel=1e-6)
+    assert wh.max_deviation < 1e-6
+    (rs,) = find_invariant_points(car, "susp_defl", "zr", box)
+    assert rs.f_hz == pytest.approx(math.sqrt(KT / (MS + MU)) / (2 * math.pi), rel=1e-6)
+    assert find_invariant_points(car, "tyre_force", "zr", box) == []  # none for tyre load
+
+
+def test_numerical_finder_on_a_half_car_front_suspension():
+    """At s² = -k01/m1 the front wheel equation fixes the front suspension force at -k01 zr:
+    nothing downstream depends on the front spring and damper, so body_acc/zr[front] has an
+    invariant point at the front wheel-hop frequency sqrt(k01/m1)/2π."""
+    from suspopt.linear import find_invariant_points
+    from suspopt.models import half_car
+
+    hc = half_car(
+        m=1200.0,
+        J=2000.0,
+        m1=40.0,
+        m2=45.0,
+        a=1.2,
+        b=1.5,
+        k1=30e3,
+        k2=25e3,
+        k01=200e3,
+        k02=210e3,
+        damper_front=dampers.Linear(c=2500.0),
+        damper_rear=dampers.Linear(c=2200.0),
+    )
+    pts = find_invariant_points(hc, "body_acc", "zr[front]", {"k1": (2e4, 4e4), "c1": (1e3, 4e3)})
+    assert len(pts) == 1
+    assert pts[0].f_hz == pytest.approx(math.sqrt(200e3 / 40.0) / (2 * math.pi), rel=1e-6)
+    assert pts[0].max_deviation < 1e-6
+    with pytest.raises(ValueError, match="unknown parameter 'kz'"):
+        find_invariant_points(hc, "body_acc", "zr[front]", {"kz": (1.0, 2.0)})
