@@ -247,3 +247,22 @@ def test_divergence_raises_solver_error_and_warns_first():
     assert any(
         issubclass(r.category, SuspoptWarning) and "stability limit" in str(r.message) for r in rec
     )
+
+
+def test_ideal_coulomb_is_nonlinear_and_rk4_agrees_with_cvodes_on_a_rough_road():
+    """A sign law has a zero Jacobian almost everywhere: it must not pass for linear (the
+    exact method would drop the damper). RK4 on the ideal law and CVODES on the regularised
+    one give the same statistics on a random road."""
+    from suspopt.road import iso8608
+
+    car = quarter_car(**P, damper=dampers.Coulomb(F0=300.0, v_eps=0.0))
+    assert not car.is_linear
+    t = np.arange(0.0, 20.0, 1e-3)
+    w = iso8608("C", 600.0, 0.05, seed=5).at_speed(20.0, t)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SuspoptWarning)
+        a = so.simulate(car, t, w=w)
+    b = so.simulate(car, t, w=w, method="cvodes")
+    assert a.method == "rk4"
+    for out in ("body_acc", "susp_defl", "damper_vel"):
+        assert np.std(a[out][t > 2]) == pytest.approx(np.std(b[out][t > 2]), rel=0.02), out

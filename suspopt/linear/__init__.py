@@ -1,11 +1,15 @@
 """Linear analysis of any model: state-space form, frequency response, invariant points."""
 
+from .equivalent import EquivalentLinearisation, equivalent_damping, equivalent_linearisation
 from .invariant import InvariantPoint, find_invariant_points, invariant_points
 from .spectra import WheelLayout, output_psd, rms, road_damage, wheel_layout
 from .statespace import Mode, StateSpace, discretize, linearize
 from .weighting import WEIGHTINGS, comfort_reaction, vdv, weight_time_history, weighting
 
 __all__ = [
+    "EquivalentLinearisation",
+    "equivalent_damping",
+    "equivalent_linearisation",
     "WEIGHTINGS",
     "WheelLayout",
     "comfort_reaction",

@@ -221,10 +221,28 @@ class Model:
 
     @cached_property
     def is_linear(self) -> bool:
-        """Whether ``xdot`` and ``y`` are affine in ``(x, u, w)`` (then ``linearize`` is exact)."""
+        """Whether ``xdot`` and ``y`` are affine in ``(x, u, w)`` (then ``linearize`` is exact).
+
+        A constant Jacobian is not enough: piecewise-constant laws (an ideal ``sign``) have a
+        zero derivative almost everywhere. The expressions must also equal their first-order
+        expansion at a few points of realistic size (default parameters).
+        """
         xuw = ca.vertcat(self.x, self.u, self.w)
-        jac = ca.jacobian(ca.vertcat(self.xdot, self.y), xuw)
-        return not bool(ca.depends_on(jac, xuw))
+        expr = ca.vertcat(self.xdot, self.y)
+        jac = ca.jacobian(expr, xuw)
+        if ca.depends_on(jac, xuw):
+            return False
+        f = ca.Function("affine", [xuw, self.p], [expr, jac])
+        p = self.param_values()
+        f0, J = (np.array(m, dtype=float) for m in f(np.zeros(xuw.numel()), p))
+        rng = np.random.default_rng(0)
+        for scale in (1e-3, 0.1):
+            z = scale * rng.standard_normal(xuw.numel())
+            fz = np.array(f(z, p)[0], dtype=float)
+            lin = f0 + J @ z[:, None]
+            if not np.allclose(fz, lin, rtol=1e-9, atol=1e-9 * (1.0 + np.abs(lin).max())):
+                return False
+        return True
 
     @property
     def is_smooth(self) -> bool:
