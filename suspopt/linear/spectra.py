@@ -260,7 +260,7 @@ def rms(
     method: str = "auto",
     params: Mapping[str, float] | None = None,
     layout: WheelLayout | None = None,
-    n_freq: int = 4000,
+    n_freq: int = 600,
 ) -> dict[str, float]:
     """RMS of each output on an ISO 8608 road at a speed.
 
@@ -324,11 +324,12 @@ def rms(
         if isinstance(n_freq, bool) or not isinstance(n_freq, int) or n_freq < 100:
             raise ValueError(f"rms: n_freq must be an integer >= 100; got {n_freq!r}.")
         V = float(speed_mps)
-        f = np.geomspace(lo * V, hi * V, n_freq) if V > 0 else np.array([1.0])
+        f = np.geomspace(lo * V, hi * V, n_freq)
         S = output_psd(
             ss, f, road_class, speed_mps, level=level, Gd0=Gd0, w=w, weighting=weighting, layout=lay
         )
-        result = {k: float(np.sqrt(np.trapezoid(v, f))) for k, v in S.items()}
+        lnf = np.log(f)  # trapezoid in log f: ∫ S df = ∫ S f d(ln f), even on a log grid
+        result = {k: float(np.sqrt(np.trapezoid(v * f, lnf))) for k, v in S.items()}
     return _select("rms", result, outputs)
 
 
