@@ -16,7 +16,8 @@ gives each output's PSD and their integrals the mean squares.
 For a single road input with waviness w = 2 the road velocity is white, with one-sided
 PSD (2π n0)² Gd(n0) V, so :func:`rms` can also solve one Lyapunov equation for the exact
 stationary covariance (``method="covariance"``), with a first-order low cut at the band's
-lower edge so displacements stay finite.
+lower edge so displacements stay finite; for other w the white noise passes a rational
+(Oustaloup) approximation of (s/ω0)^(1 - w/2) first, accurate to 0.2 % over the band.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import scipy.linalg
 
 from ..models.core import Model
 from ..road.spectral import DEFAULT_BAND, N0, iso8608_psd, isotropic_coherence
-from .statespace import StateSpace
+from .statespace import StateSpace, series_siso
 from .weighting import weighting as weighting_filter
 
 __all__ = ["WheelLayout", "output_psd", "rms", "road_damage", "wheel_layout"]
@@ -280,7 +281,8 @@ def rms(
     weighting : dict, optional
         ISO 2631-1 weightings, e.g. ``{"body_acc": "Wk"}`` adds ``body_acc_w``.
     method : {"auto", "psd", "covariance"}
-        ``"covariance"``: one Lyapunov equation (single road input, w = 2 only);
+        ``"covariance"``: one Lyapunov equation (single road input; exact for w = 2, a
+        rational shaping filter for other w);
         ``"psd"``: integral of :func:`output_psd` over the band on ``n_freq`` log-spaced
         frequencies; ``"auto"``: covariance where it applies, else psd.
     params : dict, optional
@@ -313,13 +315,13 @@ def rms(
             f"rms: band must be (low, high) with 0 < low < high [cycle/m]; got {band!r}."
         )
     single = len(lay.labels) == 1
-    if method == "covariance" and not (single and w == 2.0):
+    if method == "covariance" and not single:
         raise ValueError(
-            "rms: method='covariance' needs one road input and waviness w = 2 (white road "
-            f"velocity); this case has {len(lay.labels)} wheels and w = {w!r}: use method='psd'."
+            "rms: method='covariance' needs one road input (no wheelbase delay or second "
+            f"track); this case has {len(lay.labels)} wheels: use method='psd'."
         )
-    if method == "covariance" or (method == "auto" and single and w == 2.0):
-        result = _covariance_rms(ss, lay, road_class, level, Gd0, speed_mps, lo, weighting)
+    if method == "covariance" or (method == "auto" and single):
+        result = _covariance_rms(ss, lay, road_class, level, Gd0, w, speed_mps, (lo, hi), weighting)
     else:
         if isinstance(n_freq, bool) or not isinstance(n_freq, int) or n_freq < 100:
             raise ValueError(f"rms: n_freq must be an integer >= 100; got {n_freq!r}.")
@@ -333,45 +335,77 @@ def rms(
     return _select("rms", result, outputs)
 
 
-def _covariance_rms(ss, lay, road_class, level, Gd0, speed_mps, n_cut, weighting):
-    """Exact stationary RMS: white road velocity through a first-order low cut."""
-    V, _, g0 = _road_spectrum(road_class, level, Gd0, 2.0, speed_mps)
-    phi = (2 * np.pi * N0) ** 2 * g0 * V  # one-sided PSD of the road velocity [m²/s²/Hz]
-    wc = 2 * np.pi * n_cut * V
+def _fractional_filter(alpha: float, w_lo: float, w_hi: float, w_ref: float):
+    """State space of Oustaloup's rational approximation of (s / w_ref)^alpha on [w_lo, w_hi].
+
+    2N+1 first-order sections (s + z_k)/(s + p_k) with zeros and poles interlaced
+    geometrically, two per decade (Oustaloup et al., IEEE Trans. Circuits Syst. I 47(1),
+    2000). Returns (A, B, C, D) with one input and one output.
+    """
+    if alpha == 0.0:
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.ones((1, 1))
+    N = max(2, int(math.ceil(math.log10(w_hi / w_lo))))
+    ks = np.arange(-N, N + 1)
+    r = w_hi / w_lo
+    zeros = w_lo * r ** ((ks + N + 0.5 * (1 - alpha)) / (2 * N + 1))
+    poles = w_lo * r ** ((ks + N + 0.5 * (1 + alpha)) / (2 * N + 1))
+    gain = w_hi**alpha / w_ref**alpha
+    sections = [(-p, 1.0, z - p, 1.0) for z, p in zip(zeros, poles, strict=True)]
+    A, B, C, D = series_siso(sections)
+    return A, B, gain * C, gain * D
+
+
+def _covariance_rms(ss, lay, road_class, level, Gd0, w, speed_mps, band, weighting):
+    """Exact stationary RMS by one Lyapunov equation.
+
+    The road velocity is white for w = 2 (one-sided PSD Φ = (2π n0)² Gd(n0) V); for other
+    waviness it is white noise through a rational approximation of (s/ω0)^(1 - w/2)
+    (ω0 = 2π n0 V, so the PSD is exact at n0), accurate over the band; a first-order low cut
+    at the band's lower edge keeps the displacement finite.
+    """
+    V, _, g0 = _road_spectrum(road_class, level, Gd0, w, speed_mps)
+    phi = (2 * np.pi * N0) ** 2 * g0 * V  # road-velocity PSD at n0 [m²/s²/Hz]
+    n_lo, n_hi = band
+    wc = 2 * np.pi * n_lo * V
+    Ao, Bo, Co, Do = _fractional_filter(
+        1.0 - w / 2.0, wc / 10.0, 2 * np.pi * n_hi * V * 10.0, 2 * np.pi * N0 * V
+    )
+    no = Ao.shape[0]
     lab = lay.labels[0]
     sfx = "" if lab is None else f"[{lab}]"
     iz, iv = ss.input_names.index(f"zr{sfx}"), ss.input_names.index(f"zr_dot{sfx}")
     A, B, C, D = ss.A, ss.B, ss.C, ss.D
     n = A.shape[0]
-    # road state r: r' = -wc r + xi; the road velocity input is r' itself
-    Aa = np.zeros((n + 1, n + 1))
+    # states [x, r, xo]: road r' = -wc r + v, road velocity v = Co xo + Do xi, xo' = Ao xo + Bo xi
+    na = n + 1 + no
+    Aa = np.zeros((na, na))
     Aa[:n, :n] = A
     Aa[:n, n] = B[:, iz] - wc * B[:, iv]
+    Aa[:n, n + 1 :] = np.outer(B[:, iv], Co[0])
     Aa[n, n] = -wc
-    Ga = np.concatenate([B[:, iv], [1.0]])  # noise input
-    Ca = np.hstack([C, (D[:, iz] - wc * D[:, iv])[:, None]])
-    Da = D[:, iv]  # direct white-noise feedthrough of each output
+    Aa[n, n + 1 :] = Co[0]
+    Aa[n + 1 :, n + 1 :] = Ao
+    Ga = np.concatenate([B[:, iv] * Do[0, 0], [Do[0, 0]], Bo[:, 0]])  # noise input
+    Ca = np.hstack([C, (D[:, iz] - wc * D[:, iv])[:, None], np.outer(D[:, iv], Co[0])])
+    Da = D[:, iv] * Do[0, 0]  # direct white-noise feedthrough of each output
     rows = {name: (Ca[i], Da[i]) for i, name in enumerate(ss.output_names)}
-    extra = []
-    for o, filt in _weighted(ss, weighting).items():
-        c_o, d_o = rows[o]
-        extra.append((f"{o}_w", filt, c_o, d_o))
-    # assemble the filters in series with their outputs
-    m = Aa.shape[0] + sum(f.A.shape[0] for _, f, _, _ in extra)
+    extra = [(f"{o}_w", filt, *rows[o]) for o, filt in _weighted(ss, weighting).items()]
+    # the weighting filters in series with their outputs
+    m = na + sum(f.A.shape[0] for _, f, _, _ in extra)
     A_all = np.zeros((m, m))
-    A_all[: n + 1, : n + 1] = Aa
+    A_all[:na, :na] = Aa
     G_all = np.zeros(m)
-    G_all[: n + 1] = Ga
-    C_rows = {name: (np.concatenate([c, np.zeros(m - n - 1)]), d) for name, (c, d) in rows.items()}
-    k = n + 1
+    G_all[:na] = Ga
+    C_rows = {name: (np.concatenate([c, np.zeros(m - na)]), d) for name, (c, d) in rows.items()}
+    k = na
     for name, filt, c_o, d_o in extra:
         nf = filt.A.shape[0]
         A_all[k : k + nf, k : k + nf] = filt.A
-        A_all[k : k + nf, : n + 1] = np.outer(filt.B[:, 0], c_o)
+        A_all[k : k + nf, :na] = np.outer(filt.B[:, 0], c_o)
         G_all[k : k + nf] = filt.B[:, 0] * d_o
         c = np.zeros(m)
         c[k : k + nf] = filt.C[0]
-        c[: n + 1] += filt.D[0, 0] * c_o
+        c[:na] += filt.D[0, 0] * c_o
         C_rows[name] = (c, filt.D[0, 0] * d_o)
         k += nf
     if np.max(np.linalg.eigvals(A_all).real) >= 0:

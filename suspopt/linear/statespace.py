@@ -46,6 +46,24 @@ def _rate_name(state: str) -> str:
     return f"{base}_dot{bracket}{rest}"
 
 
+def series_siso(sections) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C, D) of single-input single-output sections (a, b, c, d) in series.
+
+    The first section's output feeds the second's input, and so on.
+    """
+    A, B = np.zeros((0, 0)), np.zeros((0, 1))
+    C, D = np.zeros((1, 0)), np.ones((1, 1))
+    for a, b, c, d in sections:
+        a, b, c, d = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (a, b, c, d))
+        n0, n1 = A.shape[0], a.shape[0]
+        A_new = np.zeros((n0 + n1, n0 + n1))
+        A_new[:n0, :n0] = A
+        A_new[n0:, :n0] = b @ C
+        A_new[n0:, n0:] = a
+        A, B, C, D = A_new, np.vstack([B, b @ D]), np.hstack([d @ C, c]), d @ D
+    return A, B, C, D
+
+
 def _frozen(a) -> np.ndarray:
     arr = np.array(a, dtype=float)
     arr.setflags(write=False)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from .statespace import StateSpace
+from .statespace import StateSpace, series_siso
 
 __all__ = [
     "WEIGHTINGS",
@@ -147,21 +147,7 @@ def weighting(name: str) -> StateSpace:
         )
     # a cascade of second-order sections, each realised on its own: well scaled (a single
     # 8th-order polynomial realisation has coefficients near (2π 100)^8)
-    A = np.zeros((0, 0))
-    B = np.zeros((0, 1))
-    C = np.zeros((1, 0))
-    D = np.ones((1, 1))
-    for num, den in _sections(WEIGHTINGS[name]):
-        a, b, c, d = scipy.signal.tf2ss(num, den)
-        n0, n1 = A.shape[0], a.shape[0]
-        A_new = np.zeros((n0 + n1, n0 + n1))
-        A_new[:n0, :n0] = A
-        A_new[n0:, :n0] = b @ C
-        A_new[n0:, n0:] = a
-        B = np.vstack([B, b @ D])
-        C = np.hstack([d @ C, c])
-        D = d @ D
-        A = A_new
+    A, B, C, D = series_siso(scipy.signal.tf2ss(n, d) for n, d in _sections(WEIGHTINGS[name]))
     return StateSpace(A, B, C, D, tuple(f"w{i}" for i in range(A.shape[0])), ("a",), ("a_w",))
 
 

@@ -28,14 +28,18 @@ def test_quarter_car_output_psd_is_closed_form_times_road_psd():
         np.testing.assert_allclose(S[out], np.abs(H[out]) ** 2 * G, rtol=1e-9)
 
 
-@pytest.mark.parametrize("c", [500.0, 1500.0, 4000.0])
-def test_covariance_rms_equals_psd_integral(c):
+@pytest.mark.parametrize(
+    "c, w", [(500.0, 2.0), (1500.0, 2.0), (4000.0, 2.0), (1500.0, 2.5), (1500.0, 3.0)]
+)
+def test_covariance_rms_equals_psd_integral(c, w):
     """One Lyapunov equation against the integral of the PSD of the same road spectrum
     (low cut at 0.001 cycle/m, integral to 1000 cycle/m): 1 %."""
     car = qcar(c)
-    cov = rms(car, "C", 20.0, method="covariance", band=(0.001, 10.0), weighting={"body_acc": "Wk"})
+    cov = rms(
+        car, "C", 20.0, w=w, method="covariance", band=(0.001, 10.0), weighting={"body_acc": "Wk"}
+    )
     f = np.geomspace(0.02, 20000.0, 30000)
-    S = output_psd(car, f, "C", 20.0, weighting={"body_acc": "Wk"})
+    S = output_psd(car, f, "C", 20.0, w=w, weighting={"body_acc": "Wk"})
     for out in ("body_acc", "body_acc_w", "susp_defl", "tyre_force", "wheel_acc"):
         assert cov[out] == pytest.approx(np.sqrt(scipy.integrate.trapezoid(S[out], f)), rel=0.01)
 
