@@ -22,8 +22,7 @@ Run ``python studies/full_car_psd.py [--quick] [--out DIR]``.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +30,9 @@ import numpy as np
 import suspopt as so
 from suspopt.linear import comfort_reaction, output_psd, rms
 from suspopt.models import dampers, full_car
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import save  # noqa: E402
 
 CAR = dict(
     m=1200.0,
@@ -136,24 +138,16 @@ def main(argv=None) -> int:
     ax.legend(fontsize=8)
     for a in axes:
         a.grid(True, which="both", alpha=0.3)
-    fig.savefig(args.out / "psd.png", dpi=110)
-    with open(args.out / "rms.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(res["rows"][0]))
-        writer.writeheader()
-        writer.writerows(res["rows"])
+    print(f"{'class':>5} {'V [m/s]':>7} {'a_w [m/s²]':>10}  comfort")
+    for r in res["rows"]:
+        print(f"{r['class']:>5} {r['speed_mps']:7.0f} {r['body_acc_w']:10.3f}  {r['comfort']}")
     meta = {
-        "suspopt_version": so.__version__,
         "car": CAR,
         "weightings": WEIGHTS,
         "speeds_mps": list(res["speeds"]),
         "quick": args.quick,
     }
-    (args.out / "metadata.json").write_text(json.dumps(meta, indent=2))
-    print(f"{'class':>5} {'V [m/s]':>7} {'a_w [m/s²]':>10}  comfort")
-    for r in res["rows"]:
-        print(f"{r['class']:>5} {r['speed_mps']:7.0f} {r['body_acc_w']:10.3f}  {r['comfort']}")
-    for name in ("psd.png", "rms.csv", "metadata.json"):
-        print(f"wrote {args.out / name}")
+    save(args.out, figures={"psd.png": fig}, tables={"rms.csv": res["rows"]}, metadata=meta)
     return 0
 
 

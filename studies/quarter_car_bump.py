@@ -25,14 +25,16 @@ fall, so its peak compression grows again at the top of the damping range.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
 import suspopt as so
 from suspopt.models import dampers, quarter_car
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import save  # noqa: E402
 
 CAR = {"ms": 250.0, "mu": 35.0, "ks": 16e3, "kt": 160e3}
 G = 9.81  # m/s², standard gravity for the static tyre load
@@ -118,13 +120,7 @@ def main(argv=None) -> int:
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.suptitle("Quarter car over a 30 mm, 1.5 m bump at 10 m/s")
-    fig.savefig(args.out / "bump.png", dpi=120)
-    with open(args.out / "bump.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(res["rows"][0]))
-        writer.writeheader()
-        writer.writerows(res["rows"])
     meta = {
-        "suspopt_version": so.__version__,
         "car": CAR,
         "bump": BUMP,
         "asymmetry_rebound_over_bump": ASYMMETRY,
@@ -132,9 +128,7 @@ def main(argv=None) -> int:
         "dt_s": 2e-4,
         "quick": args.quick,
     }
-    (args.out / "metadata.json").write_text(json.dumps(meta, indent=2))
-    for name in ("bump.png", "bump.csv", "metadata.json"):
-        print(f"wrote {args.out / name}")
+    save(args.out, figures={"bump.png": fig}, tables={"bump.csv": res["rows"]}, metadata=meta)
     return 0
 
 

@@ -24,15 +24,16 @@ Run ``python studies/quarter_car_frequency.py [--quick] [--out DIR]``.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
-import suspopt as so
 from suspopt.linear import invariant_points, rms
 from suspopt.models import dampers, quarter_car
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import save  # noqa: E402
 
 CAR = {"ms": 250.0, "mu": 35.0, "ks": 16e3, "kt": 160e3}
 ROAD = ("C", 20.0)
@@ -98,26 +99,23 @@ def main(argv=None) -> int:
         a.grid(True, which="both", alpha=0.3)
     for a in axes[2:]:
         a.xaxis.set_minor_formatter(NullFormatter())
-    fig.savefig(args.out / "frequency.png", dpi=110)
-    with open(args.out / "tradeoff.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(res["rows"][0]))
-        writer.writeheader()
-        writer.writerows(res["rows"])
+    print(
+        f"comfort-optimal cs = {res['best']['body_acc_w']:.0f} N s/m, "
+        f"road-holding-optimal cs = {res['best']['tyre_load_ratio']:.0f} N s/m"
+    )
     meta = {
-        "suspopt_version": so.__version__,
         "car": CAR,
         "road": {"class": ROAD[0], "speed_mps": ROAD[1]},
         "best_cs": res["best"],
         "quick": args.quick,
         "invariant_points": [p.__dict__ for p in res["points"]],
     }
-    (args.out / "metadata.json").write_text(json.dumps(meta, indent=2))
-    print(
-        f"comfort-optimal cs = {res['best']['body_acc_w']:.0f} N s/m, "
-        f"road-holding-optimal cs = {res['best']['tyre_load_ratio']:.0f} N s/m"
+    save(
+        args.out,
+        figures={"frequency.png": fig},
+        tables={"tradeoff.csv": res["rows"]},
+        metadata=meta,
     )
-    for name in ("frequency.png", "tradeoff.csv", "metadata.json"):
-        print(f"wrote {args.out / name}")
     return 0
 
 

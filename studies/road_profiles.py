@@ -22,15 +22,16 @@ Run ``python studies/road_profiles.py [--quick] [--out DIR]``.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
+import sys
 from pathlib import Path
 
 import numpy as np
 import scipy.signal
 
-import suspopt as so
 from suspopt import road
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import save  # noqa: E402
 
 SEED = 2026
 TRACK_M = 1.5
@@ -90,8 +91,11 @@ def main(argv=None) -> int:
     ax = axes[0]
     p = res["pseudo"]
     ax.plot(p.x, 1e3 * p.z, lw=0.8)
-    ax.set(xlabel="distance [m]", ylabel="elevation [mm]",
-           title="Pseudo-random profile, 20 sines (cf. seed Fig. 2.20)")
+    ax.set(
+        xlabel="distance [m]",
+        ylabel="elevation [mm]",
+        title="Pseudo-random profile, 20 sines (cf. seed Fig. 2.20)",
+    )
     ax = axes[1]
     for c, prof in res["iso"].items():
         sel = prof.x <= 200.0
@@ -103,23 +107,34 @@ def main(argv=None) -> int:
         s = n > 0
         ax.loglog(n[s], G[s], lw=0.7, label=f"Welch, class {c}")
         ax.loglog(n[s], road.iso8608_psd(n[s], c), "k--", lw=1.0)
-    ax.set(xlabel="spatial frequency [cycle/m]", ylabel="Gd [m³]",
-           title="PSD against the class lines (dashed)", xlim=(0.01, 10))
+    ax.set(
+        xlabel="spatial frequency [cycle/m]",
+        ylabel="Gd [m³]",
+        title="PSD against the class lines (dashed)",
+        xlim=(0.01, 10),
+    )
     ax.legend()
     ax = axes[3]
     tr = res["tracks"]
     sel = tr.x <= 100.0
     ax.plot(tr.x[sel], 1e3 * tr.track(0)[sel], lw=0.7, label="left")
     ax.plot(tr.x[sel], 1e3 * tr.track(1)[sel], lw=0.7, label="right")
-    ax.set(xlabel="distance [m]", ylabel="elevation [mm]",
-           title=f"Two class C tracks {TRACK_M:g} m apart")
+    ax.set(
+        xlabel="distance [m]",
+        ylabel="elevation [mm]",
+        title=f"Two class C tracks {TRACK_M:g} m apart",
+    )
     ax.legend()
     ax = axes[4]
     f, coh = res["coherence"]
     ax.semilogx(f[1:], coh[1:], lw=0.8, label="estimated")
     ax.semilogx(f[1:], road.isotropic_coherence(f[1:], TRACK_M), "k--", label="isotropic model")
-    ax.set(xlabel="spatial frequency [cycle/m]", ylabel="coherence [-]",
-           title="Left/right coherence", ylim=(0, 1.05))
+    ax.set(
+        xlabel="spatial frequency [cycle/m]",
+        ylabel="coherence [-]",
+        title="Left/right coherence",
+        ylim=(0, 1.05),
+    )
     ax.legend()
     ax = axes[5]
     for v, (t, zr) in res["events"].items():
@@ -128,21 +143,20 @@ def main(argv=None) -> int:
     ax.legend()
     for a in axes:
         a.grid(True, which="both", alpha=0.3)
-    fig.savefig(args.out / "roads.png", dpi=110)
-
-    with open(args.out / "psd.csv", "w", newline="") as fh:
-        writer = csv.writer(fh)
-        n = res["psd"]["C"][0]
-        writer.writerow(["n_cycle_per_m", "G_C_m3", "class_C_m3", "G_D_m3", "class_D_m3"])
-        s = n > 0
-        writer.writerows(zip(n[s], res["psd"]["C"][1][s], road.iso8608_psd(n[s], "C"),
-                             res["psd"]["D"][1][s], road.iso8608_psd(n[s], "D"), strict=True))
-    with open(args.out / "octave_errors.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(res["octaves"][0]))
-        writer.writeheader()
-        writer.writerows(res["octaves"])
+    n = res["psd"]["C"][0]
+    s = n > 0
+    psd_rows = [
+        {"n_cycle_per_m": a, "G_C_m3": b, "class_C_m3": c, "G_D_m3": d, "class_D_m3": e}
+        for a, b, c, d, e in zip(
+            n[s],
+            res["psd"]["C"][1][s],
+            road.iso8608_psd(n[s], "C"),
+            res["psd"]["D"][1][s],
+            road.iso8608_psd(n[s], "D"),
+            strict=True,
+        )
+    ]
     meta = {
-        "suspopt_version": so.__version__,
         "seed": SEED,
         "length_m": res["length_m"],
         "dx_m": 0.05,
@@ -150,9 +164,12 @@ def main(argv=None) -> int:
         "worst_octave_error_db": max(abs(r["error_db"]) for r in res["octaves"]),
         "quick": args.quick,
     }
-    (args.out / "metadata.json").write_text(json.dumps(meta, indent=2))
-    for name in ("roads.png", "psd.csv", "octave_errors.csv", "metadata.json"):
-        print(f"wrote {args.out / name}")
+    save(
+        args.out,
+        figures={"roads.png": fig},
+        tables={"psd.csv": psd_rows, "octave_errors.csv": res["octaves"]},
+        metadata=meta,
+    )
     return 0
 
 

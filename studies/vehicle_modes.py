@@ -22,12 +22,14 @@ Run ``python studies/vehicle_modes.py [--quick] [--out DIR]``.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
+import sys
 from pathlib import Path
 
 import suspopt as so
 from suspopt.models import dampers, full_car, half_car, quarter_car
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import save  # noqa: E402
 
 CAR = dict(
     m=1200.0,
@@ -170,15 +172,12 @@ def main(argv=None) -> int:
     ax.set_title("Ride-model modes, linearised about static equilibrium")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.savefig(args.out / "modes.png", dpi=120)
-    with open(args.out / "modes.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(res["rows"][0]))
-        writer.writeheader()
-        writer.writerows(res["rows"])
-    meta = {"suspopt_version": so.__version__, "params": res["params"], "quick": args.quick}
-    (args.out / "metadata.json").write_text(json.dumps(meta, indent=2))
-    for name in ("modes.png", "modes.csv", "metadata.json"):
-        print(f"wrote {args.out / name}")
+    save(
+        args.out,
+        figures={"modes.png": fig},
+        tables={"modes.csv": res["rows"]},
+        metadata={"params": res["params"], "quick": args.quick},
+    )
     return 0
 
 

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-STUDIES = sorted((Path(__file__).parents[1] / "studies").glob("*.py"))
+STUDIES = sorted(p for p in (Path(__file__).parents[1] / "studies").glob("*.py")
+                 if not p.name.startswith("_"))
 
 
 def load(path: Path):
