@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
 from .statespace import StateSpace, series_siso
 
@@ -147,6 +146,7 @@ def weighting(name: str) -> StateSpace:
         )
     # a cascade of second-order sections, each realised on its own: well scaled (a single
     # 8th-order polynomial realisation has coefficients near (2π 100)^8)
+    import scipy.signal  # lazy: scipy.signal/ndimage take ~0.5 s to import
     A, B, C, D = series_siso(scipy.signal.tf2ss(n, d) for n, d in _sections(WEIGHTINGS[name]))
     return StateSpace(A, B, C, D, tuple(f"w{i}" for i in range(A.shape[0])), ("a",), ("a_w",))
 
@@ -185,6 +185,7 @@ def weight_time_history(a, t, name: str) -> np.ndarray:
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(t))):
         raise ValueError("weight_time_history: a and t must be finite.")
     ss = weighting(name)
+    import scipy.signal  # lazy: scipy.signal/ndimage take ~0.5 s to import
     _, y, _ = scipy.signal.lsim(ss.to_scipy(), a, t)
     return np.asarray(y, dtype=float).reshape(-1)
 

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from .._validation import positive, real_scalar
 from ..errors import SolverError
@@ -288,6 +287,10 @@ def _window(z: np.ndarray, dx: float, R: float) -> tuple[np.ndarray, np.ndarray]
     """Road maximum and minimum [m] over the grid points within R + dx of each sample."""
     w = int(math.ceil(R / dx)) + 1
     size = 2 * w + 1
+    from scipy.ndimage import (  # lazy: scipy.signal/ndimage take ~0.5 s to import
+        maximum_filter1d,
+        minimum_filter1d,
+    )
     return (maximum_filter1d(z, size, mode="nearest"),
             minimum_filter1d(z, size, mode="nearest"))
 

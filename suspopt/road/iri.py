@@ -54,7 +54,6 @@ from types import MappingProxyType
 
 import numpy as np
 from scipy.linalg import expm
-from scipy.signal import lfilter
 
 from .._validation import positive
 from .profile import RoadProfile
@@ -216,6 +215,8 @@ def iri(profile: RoadProfile, *, track: int | None = None,
     lam, W_inv, g, c = _modes(dx, v)
     q0 = W_inv @ Z0
     rel = np.zeros(u.shape)
+    from scipy.signal import lfilter  # lazy: scipy.signal takes ~0.5 s to import
+
     for i in range(4):
         qi, _ = lfilter([g[i]], [1.0, -lam[i]], u, axis=-1, zi=(lam[i] * q0[i])[:, None])
         rel += (c[i] * qi).real

@@ -32,7 +32,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 import scipy.special
 
 from .._validation import positive
@@ -408,6 +407,7 @@ def psd(profile: RoadProfile, *, track: int = 0, nperseg: int | None = None):
     z = profile.track(track)
     if nperseg is None:
         nperseg = int(2 ** round(math.log2(max(16, z.size / 8))))
+    import scipy.signal  # lazy: scipy.signal/ndimage take ~0.5 s to import
     n, G = scipy.signal.welch(z, fs=1.0 / profile.dx_m, nperseg=min(nperseg, z.size))
     return n, G
 
