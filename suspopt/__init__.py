@@ -14,7 +14,7 @@ Examples
 (5,)
 """
 
-from . import linear, models, road
+from . import design, hysteresis, linear, models, road
 from ._version import __version__
 from .errors import SolverError, SuspoptError, SuspoptWarning
 from .linear import StateSpace, invariant_points, linearize
@@ -39,6 +39,8 @@ __all__ = [
     "Trajectory",
     "__version__",
     "dampers",
+    "design",
+    "hysteresis",
     "full_car",
     "half_car",
     "half_truck",

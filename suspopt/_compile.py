@@ -57,6 +57,21 @@ CASADI_SYMBOL_EXPORT long long so_run(long long N, const double* U, const double
   free(arg); free(res); free(iw); free(w);
   return bad;
 }
+
+/* Run the grid for S parameter sets (rows of theta, p and X0) with one input record;
+   Y is candidate-major (S blocks of (N+1)*NY), bad[s] as so_run returns it. */
+CASADI_SYMBOL_EXPORT long long so_batch(long long S, long long N, const double* U,
+    const double* W, const double* H, const double* theta, long long ntheta,
+    const double* p, long long np_, const double* X0, double* Y, long long* bad) {
+  double* X = (double*) malloc(((N + 1) * NX + 1) * sizeof(double));
+  if (!X) return -2;
+  for (long long s = 0; s < S; ++s) {
+    for (int i = 0; i < NX; ++i) X[i] = X0[s * NX + i];
+    bad[s] = so_run(N, U, W, H, theta + s * ntheta, p + s * np_, X, Y + s * (N + 1) * NY);
+  }
+  free(X);
+  return -1;
+}
 """
 
 
@@ -84,6 +99,10 @@ class CompiledLoop:
         self._run = self._lib.so_run
         self._run.restype = ctypes.c_longlong
         self._run.argtypes = [ctypes.c_longlong] + [dp] * 7
+        self._batch = self._lib.so_batch
+        self._batch.restype = ctypes.c_longlong
+        ll = ctypes.c_longlong
+        self._batch.argtypes = [ll, ll, dp, dp, dp, dp, ll, dp, ll, dp, dp, ctypes.POINTER(ll)]
         self.sizes = (nx, nu, nw, ny)
         self.path = path
 
@@ -100,6 +119,28 @@ class CompiledLoop:
         if bad == -2:
             raise MemoryError("suspopt: the compiled simulation loop ran out of memory.")
         return X, Y, int(bad)
+
+    def batch(self, X0, U, W, H, Theta, P):
+        """Run the loop for each row of ``Theta``, ``P`` and ``X0`` on one input record.
+
+        Returns (Y, bad): outputs of shape (S, N + 1, ny) and, per row, the first
+        sample index whose state is not finite or -1.
+        """
+        nx, nu, nw, ny = self.sizes
+        N = H.size
+        S = Theta.shape[0]
+        Y = np.empty((S, N + 1, ny))
+        bad = np.empty(S, dtype=np.int64)
+        arrs = [np.ascontiguousarray(a, dtype=float) for a in (U, W, H, Theta, P, X0)]
+        dp = ctypes.POINTER(ctypes.c_double)
+        ptr = [a.ctypes.data_as(dp) for a in arrs]
+        status = self._batch(
+            S, N, ptr[0], ptr[1], ptr[2], ptr[3], Theta.shape[1], ptr[4], P.shape[1], ptr[5],
+            Y.ctypes.data_as(dp), bad.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
+        )
+        if status == -2:
+            raise MemoryError("suspopt: the compiled simulation loop ran out of memory.")
+        return Y, bad
 
 
 _LOADED: dict[str, CompiledLoop] = {}

@@ -22,6 +22,19 @@ Subcommands
     ``--duration-s`` [s], sampled every ``--dt-s`` [s], and writes every signal of the
     trajectory to CSV (first column ``t`` [s], header = signal names, SI units).
 
+``suspopt identify DATA.csv [--linear] [--seed 0] [--json FILE]``
+    Fits the Bouc-Wen law (eq. 2.6b) to a measured force-displacement record: the CSV
+    has a header row naming its columns ``q`` (displacement [m]), ``F`` (force applied
+    to the device [N], positive in the direction of q) and optionally ``t`` (time [s],
+    required with ``--linear``, which also fits the parallel c0, k0); other column
+    names are chosen with ``--q-column``, ``--F-column``, ``--t-column``. Prints the
+    parameters with standard errors and the fit's NRMSE; ``--json`` also writes them.
+
+``suspopt design CONFIG.toml [--out DIR]``
+    Optimal passive parameters from a design file ([vehicle], [road], [design], optional
+    [pareto]; see :func:`design_spec`): prints them with each constraint, writes
+    ``DIR/design.json`` and, with [pareto], ``pareto.csv`` and ``pareto.png``.
+
 Exit codes: 0 success, 1 a solver failed, 2 bad arguments or a bad vehicle file (the
 message, on stderr, names the key or flag, the value and what is allowed).
 
@@ -532,8 +545,280 @@ def _run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------ identify
+def _add_identify(sub) -> None:
+    p = sub.add_parser(
+        "identify",
+        help="fit the Bouc-Wen law to a measured force-displacement record (CSV)",
+        description="Identify Bouc-Wen parameters (global search + exact-gradient refinement).",
+    )
+    p.add_argument("data", type=Path, metavar="DATA.csv", help="CSV with a header row")
+    p.add_argument("--q-column", default="q", help="displacement column [m] (default q)")
+    p.add_argument("--F-column", default="F", help="force column [N] (default F)")
+    p.add_argument("--t-column", default="t", help="time column [s], optional (default t)")
+    p.add_argument("--linear", action="store_true", help="also fit c0 and k0 (needs t)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the global stage (default 0)")
+    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the result")
+    p.set_defaults(run=_run_identify)
+
+
+def _read_columns(path: Path) -> dict[str, np.ndarray]:
+    try:
+        with path.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise CLIError(f"data file {path}: cannot read it ({exc.strerror or exc}).") from None
+    if len(rows) < 2:
+        raise CLIError(f"data file {path}: needs a header row and data rows.")
+    header = [h.strip() for h in rows[0]]
+    cols: dict[str, list[float]] = {h: [] for h in header}
+    for i, row in enumerate(rows[1:], start=2):
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise CLIError(
+                f"data file {path}: line {i} has {len(row)} fields, the header {len(header)}."
+            )
+        for h, text in zip(header, row, strict=True):
+            try:
+                cols[h].append(float(text))
+            except ValueError:
+                raise CLIError(
+                    f"data file {path}: line {i}, column {h!r}: not a number ({text!r})."
+                ) from None
+    return {h: np.array(v) for h, v in cols.items()}
+
+
+def _run_identify(args: argparse.Namespace) -> int:
+    from .hysteresis import identify_bouc_wen
+
+    cols = _read_columns(args.data)
+    for flag, name in (("--q-column", args.q_column), ("--F-column", args.F_column)):
+        if name not in cols:
+            raise CLIError(
+                f"data file {args.data}: no column {name!r} ({flag}); columns: "
+                f"{', '.join(cols)}."
+            )
+    t = cols.get(args.t_column)
+    try:
+        fit = identify_bouc_wen(
+            cols[args.q_column], cols[args.F_column], t, fit_linear=args.linear, seed=args.seed
+        )
+    except (TypeError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    print(f"Bouc-Wen fit of {args.data} ({fit.method}, alpha fixed at 1):")
+    for k, v in fit.params.items():
+        unit = {"gamma": "N^(1-n)/m", "nu": "N^(1-n)/m", "A": "N/m", "n": "-",
+                "c0": "N s/m", "k0": "N/m", "alpha": "-"}[k]
+        se = f" ± {fit.stderr[k]:.3g}" if k in fit.stderr else " (fixed)"
+        print(f"  {k:>5} = {v:.6g}{se} [{unit}]")
+    print(f"  NRMSE of the fit: {fit.nrmse:.4f}")
+    if args.json is not None:
+        _write_json(
+            args.json,
+            {
+                "suspopt_version": __version__,
+                "data": str(args.data),
+                "params": dict(fit.params),
+                "stderr": dict(fit.stderr),
+                "fitted": list(fit.fitted),
+                "nrmse": fit.nrmse,
+                "z0": fit.z0,
+                "message": fit.message,
+            },
+        )
+    return 0
+
+
+# -------------------------------------------------------------------------- design
+_DESIGN_KEYS = ("vehicle", "road", "design", "pareto")
+
+
+def _design_table(config: Mapping[str, Any], key: str, where: str, allowed) -> dict:
+    table = config.get(key, {})
+    if not isinstance(table, Mapping):
+        raise CLIError(f"{where}: [{key}] must be a table; got {table!r}.")
+    unknown = [k for k in table if k not in allowed]
+    if unknown:
+        raise CLIError(
+            f"{where}: unknown key {', '.join(map(repr, unknown))} in [{key}]; "
+            f"allowed: {', '.join(allowed)}."
+        )
+    return dict(table)
+
+
+def design_spec(config: Mapping[str, Any], *, source: str = "config") -> dict:
+    """Read a design file (see ``suspopt design --help``) into the arguments of the library.
+
+    Parameters
+    ----------
+    config : mapping
+        The parsed TOML document: ``[vehicle]`` (the vehicle-file keys), ``[road]``
+        (``class``, ``speed_mps``), ``[design]`` (``minimize``, ``over``, ``subject_to``,
+        ``n_starts``, ``seed``, ``method``) and optionally ``[pareto]`` (``objectives``,
+        ``n_points``).
+    source : str
+        Where it came from, for messages.
+
+    Returns
+    -------
+    dict
+        ``model``, ``over``, ``minimize``, ``subject_to``, ``road``, ``config``,
+        ``pareto`` (None or a dict).
+
+    Raises
+    ------
+    CLIError
+        Unknown keys or values the library rejects; the message names the key.
+
+    Examples
+    --------
+    >>> spec = design_spec({"design": {"over": {"cs": [300.0, 6000.0]}}})
+    >>> spec["over"], spec["road"].speed_mps
+    ({'cs': (300.0, 6000.0)}, 20.0)
+    """
+    from .design import DesignConfig, Road
+
+    where = f"design file {source}"
+    unknown = [k for k in config if k not in _DESIGN_KEYS]
+    if unknown:
+        raise CLIError(
+            f"{where}: unknown table {', '.join(map(repr, unknown))}; "
+            f"allowed: {', '.join(_DESIGN_KEYS)}."
+        )
+    vehicle = config.get("vehicle", {})
+    if not isinstance(vehicle, Mapping):
+        raise CLIError(f"{where}: [vehicle] must be a table; got {vehicle!r}.")
+    spec = vehicle_spec(vehicle, source=f"{source} [vehicle]")
+    road_t = _design_table(config, "road", where, ("class", "speed_mps", "level"))
+    des = _design_table(
+        config, "design", where, ("minimize", "over", "subject_to", "n_starts", "seed", "method")
+    )
+    par = config.get("pareto")
+    if par is not None:
+        par = _design_table(config, "pareto", where, ("objectives", "n_points"))
+    try:
+        road = Road(road_t.get("class", "C"), road_t.get("speed_mps", 20.0),
+                    level=road_t.get("level", "mean"))
+        cfg = DesignConfig(
+            n_starts=des.get("n_starts", 4), seed=des.get("seed", 0),
+            method=des.get("method", "auto"),
+        )
+    except (TypeError, ValueError) as exc:
+        raise CLIError(f"{where}: {exc}") from None
+    over = des.get("over")
+    if not isinstance(over, Mapping) or not over:
+        raise CLIError(
+            f"{where}: [design.over] must name the decision parameters with [lower, upper], "
+            "e.g. cs = [300.0, 6000.0]."
+        )
+    bounds = {}
+    for k, v in over.items():
+        if not (isinstance(v, list) and len(v) == 2):
+            raise CLIError(f"{where}: [design.over] {k} must be [lower, upper]; got {v!r}.")
+        bounds[k] = (v[0], v[1])
+    cons = {}
+    for k, v in dict(des.get("subject_to", {})).items():
+        cons[k] = tuple(v) if isinstance(v, list) else v
+    minimize = des.get("minimize", "body_acc_w")
+    if par is not None:
+        objs = par.get("objectives", ["body_acc_w", "tyre_force/static"])
+        if not (isinstance(objs, list) and len(objs) == 2):
+            raise CLIError(f"{where}: [pareto] objectives must be two names; got {objs!r}.")
+        par = {"objectives": tuple(objs), "n_points": par.get("n_points", 11)}
+    return {
+        "model": spec.model,
+        "over": bounds,
+        "minimize": dict(minimize) if isinstance(minimize, Mapping) else minimize,
+        "subject_to": cons or None,
+        "road": road,
+        "config": cfg,
+        "pareto": par,
+    }
+
+
+def _add_design(sub) -> None:
+    p = sub.add_parser(
+        "design",
+        help="optimal passive suspension parameters (and a Pareto front) from a TOML file",
+        description=(
+            "Optimise passive suspension parameters on a random road (exact-gradient IPOPT, "
+            "multi-start). The file has [vehicle] (vehicle-file keys), [road] (class, "
+            "speed_mps), [design] (minimize, over = {name = [lower, upper]}, subject_to = "
+            "{quantity = limit or ['>=', limit]}, n_starts, seed, method) and optionally "
+            "[pareto] (objectives = [f1, f2], n_points)."
+        ),
+    )
+    p.add_argument("config", type=Path, metavar="CONFIG.toml", help="design file")
+    p.add_argument(
+        "--out", type=Path, default=Path("out/design"), metavar="DIR",
+        help="folder for design.json (and pareto.csv, pareto.png) (default out/design)",
+    )
+    p.set_defaults(run=_run_design)
+
+
+def _run_design(args: argparse.Namespace) -> int:
+    from . import design
+
+    try:
+        with args.config.open("rb") as fh:
+            config = tomllib.load(fh)
+    except OSError as exc:
+        raise CLIError(
+            f"design file {args.config}: cannot read it ({exc.strerror or exc})."
+        ) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CLIError(f"design file {args.config}: not valid TOML ({exc}).") from None
+    spec = design_spec(config, source=str(args.config))
+    try:
+        res = design.optimize(
+            spec["model"], spec["over"], spec["minimize"], spec["subject_to"], spec["road"],
+            config=spec["config"],
+        )
+    except ValueError as exc:
+        raise CLIError(f"design file {args.config}: {exc}") from None
+    print(f"{spec['model'].name}: minimise {res.objective_name} on class "
+          f"{res.road.road_class} at {res.road.speed_mps:g} m/s ({res.status}, "
+          f"{res.iterations} iterations)")
+    for k, v in res.params.items():
+        print(f"  {k} = {v:.6g} [{spec['model'].param_info[k].unit}]")
+    print(f"  {res.objective_name} = {res.objective:.6g}")
+    for c in res.constraints:
+        note = f"  (active, multiplier {c.multiplier:.4g})" if c.active else ""
+        print(f"  {c.name} = {c.value:.6g} {c.op} {c.limit:g} [{c.unit}]{note}")
+    out = {"suspopt_version": __version__, "design_file": str(args.config),
+           "model": spec["model"].name, "model_params": dict(spec["model"].params),
+           **res.as_dict()}
+    _write_json(args.out / "design.json", out)
+    if spec["pareto"] is not None:
+        try:
+            front = design.pareto(
+                spec["model"], spec["over"], spec["pareto"]["objectives"], spec["subject_to"],
+                spec["road"], n_points=spec["pareto"]["n_points"], config=spec["config"],
+            )
+        except ValueError as exc:
+            raise CLIError(f"design file {args.config}: [pareto] {exc}") from None
+        rows = front.rows()
+        cols = {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0]}
+        _write_csv(args.out / "pareto.csv", cols)
+        from .plotting import plot_pareto, subplots
+
+        fig, (ax,) = subplots()
+        plot_pareto(front, ax=ax, annotate=next(iter(spec["over"])))
+        path = _prepare_file(args.out / "pareto.png")
+        fig.savefig(path, dpi=110)
+        _wrote(path)
+    return 0
+
+
 # ---------------------------------------------------------------------------- main
-_SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (_add_demo, _add_linearize, _add_simulate)
+_SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
+    _add_demo,
+    _add_linearize,
+    _add_simulate,
+    _add_identify,
+)
+_SUBCOMMANDS += (_add_design,)
 
 
 def _parser() -> argparse.ArgumentParser:

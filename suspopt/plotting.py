@@ -35,6 +35,7 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
 
+    from .hysteresis.loops import HysteresisLoop
     from .linear.invariant import InvariantPoint
     from .linear.statespace import StateSpace
     from .simulate import Trajectory
@@ -42,6 +43,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "plot_bode",
     "plot_invariant_points",
+    "plot_loop",
     "plot_trajectory",
     "signal_unit",
     "subplots",
@@ -404,3 +406,140 @@ def plot_trajectory(
     ax.set_ylabel("; ".join(", ".join(g) + (f" [{u}]" if u else "") for u, g in groups.items()))
     ax.grid(True, alpha=0.3)
     return ax
+
+
+def plot_loop(
+    loop: HysteresisLoop,
+    *,
+    kind: str = "work",
+    ax: Axes | None = None,
+    label: str | None = None,
+    **line_kwargs,
+) -> Axes:
+    """A damper loop: force against displacement (work diagram) or velocity (damping).
+
+    Parameters
+    ----------
+    loop : HysteresisLoop
+        From :func:`suspopt.hysteresis.loop` (or the ``.loop`` of an identification).
+    kind : {"work", "damping"}
+        ``"work"``: F against q, the loop whose area is the energy per cycle (eq. 2.4);
+        ``"damping"``: F against q', the damping characteristic (Fig. 2.1-2.2).
+    ax : matplotlib.axes.Axes, optional
+        Where to draw; a new figure is made when None.
+    label : str, optional
+        Legend entry of the line.
+    **line_kwargs
+        Passed to ``Axes.plot``.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        x labelled ``displacement q [m]`` or ``velocity q' [m/s]``, y ``force F [N]``.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``kind``.
+
+    Examples
+    --------
+    >>> from suspopt.hysteresis import loop
+    >>> from suspopt.models import dampers
+    >>> lp = loop(dampers.Linear(c=1000.0), q0=0.02, f_hz=1.0, samples_per_cycle=100)
+    >>> fig, (ax,) = subplots()
+    >>> plot_loop(lp, kind="damping", ax=ax).get_xlabel()
+    "velocity q' [m/s]"
+    """
+    kinds = {"work": ("q", "displacement q [m]"), "damping": ("v", "velocity q' [m/s]")}
+    if kind not in kinds:
+        raise ValueError(f"plot_loop: unknown kind {kind!r}; available: work, damping.")
+    for attr in ("q", "v", "F"):
+        if not hasattr(loop, attr):
+            raise TypeError(
+                "plot_loop: loop must be a HysteresisLoop (suspopt.hysteresis.loop); got "
+                f"{type(loop).__name__}."
+            )
+    if ax is None:
+        ax = _new_axes()
+    attr, xlabel = kinds[kind]
+    ax.plot(getattr(loop, attr), loop.F, label=label, **line_kwargs)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("force F [N]")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_pareto(
+    front,
+    *,
+    ax: Axes | None = None,
+    annotate: str | None = None,
+    label: str | None = None,
+    **line_kwargs,
+) -> Axes:
+    """Draw a two-objective Pareto front (:func:`suspopt.design.pareto`).
+
+    Parameters
+    ----------
+    front : suspopt.design.ParetoFront
+        The front; its first objective goes on the x axis, the second on the y axis.
+    ax : Axes, optional
+        Where to draw (default: a new figure).
+    annotate : str, optional
+        A decision parameter whose value is written beside each point (e.g. ``"cs"``).
+    label : str, optional
+        Legend label of the line.
+    **line_kwargs
+        Passed to ``Axes.plot`` (default style ``"o-"``).
+
+    Returns
+    -------
+    Axes
+
+    Raises
+    ------
+    TypeError
+        ``front`` is not a ParetoFront.
+    ValueError
+        ``annotate`` is not a decision parameter of the front.
+
+    Examples
+    --------
+    >>> from suspopt import design
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> front = design.pareto(car, {"cs": (100.0, 1e4)}, n_points=4,
+    ...                       config=design.DesignConfig(n_starts=1))
+    >>> fig, (ax,) = subplots()
+    >>> plot_pareto(front, ax=ax, annotate="cs").get_xlabel()
+    'body_acc_w [m/s²]'
+    """
+    for attr in ("objectives", "values", "params", "units"):
+        if not hasattr(front, attr):
+            raise TypeError(
+                "plot_pareto: front must be a ParetoFront (suspopt.design.pareto); got "
+                f"{type(front).__name__}."
+            )
+    if annotate is not None and annotate not in front.params:
+        raise ValueError(
+            f"plot_pareto: unknown parameter {annotate!r} to annotate; available: "
+            f"{', '.join(front.params)}."
+        )
+    if ax is None:
+        ax = _new_axes()
+    kw = {"marker": "o", **line_kwargs}
+    v = np.asarray(front.values)
+    ax.plot(v[:, 0], v[:, 1], label=label, **kw)
+    if annotate is not None:
+        for x, y, p in zip(v[:, 0], v[:, 1], front.params[annotate], strict=True):
+            ax.annotate(f"{p:.4g}", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    (n1, n2), (u1, u2) = front.objectives, front.units
+    ax.set_xlabel(f"{n1} [{u1}]")
+    ax.set_ylabel(f"{n2} [{u2}]")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+__all__ += ["plot_pareto"]
+

@@ -493,10 +493,12 @@ class ComponentContext:
         rename: Callable[[str], str],
         preload: ca.SX | float = 0.0,
         state_rename: Callable[[str], str] | None = None,
+        vel: ca.SX | None = None,
     ) -> None:
         self._builder = builder
         self._rename = rename
         self._state_rename = state_rename or rename
+        self._vel = vel
         self.preload = preload
         self.states: list[ca.SX] = []
 
@@ -517,6 +519,26 @@ class ComponentContext:
     def input(self, local: str) -> ca.SX:
         """Declare a control input (e.g. a semi-active damper command)."""
         return self._builder.input(self._rename(local))
+
+    def relative_acceleration(self) -> ca.SX:
+        """A symbol for the rate of the component's ``vel`` [m/s²] (eq. 2.3 laws).
+
+        The accelerations of the model depend on the component's force, so a force law
+        that uses this symbol is implicit. :meth:`ModelBuilder.build` resolves it: the
+        symbol is replaced everywhere by the root of ``a - d(vel)/dt = 0``, where
+        d(vel)/dt = (d vel / d x) xdot is built from the model's own equations, found by
+        Newton's method on the symbolic expressions (exact in one step when the
+        equations are affine in ``a``). ``vel`` must depend on the model's states only.
+        """
+        if self._vel is None:
+            raise ValueError(
+                f"{self._builder.name}: this component needs its relative acceleration, "
+                "which the builder did not provide (attach it with ModelBuilder.attach)."
+            )
+        name = self._state_rename("acc")
+        a = ca.SX.sym(name)
+        self._builder._accels.append((a, self._vel, name))
+        return a
 
 
 class Component(abc.ABC):
@@ -547,6 +569,7 @@ class ModelBuilder:
         self._smoothing: list[str] = []
         self._comp_outputs: dict[str, ca.SX] = {}
         self._static: dict[str, ca.SX] = {}
+        self._accels: list[tuple[ca.SX, ca.SX, str]] = []
 
     def param(self, name: str, value: float, info: ParamInfo) -> ca.SX:
         """Declare a parameter (validated against ``info``) and return its symbol.
@@ -612,8 +635,11 @@ class ModelBuilder:
                 f"{self.name}: expected a damper or tyre component (suspopt.models.dampers, "
                 f"suspopt.models.tyres); got {type(component).__name__}."
             )
-        ctx = ComponentContext(self, rename, preload, state_rename)
+        ctx = ComponentContext(self, rename, preload, state_rename, vel=vel)
+        n_acc = len(self._accels)
         att = component.attach(defl, vel, ctx)
+        label = type(component).__name__ + ("" if corner is None else f" at {corner}")
+        self._accels[n_acc:] = [(a, v, label) for a, v, _ in self._accels[n_acc:]]
         for local, expr in att.outputs.items():
             self._comp_outputs[local if corner is None else f"{local}[{corner}]"] = expr
         if len(att.state_rhs) != len(ctx.states):
@@ -652,11 +678,28 @@ class ModelBuilder:
             xdot_s = ca.vertcat(*rhs_s, *comp_rhs)
             y_s = ca.vertcat(*outs_s.values())
         names = list(self._params)
+        x = ca.vertcat(*[s for _, s in self._states], *comp_x)
+        u = ca.vertcat(*[s for _, s in self._inputs]) if self._inputs else ca.SX(0, 1)
+        w = ca.vertcat(*[s for _, s in self._dist]) if self._dist else ca.SX(0, 1)
+        constraints = tuple(self._constraints)
+        if self._accels:
+            a = ca.vertcat(*[s for s, _, _ in self._accels])
+            a_star = self._resolve_accelerations(x, u, w, xdot)
+            exprs = [xdot, y] + [c.expr for c in constraints]
+            exprs = ca.substitute(exprs, [a], [a_star])
+            xdot, y = exprs[0], exprs[1]
+            constraints = tuple(
+                Constraint(c.name, e, c.lower, c.upper)
+                for c, e in zip(constraints, exprs[2:], strict=True)
+            )
+            if xdot_s is not None:
+                a_s = self._resolve_accelerations(x, u, w, xdot_s)
+                xdot_s, y_s = ca.substitute([xdot_s, y_s], [a], [a_s])
         return Model(
             name=self.name,
-            x=ca.vertcat(*[s for _, s in self._states], *comp_x),
-            u=ca.vertcat(*[s for _, s in self._inputs]) if self._inputs else ca.SX(0, 1),
-            w=ca.vertcat(*[s for _, s in self._dist]) if self._dist else ca.SX(0, 1),
+            x=x,
+            u=u,
+            w=w,
             p=ca.vertcat(*[self._params[n][0] for n in names]),
             xdot=xdot,
             y=y,
@@ -667,10 +710,41 @@ class ModelBuilder:
             param_names=tuple(names),
             params={n: self._params[n][1] for n in names},
             param_info={n: self._params[n][2] for n in names},
-            constraints=tuple(self._constraints),
+            constraints=constraints,
             xdot_smooth=xdot_s,
             y_smooth=y_s,
             smoothing="; ".join(self._smoothing),
             corners=corners,
             static=dict(self._static),
         )
+
+    #: Newton steps for relative accelerations that enter the equations nonlinearly.
+    NEWTON_STEPS = 8
+
+    def _resolve_accelerations(self, x: ca.SX, u: ca.SX, w: ca.SX, xdot: ca.SX) -> ca.SX:
+        """Relative accelerations a solving ``a = (d vel / d x) xdot(a)``, as expressions.
+
+        Newton's method from a = 0 on the symbolic equations: one step is exact when the
+        residual is affine in ``a`` (an inerter, any law linear in a); otherwise
+        ``NEWTON_STEPS`` steps, quadratically convergent for smooth laws whose force
+        does not grow with the acceleration faster than the masses allow.
+        """
+        a = ca.vertcat(*[s for s, _, _ in self._accels])
+        vel = ca.vertcat(*[v for _, v, _ in self._accels])
+        for inputs, kind in ((w, "road inputs (disturbances)"), (u, "control inputs")):
+            if inputs.numel() and ca.depends_on(vel, inputs):
+                where = ", ".join(n for _, _, n in self._accels)
+                raise ValueError(
+                    f"{self.name}: an acceleration-dependent damper ({where}) needs the "
+                    f"rate of its relative velocity, which here depends on {kind} whose "
+                    "derivative the model does not know; attach it between two bodies of "
+                    "the model (e.g. in a quarter car, or single_dof(excitation='force'))."
+                )
+        residual = a - ca.jacobian(vel, x) @ xdot
+        jac = ca.jacobian(residual, a)
+        steps = self.NEWTON_STEPS if ca.depends_on(jac, a) else 1
+        a_k = ca.SX.zeros(a.numel())
+        for _ in range(steps):
+            r_k, j_k = ca.substitute([residual, jac], [a], [a_k])
+            a_k = a_k - ca.solve(j_k, r_k)
+        return a_k

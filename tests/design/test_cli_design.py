@@ -1,0 +1,70 @@
+"""`suspopt design CONFIG.toml`: a design file in, design.json (and the front) out."""
+
+import json
+
+import pytest
+
+from suspopt import design
+from suspopt.cli import main
+from suspopt.models import dampers, quarter_car
+
+CONFIG = """
+[vehicle]
+ms = 250.0
+mu = 35.0
+ks = 16e3
+kt = 160e3
+[vehicle.damper]
+type = "linear"
+c = 1500.0
+
+[road]
+class = "C"
+speed_mps = 20.0
+
+[design]
+minimize = "body_acc_w"
+n_starts = 2
+[design.over]
+ks = [10e3, 40e3]
+cs = [300.0, 6000.0]
+[design.subject_to]
+susp_defl = 0.012
+"tyre_force/static" = ["<=", 0.3]
+
+[pareto]
+objectives = ["body_acc_w", "susp_defl"]
+n_points = 4
+"""
+
+
+def test_design_command_writes_the_optimum_and_the_front(tmp_path, capsys):
+    cfg = tmp_path / "design.toml"
+    cfg.write_text(CONFIG)
+    assert main(["design", str(cfg), "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "ks =" in out and "susp_defl" in out and "wrote" in out
+    data = json.loads((tmp_path / "out" / "design.json").read_text())
+    car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    ref = design.optimize(car, {"ks": (10e3, 40e3), "cs": (300.0, 6000.0)}, "body_acc_w",
+                          {"susp_defl": 0.012, "tyre_force/static": 0.3},
+                          config=design.DesignConfig(n_starts=2))
+    assert data["objective"] == pytest.approx(ref.objective, rel=1e-9)
+    assert data["params"]["cs"] == pytest.approx(ref.params["cs"], rel=1e-6)
+    assert (tmp_path / "out" / "pareto.png").stat().st_size > 0
+    lines = (tmp_path / "out" / "pareto.csv").read_text().splitlines()
+    assert lines[0].startswith("body_acc_w,susp_defl,slope") and len(lines) == 5
+
+
+def test_design_command_bad_files(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[design]\nminimise = "body_acc"\n')
+    assert main(["design", str(bad)]) == 2
+    assert "unknown key 'minimise' in [design]" in capsys.readouterr().err
+    bad.write_text('[design.over]\nks = [10e3, 40e3]\n[design.subject_to]\nsusp_defl = 0.001\n')
+    assert main(["design", str(bad), "--out", str(tmp_path)]) == 1
+    assert "cannot be met" in capsys.readouterr().err
+    bad.write_text('[design.over]\nkss = [1.0, 2.0]\n')
+    assert main(["design", str(bad)]) == 2
+    assert "unknown parameter 'kss'" in capsys.readouterr().err
+    assert main(["design", str(tmp_path / "missing.toml")]) == 2
