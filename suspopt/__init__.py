@@ -14,7 +14,7 @@ Examples
 (5,)
 """
 
-from . import design, hysteresis, linear, models, road
+from . import control, design, hysteresis, linear, models, mpc, road
 from ._version import __version__
 from .errors import SolverError, SuspoptError, SuspoptWarning
 from .linear import StateSpace, invariant_points, linearize
@@ -38,6 +38,7 @@ __all__ = [
     "SuspoptWarning",
     "Trajectory",
     "__version__",
+    "control",
     "dampers",
     "design",
     "hysteresis",
@@ -48,6 +49,7 @@ __all__ = [
     "linear",
     "linearize",
     "models",
+    "mpc",
     "road",
     "quarter_car",
     "simulate",

@@ -63,6 +63,7 @@ _UNITS: dict[str, str] = {
     "damper_vel": "m/s",
     "tyre_force": "N",
     "damper_force": "N",
+    "damper_force_req": "N",
     "force": "N",
     "zs": "m",
     "zu": "m",
@@ -543,3 +544,168 @@ def plot_pareto(
 
 __all__ += ["plot_pareto"]
 
+
+# ---------------------------------------------------------------------------------------
+# Semi-active control (suspopt.control, suspopt.mpc)
+# ---------------------------------------------------------------------------------------
+def plot_damper_forces(
+    run,
+    channel: int = 0,
+    *,
+    ax: Axes | None = None,
+    t_range: tuple[float, float] | None = None,
+    band: bool = True,
+) -> Axes:
+    """Requested and realised force of one semi-active damper over a closed-loop run.
+
+    Parameters
+    ----------
+    run : suspopt.control.ClosedLoopRun
+        One run of :func:`suspopt.control.evaluate`.
+    channel : int
+        Which damper (index into ``run.channels``), default the first.
+    ax : Axes, optional
+        Where to draw (default: a new figure).
+    t_range : (float, float), optional
+        Time window [s] (default: the whole run).
+    band : bool
+        Shade the admissible band between -c_max v and -c_min v (default True).
+
+    Returns
+    -------
+    Axes
+        x ``time [s]``, y ``damper force [N]``.
+
+    Raises
+    ------
+    ValueError
+        ``channel`` out of range.
+
+    Examples
+    --------
+    >>> from suspopt.control import Skyhook, evaluate
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> from suspopt.road import iso8608
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0, command="force"))
+    >>> run = evaluate(car, Skyhook(c_sky=8000.0), road=iso8608("C", 40.0, 0.05, seed=1),
+    ...                speed_mps=20.0, duration_s=0.5).runs[0]
+    >>> fig, (ax,) = subplots()
+    >>> plot_damper_forces(run, ax=ax).get_ylabel()
+    'damper force [N]'
+    """
+    n = len(run.channels)
+    ok = isinstance(channel, (int, np.integer)) and not isinstance(channel, bool)
+    if not ok or not 0 <= channel < n:
+        raise ValueError(
+            f"plot_damper_forces: channel must be an integer in [0, {n - 1}]; got {channel!r}."
+        )
+    if ax is None:
+        ax = _new_axes()
+    t = run.trajectory.t
+    sel = slice(None)
+    if t_range is not None:
+        lo_t, hi_t = (float(v) for v in t_range)
+        sel = (t >= lo_t) & (t <= hi_t)
+    v = run.velocity[channel][sel]
+    tt = t[sel]
+    ch = run.channels[channel]
+    name = ch.force.replace("damper_force", "")
+    if band:
+        a, b = -run.c_max[channel] * v, -run.c_min[channel] * v
+        ax.fill_between(tt, np.minimum(a, b), np.maximum(a, b), color="0.85", lw=0,
+                        label="admissible band")
+    ax.plot(tt, run.requested[channel][sel], lw=0.8, label=f"requested{name}")
+    ax.plot(tt, run.realised[channel][sel], lw=1.0, label=f"realised{name}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("damper force [N]")
+    ax.set_title(run.controller, fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    return ax
+
+
+def plot_controller_comparison(
+    table,
+    metric: str,
+    *,
+    ax: Axes | None = None,
+    relative_to: str | None = None,
+    group: str = "road",
+) -> Axes:
+    """Bars of one metric of a closed-loop comparison table, per controller and group.
+
+    Parameters
+    ----------
+    table : sequence of dict
+        Rows of :attr:`suspopt.control.Evaluation.table` (several evaluations may be
+        concatenated).
+    metric : str
+        The column to draw, e.g. ``"body_acc_rms"``.
+    ax : Axes, optional
+        Where to draw (default: a new figure).
+    relative_to : str, optional
+        A controller whose value in each group divides the others (ratios, 1 = equal).
+    group : str
+        The column that groups the bars (default ``"road"``; ``"speed_mps"``...).
+
+    Returns
+    -------
+    Axes
+
+    Raises
+    ------
+    ValueError
+        An unknown metric or group, or a ``relative_to`` controller missing from a group.
+
+    Examples
+    --------
+    >>> rows = [{"controller": "a", "road": "C", "body_acc_rms": 1.0},
+    ...         {"controller": "b", "road": "C", "body_acc_rms": 0.7}]
+    >>> fig, (ax,) = subplots()
+    >>> ax = plot_controller_comparison(rows, "body_acc_rms", ax=ax, relative_to="a")
+    >>> ax.get_ylabel()
+    'body_acc_rms / a [-]'
+    """
+    rows = list(table)
+    if not rows or any(metric not in r for r in rows):
+        raise ValueError(f"plot_controller_comparison: unknown metric {metric!r}.")
+    if any(group not in r for r in rows):
+        raise ValueError(f"plot_controller_comparison: unknown group column {group!r}.")
+    groups = list(dict.fromkeys(str(r[group]) for r in rows))
+    ctrls = list(dict.fromkeys(str(r["controller"]) for r in rows))
+    val = {(str(r[group]), str(r["controller"])): float(r[metric]) for r in rows}
+    if relative_to is not None:
+        for g in groups:
+            if (g, relative_to) not in val:
+                raise ValueError(
+                    f"plot_controller_comparison: controller {relative_to!r} has no row in "
+                    f"group {g!r}."
+                )
+        val = {k: v / val[(k[0], relative_to)] for k, v in val.items()}
+    if ax is None:
+        ax = _new_axes()
+    width = 0.8 / max(len(ctrls), 1)
+    xs = np.arange(len(groups))
+    for i, c in enumerate(ctrls):
+        h = [val.get((g, c), np.nan) for g in groups]
+        ax.bar(xs + (i - (len(ctrls) - 1) / 2) * width, h, width, label=c)
+    ax.set_xticks(xs, groups, fontsize=7)
+    unit = "-" if relative_to is not None else None
+    try:
+        from .control.evaluate import COLUMNS
+
+        unit = unit or COLUMNS.get(metric) or None
+    except ImportError:  # pragma: no cover
+        pass
+    label = metric if relative_to is None else f"{metric} / {relative_to}"
+    ax.set_ylabel(label + (f" [{unit}]" if unit else ""))
+    if relative_to is not None:
+        ax.axhline(1.0, color="k", lw=0.6)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=6, ncol=2)
+    return ax
+
+
+__all__ += ["plot_controller_comparison", "plot_damper_forces"]

@@ -517,8 +517,12 @@ class ComponentContext:
         return s
 
     def input(self, local: str) -> ca.SX:
-        """Declare a control input (e.g. a semi-active damper command)."""
-        return self._builder.input(self._rename(local))
+        """Declare a control input (e.g. a semi-active damper command).
+
+        Named like a state, per corner (``u[FL]``): a command is never shared by the two
+        corners of an axle, even where their parameters are.
+        """
+        return self._builder.input(self._state_rename(local))
 
     def relative_acceleration(self) -> ca.SX:
         """A symbol for the rate of the component's ``vel`` [m/s²] (eq. 2.3 laws).

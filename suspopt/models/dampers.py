@@ -26,7 +26,7 @@ import casadi as ca
 from .._validation import nonnegative, positive, real_scalar
 from .core import Attachment, Component, ComponentContext, ParamInfo
 
-__all__ = ["Linear", "Coulomb", "Asymmetric", "Maxwell", "BoucWen", "Custom"]
+__all__ = ["Linear", "Coulomb", "Asymmetric", "Maxwell", "BoucWen", "Custom", "SemiActive"]
 
 _C = "N s/m"
 
@@ -484,3 +484,6 @@ class Custom(Component):
             outputs["damper_acc"] = a
         force = self._evaluate("dampers.Custom", args, syms)
         return Attachment(force=force, outputs=outputs)
+
+
+from .semiactive import SemiActive  # noqa: E402  (semi-active laws live in their own module)

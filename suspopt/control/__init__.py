@@ -1,0 +1,42 @@
+"""Semi-active control: classic laws as controller objects and closed-loop evaluation.
+
+Controllers (:mod:`.laws`) are frozen settings with a sample time; bound to a
+:class:`Plant` they return one command per semi-active damper from measured signals.
+:func:`evaluate` runs them on the nonlinear model over the same roads and tabulates
+ride, travel, tyre-load, energy and timing figures; every realised force is admissible
+because the damper component projects every command.
+"""
+
+from .cost import Weights
+from .evaluate import ClosedLoopRun, Evaluation, evaluate, format_table, interval_function
+from .laws import (
+    ADD,
+    ClippedLQR,
+    Controller,
+    Groundhook,
+    Hybrid,
+    Passive,
+    Policy,
+    Skyhook,
+    lqr_design,
+)
+from .plant import Plant
+
+__all__ = [
+    "ADD",
+    "ClippedLQR",
+    "ClosedLoopRun",
+    "Controller",
+    "Evaluation",
+    "Groundhook",
+    "Hybrid",
+    "Passive",
+    "Plant",
+    "Policy",
+    "Skyhook",
+    "Weights",
+    "evaluate",
+    "format_table",
+    "interval_function",
+    "lqr_design",
+]

@@ -1,0 +1,553 @@
+"""Closed-loop evaluation of semi-active controllers on the nonlinear model.
+
+Every controller runs on the same roads: the plant is the model itself (projection,
+valve lag, nonlinear passive parts, tyre lift-off), integrated by fixed-step RK4 on a
+recording grid of step ``record_dt``; the road is linear between grid samples and each
+command is held over its controller's sample interval (zero-order hold). One CasADi
+Function advances the plant over a whole controller interval and returns the states,
+outputs and the next measurement; it is built once per plant and interval length and
+called once per controller sample.
+
+The measurement a controller sees at a sample is taken with the command then in force
+(a sensor reads before the new command goes out); the recorded outputs at the sample
+use the new command, as ``suspopt.simulate`` does.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import casadi as ca
+import numpy as np
+
+from .._validation import positive
+from ..linear.spectra import WheelLayout, wheel_layout
+from ..linear.weighting import weight_time_history
+from ..models.core import Model
+from ..models.semiactive import SemiActiveChannel, admissibility_violation, band_distance
+from ..road.profile import RoadProfile
+from ..simulate import Trajectory, _rk4_step
+from .cost import Weights
+from .laws import Controller
+from .plant import Plant
+
+__all__ = ["ClosedLoopRun", "Evaluation", "evaluate", "format_table"]
+
+#: Velocity below which a force request is turned into a coefficient through
+#: -F v / V_EPS² rather than -F / v [m/s].
+V_EPS = 1e-4
+
+#: Columns of :attr:`Evaluation.table`, with units.
+COLUMNS = {
+    "controller": "",
+    "road": "",
+    "speed_mps": "m/s",
+    "body_acc_rms": "m/s²",
+    "body_acc_w_rms": "m/s²",
+    "susp_defl_rms": "m",
+    "susp_defl_peak": "m",
+    "tyre_load_rms_ratio": "-",
+    "lift_off_fraction": "-",
+    "energy_J": "J",
+    "solve_median_s": "s",
+    "solve_p99_s": "s",
+    "solve_max_s": "s",
+    "fallbacks": "-",
+    "max_violation_W": "W",
+    "max_band_distance_N": "N",
+    "cost": "-",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoopRun:
+    """One controller on one road: the plant's history and what the controller did.
+
+    Attributes
+    ----------
+    controller : str
+        The controller's label.
+    road : str
+        The road's label.
+    speed_mps : float
+        Forward speed [m/s].
+    trajectory : Trajectory
+        States, outputs, inputs and road on the recording grid (``trajectory["body_acc"]``).
+    channels : tuple of SemiActiveChannel
+        The semi-active dampers, in the order of the rows below.
+    requested : ndarray
+        The force each controller asked for [N], shape (n_channels, n_t): a force
+        command as held, a coefficient command c as -c v(t).
+    realised : ndarray
+        The force the damper produced (``damper_force``) [N], shape (n_channels, n_t).
+    velocity : ndarray
+        Relative velocity across each damper [m/s], shape (n_channels, n_t).
+    t_control : ndarray
+        Controller sample times [s], shape (n_k,).
+    commands : ndarray
+        The controller's commands at its samples (coefficients [N s/m] or forces [N]),
+        shape (n_channels, n_k).
+    solve_times : ndarray
+        Wall time of each controller call [s], shape (n_k,).
+    fallback : ndarray of bool
+        Whether each call fell back to a safe command, shape (n_k,).
+    c_min, c_max : ndarray
+        Soft and hard coefficient of each damper [N s/m], shape (n_channels,): the band
+        of the realised force is between -c_max v and -c_min v.
+    metrics : Mapping[str, float]
+        This run's row of the comparison table (see :data:`COLUMNS`).
+    """
+
+    controller: str
+    road: str
+    speed_mps: float
+    trajectory: Trajectory
+    channels: tuple[SemiActiveChannel, ...]
+    requested: np.ndarray
+    realised: np.ndarray
+    velocity: np.ndarray
+    t_control: np.ndarray
+    commands: np.ndarray
+    solve_times: np.ndarray
+    fallback: np.ndarray
+    c_min: np.ndarray
+    c_max: np.ndarray
+    metrics: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def fallbacks(self) -> int:
+        """Number of controller calls that fell back to a safe command."""
+        return int(np.count_nonzero(self.fallback))
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """Every controller on every road: the runs and the comparison table.
+
+    Attributes
+    ----------
+    runs : tuple of ClosedLoopRun
+        Controller-major: all roads of the first controller, then the next.
+    table : tuple of dict
+        One row per run, keys :data:`COLUMNS` (SI units).
+    """
+
+    runs: tuple[ClosedLoopRun, ...]
+    table: tuple[Mapping[str, float | str], ...]
+
+    def run(self, controller: str, road: int = 0) -> ClosedLoopRun:
+        """The run of the controller labelled ``controller`` on road number ``road``."""
+        mine = [r for r in self.runs if r.controller == controller]
+        if not mine:
+            raise KeyError(
+                f"Evaluation: no controller {controller!r}; available: "
+                f"{', '.join(dict.fromkeys(r.controller for r in self.runs))}."
+            )
+        return mine[road]
+
+    def format(self) -> str:
+        """The table as aligned text."""
+        return format_table(self.table)
+
+
+def format_table(rows: Sequence[Mapping[str, float | str]]) -> str:
+    """Aligned text of table rows (the columns of :data:`COLUMNS` that are present).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Rows as in :attr:`Evaluation.table`.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> print(format_table([{"controller": "a", "body_acc_rms": 1.23456}]))
+    controller  body_acc_rms [m/s²]
+    a           1.235
+    """
+    if not rows:
+        return ""
+    cols = [c for c in COLUMNS if any(c in r for r in rows)]
+    head = [c + (f" [{COLUMNS[c]}]" if COLUMNS[c] else "") for c in cols]
+
+    def fmt(v) -> str:
+        if isinstance(v, str):
+            return v
+        if isinstance(v, (int, np.integer)):
+            return str(int(v))
+        return f"{float(v):.4g}"
+
+    body = [[fmt(r.get(c, "")) for c in cols] for r in rows]
+    widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(head)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)).rstrip()]
+    for b in body:
+        lines.append("  ".join(v.ljust(w) for v, w in zip(b, widths, strict=True)).rstrip())
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------- plant interval
+def interval_function(plant: Plant, m: int, substeps: int) -> ca.Function:
+    """``(x_end, X, Y, meas) = f(x, u, W, h, p)``: the plant over one controller interval.
+
+    ``W`` holds the road at the ``m + 1`` grid points of the interval (n_dist, m + 1),
+    ``h`` is the grid step [s]; ``X`` and ``Y`` are the states and outputs at the first
+    ``m`` grid points (n_x, m), (n_y, m) with the command ``u``, and ``meas`` the
+    measurement vector at the end of the interval, still with ``u``. Built once per
+    (plant, m, substeps) and cached on the plant.
+    """
+    cache = plant.__dict__.setdefault("_interval_cache", {})
+    key = (m, substeps)
+    if key in cache:
+        return cache[key]
+    model = plant.model
+    step = _rk4_step(model, substeps)
+    x = ca.SX.sym("x", model.nx)
+    W = ca.SX.sym("W", model.nw, m + 1)
+    h = ca.SX.sym("h")
+    xs, ys = [], []
+    xk = x
+    for j in range(m):
+        xs.append(xk)
+        ys.append(model.out(xk, model.u, W[:, j], model.p))
+        xk = step(xk, model.u, W[:, j], W[:, j + 1], h, model.p)
+    meas = plant.measure(xk, model.u, W[:, m], model.p)
+    fn = ca.Function(
+        "so_interval",
+        [x, model.u, W, h, model.p],
+        [ca.densify(xk), ca.densify(ca.horzcat(*xs)), ca.densify(ca.horzcat(*ys)), meas],
+    )
+    cache[key] = fn
+    return fn
+
+
+def _substeps_for(plant: Plant, h: float) -> int:
+    """RK4 substeps so that |λ| h_sub <= 1 for the fastest mode at rest (>= 1)."""
+    m = plant.model
+    try:
+        A = np.array(
+            m.jacobians(np.zeros(m.nx), np.zeros(m.nu), np.zeros(m.nw), plant.p)[0], dtype=float
+        ).reshape(m.nx, m.nx)
+        fastest = float(np.max(np.abs(np.linalg.eigvals(A))))
+    except (RuntimeError, np.linalg.LinAlgError):  # pragma: no cover - defensive
+        return 1
+    if not math.isfinite(fastest):  # pragma: no cover - defensive
+        return 1
+    return max(1, math.ceil(fastest * h / 1.0))
+
+
+def _road_signals(
+    model: Model, profile: RoadProfile, speed: float, t: np.ndarray, layout: WheelLayout
+) -> np.ndarray:
+    names = None if layout.labels == (None,) else list(layout.labels)
+    sig = profile.at_speed(speed, t, layout.offsets_m, tracks=layout.tracks, names=names)
+    W = np.zeros((model.nw, t.size))
+    for i, n in enumerate(model.disturbance_names):
+        if n in sig:
+            W[i] = sig[n]
+    return W
+
+
+def _labels(controllers) -> list[tuple[str, Controller]]:
+    def label(c) -> str:
+        return str(getattr(c, "label", type(c).__name__))
+
+    if isinstance(controllers, Controller) or hasattr(controllers, "bind"):
+        items = [(label(controllers), controllers)]
+    elif isinstance(controllers, Mapping):
+        items = [(str(k), v) for k, v in controllers.items()]
+    elif isinstance(controllers, (str, bytes)) or not hasattr(controllers, "__iter__"):
+        raise TypeError(
+            f"evaluate: controllers must be a controller, a sequence or a dict of them; got "
+            f"{type(controllers).__name__}."
+        )
+    else:
+        items = [(label(c), c) for c in controllers]
+    out, seen = [], {}
+    for name, c in items:
+        if not isinstance(c, Controller) and not hasattr(c, "bind"):
+            raise TypeError(
+                f"evaluate: controllers must be suspopt controllers (suspopt.control, "
+                f"suspopt.mpc); got {type(c).__name__}."
+            )
+        n = seen.get(name, 0)
+        seen[name] = n + 1
+        out.append((name if n == 0 else f"{name} #{n + 1}", c))
+    if not out:
+        raise ValueError("evaluate: give at least one controller.")
+    return out
+
+
+def _to_input(policy_kind: str, cmd: np.ndarray, v: np.ndarray, coef: np.ndarray) -> np.ndarray:
+    """Each channel's input from the commands (``coef``: channels commanded by coefficient)."""
+    if policy_kind == "force":
+        c = -cmd * v / np.maximum(v * v, V_EPS**2)
+        return np.where(coef, c, cmd)
+    return np.where(coef, cmd, -cmd * v)
+
+
+def _metrics(
+    plant: Plant,
+    traj: Trajectory,
+    F: np.ndarray,
+    v: np.ndarray,
+    h: float,
+    weights: Weights | None,
+) -> dict[str, float]:
+    model = plant.model
+    y = traj.y
+    names = model.output_names
+    out: dict[str, float] = {}
+    acc = traj["body_acc"]
+    out["body_acc_rms"] = float(np.sqrt(np.mean(acc**2)))
+    out["body_acc_w_rms"] = float(np.sqrt(np.mean(weight_time_history(acc, traj.t, "Wk") ** 2)))
+    defl = [i for i, n in enumerate(names) if n.partition("[")[0] == "susp_defl"]
+    out["susp_defl_rms"] = float(np.max(np.sqrt(np.mean(y[defl] ** 2, axis=1))))
+    out["susp_defl_peak"] = float(np.max(np.abs(y[defl])))
+    static = plant.model.static_loads(plant.params)
+    tyres = [n for n in names if n.partition("[")[0] == "tyre_force" and n in static]
+    if tyres:
+        ratios, lifted = [], np.zeros(traj.t.size, dtype=bool)
+        for n in tyres:
+            Ft = traj[n]
+            ratios.append(np.sqrt(np.mean(Ft**2)) / static[n])
+            lifted |= Ft <= -static[n]
+        out["tyre_load_rms_ratio"] = float(np.max(ratios))
+        out["lift_off_fraction"] = float(np.mean(lifted))
+    power = -np.sum(F * v, axis=0)
+    out["energy_J"] = float(np.sum(0.5 * (power[1:] + power[:-1])) * h)
+    out["max_violation_W"] = float(
+        np.max(admissibility_violation(F, v, plant.c_min[:, None], plant.c_max[:, None]))
+    )
+    out["max_band_distance_N"] = float(
+        np.max(band_distance(F, v, plant.c_min[:, None], plant.c_max[:, None]))
+    )
+    if weights is not None:
+        out["cost"] = float(np.mean(weights.stage_cost(y, F, names)))
+    return out
+
+
+def evaluate(
+    model: Model,
+    controllers,
+    *,
+    road: RoadProfile | Sequence[RoadProfile],
+    speed_mps: float,
+    duration_s: float,
+    record_dt: float = 1e-3,
+    params: Mapping[str, float] | None = None,
+    weights: Weights | None = None,
+    layout: WheelLayout | None = None,
+    substeps: int | None = None,
+) -> Evaluation:
+    """Run each controller in closed loop on the nonlinear model over the same roads.
+
+    Parameters
+    ----------
+    model : Model
+        The plant: a vehicle with :class:`~suspopt.models.semiactive.SemiActive` dampers.
+    controllers : Controller, sequence or dict of Controller
+        The controllers (``suspopt.control`` laws, ``suspopt.mpc.SemiActiveMPC``); a
+        dict names them, otherwise each is named by its ``label``.
+    road : RoadProfile or sequence of RoadProfile
+        Road profiles (realisations, bumps...); each must be long enough for
+        ``speed_mps * (duration_s + preview)`` plus the wheelbase.
+    speed_mps : float
+        Forward speed [m/s], > 0.
+    duration_s : float
+        Length of each run [s], > 0; a whole number of every controller's sample time.
+    record_dt : float
+        Step of the RK4 integration and of the recorded histories [s], > 0 (default
+        1 ms); every controller's ``dt`` must be a whole multiple of it.
+    params : dict, optional
+        Parameter values overriding the model's defaults.
+    weights : Weights, optional
+        When given, each row also holds ``cost``, the mean stage cost of the run.
+    layout : WheelLayout, optional
+        Where the wheels run (default :func:`suspopt.linear.wheel_layout`).
+    substeps : int, optional
+        RK4 steps per grid step (default: enough for |λ| h <= 1 at rest).
+
+    Returns
+    -------
+    Evaluation
+        ``runs`` and ``table``: RMS and ISO 2631 Wk-weighted RMS body acceleration,
+        RMS and peak suspension travel (worst corner), RMS dynamic tyre load over the
+        static load (worst corner), fraction of time with a wheel off the road, energy
+        dissipated by the semi-active dampers [J], controller-call time median / p99 /
+        max [s], fallbacks, and the largest admissibility violation [W] and distance
+        from the band [N] of the realised forces (zero up to rounding).
+
+    Raises
+    ------
+    ValueError
+        Bad durations or sample times, a road too short, a model without semi-active
+        dampers.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> from suspopt.road import iso8608
+    >>> from suspopt.control import Passive, Skyhook
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> ev = evaluate(car, [Passive(c=1500.0), Skyhook()], road=iso8608("C", 60.0, 0.05, seed=1),
+    ...               speed_mps=20.0, duration_s=2.0)
+    >>> [r["controller"] for r in ev.table]
+    ['Passive(c=1500)', 'Skyhook(c_sky=4000)']
+    >>> max(r["max_band_distance_N"] for r in ev.table) < 1e-9
+    True
+    """
+    where = "evaluate"
+    plant = Plant(model, params)
+    speed = positive(where, "speed_mps", speed_mps, unit="m/s")
+    duration = positive(where, "duration_s", duration_s, unit="s")
+    h = positive(where, "record_dt", record_dt, unit="s")
+    if weights is not None and not isinstance(weights, Weights):
+        raise TypeError(f"{where}: weights must be a suspopt.control.Weights or None.")
+    roads = [road] if isinstance(road, RoadProfile) else list(road)
+    if not roads or not all(isinstance(r, RoadProfile) for r in roads):
+        raise TypeError(f"{where}: road must be a RoadProfile or a sequence of them.")
+    if substeps is None:
+        substeps = _substeps_for(plant, h)
+    elif isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+        raise ValueError(f"{where}: substeps must be an integer >= 1; got {substeps!r}.")
+    lay = layout if layout is not None else wheel_layout(model, params)
+    items = _labels(controllers)
+    policies = []
+    for name, ctrl in items:
+        pol = ctrl.bind(plant)
+        m = pol.dt / h
+        if abs(m - round(m)) > 1e-6 or round(m) < 1:
+            raise ValueError(
+                f"{where}: the sample time of {name} ({pol.dt:g} s) must be a whole multiple "
+                f"of record_dt ({h:g} s)."
+            )
+        m = int(round(m))
+        K = duration / pol.dt
+        if abs(K - round(K)) > 1e-6:
+            raise ValueError(
+                f"{where}: duration_s ({duration:g} s) must be a whole number of the sample "
+                f"time of {name} ({pol.dt:g} s)."
+            )
+        policies.append((name, pol, m, int(round(K))))
+    n_rec = int(round(duration / h))
+    preview = max(pol.preview_steps * m for _, pol, m, _ in policies)
+    t_ext = np.arange(n_rec + preview + 1) * h
+    runs, rows = [], []
+    coef = np.array([c.command == "coefficient" for c in plant.channels])
+    in_idx = np.array([model.input_names.index(c.input) for c in plant.channels])
+    iv_meas = plant.velocity_index
+    f_out = np.array([model.output_names.index(c.force) for c in plant.channels])
+    v_out = np.array([model.output_names.index(c.velocity) for c in plant.channels])
+    for profile in roads:
+        W = _road_signals(model, profile, speed, t_ext, lay)
+        try:
+            x0 = model.equilibrium(w=W[:, 0], params=params)
+        except Exception:  # noqa: BLE001 - a nonsmooth rest state: start from the origin
+            x0 = np.zeros(model.nx)
+        WT = np.ascontiguousarray(W.T)
+        for name, pol, m, K in policies:
+            fn = interval_function(plant, m, substeps)
+            buf, trigger = fn.buffer()
+            pol.reset()
+            XT = np.empty((n_rec + 1, model.nx))  # time-major: a slice is column-major
+            YT = np.empty((n_rec + 1, model.ny))
+            U = np.zeros((model.nu, n_rec + 1))
+            cmds = np.empty((plant.n_channels, K))
+            times = np.empty(K)
+            fb = np.zeros(K, dtype=bool)
+            x = np.array(x0, dtype=float)
+            u = np.zeros(model.nu)
+            hh = np.array([h])
+            x_end = np.empty(model.nx)
+            meas = np.asarray(plant.measure(x, u, W[:, 0], plant.p), dtype=float).ravel()
+            for i, arr in ((0, x), (1, u), (3, hh), (4, plant.p)):
+                buf.set_arg(i, memoryview(arr))
+            buf.set_res(0, memoryview(x_end))
+            buf.set_res(3, memoryview(meas))
+            P = pol.preview_steps
+            for k in range(K):
+                j0 = k * m
+                w_ahead = W[:, j0 : j0 + P * m + 1 : m]
+                t0 = time.perf_counter()
+                cmd = np.asarray(pol(j0 * h, meas, x, w_ahead), dtype=float).reshape(-1)
+                times[k] = time.perf_counter() - t0
+                fb[k] = bool(pol.last_fallback)
+                cmds[:, k] = cmd
+                u[in_idx] = _to_input(pol.kind, cmd, meas[iv_meas], coef)
+                buf.set_arg(2, memoryview(WT[j0 : j0 + m + 1]))
+                buf.set_res(1, memoryview(XT[j0 : j0 + m]))
+                buf.set_res(2, memoryview(YT[j0 : j0 + m]))
+                trigger()
+                U[:, j0 : j0 + m] = u[:, None]
+                x[:] = x_end
+                if not np.all(np.isfinite(x)):
+                    from ..errors import SolverError
+
+                    raise SolverError(
+                        f"{where}: the plant state became non-finite at t = {(j0 + m) * h:.4g} "
+                        f"s under {name}; use a smaller record_dt or more substeps."
+                    )
+            XT[n_rec] = x
+            U[:, n_rec] = u
+            YT[n_rec] = np.asarray(model.out(x, u, W[:, n_rec], plant.p)).ravel()
+            X, Y = XT.T, YT.T
+            hold = np.repeat(cmds, m, axis=1)
+            hold = np.hstack([hold, hold[:, -1:]])
+            req = hold if pol.kind == "force" else -hold * Y[v_out]
+            t = t_ext[: n_rec + 1]
+            traj = Trajectory(
+                t,
+                X,
+                Y,
+                U,
+                W[:, : n_rec + 1].copy(),
+                model.state_names,
+                model.output_names,
+                model.input_names,
+                model.disturbance_names,
+                "rk4 closed loop",
+            )
+            F, v = Y[f_out], Y[v_out]
+            row = {"controller": name, "road": profile.label, "speed_mps": speed}
+            row.update(_metrics(plant, traj, F, v, h, weights))
+            row.update(
+                {
+                    "solve_median_s": float(np.median(times)),
+                    "solve_p99_s": float(np.percentile(times, 99)),
+                    "solve_max_s": float(np.max(times)),
+                    "fallbacks": int(np.count_nonzero(fb)),
+                }
+            )
+            row = {c: row[c] for c in COLUMNS if c in row}
+            runs.append(
+                ClosedLoopRun(
+                    name,
+                    profile.label,
+                    speed,
+                    traj,
+                    plant.channels,
+                    req,
+                    F.copy(),
+                    v.copy(),
+                    np.arange(K) * pol.dt,
+                    cmds,
+                    times,
+                    fb,
+                    plant.c_min.copy(),
+                    plant.c_max.copy(),
+                    MappingProxyType(row),
+                )
+            )
+            rows.append(MappingProxyType(row))
+    order = {name: i for i, (name, *_rest) in enumerate(policies)}
+    idx = sorted(range(len(runs)), key=lambda i: (order[runs[i].controller], i))
+    return Evaluation(tuple(runs[i] for i in idx), tuple(rows[i] for i in idx))

@@ -1,0 +1,486 @@
+"""Classic semi-active control laws as controller objects.
+
+A controller is a frozen, validated dataclass of settings with a sample time ``dt``;
+:meth:`Controller.bind` turns it into a :class:`Policy` for one :class:`Plant`, the
+object the closed loop calls every ``dt`` with the measurement vector and returns one
+command per semi-active channel. A law's command is either a damping coefficient
+[N s/m] (``kind = "coefficient"``) or a requested force on the body [N]
+(``kind = "force"``); :func:`suspopt.control.evaluate` turns it into what each damper's
+input means (a force request into the coefficient -F v / v² at the measured velocity,
+a coefficient into the force -c v), and the damper projects it onto its admissible set.
+
+Output-feedback laws (skyhook, groundhook, hybrid, ADD) read only measured signals of
+the plant (:attr:`Plant.measurement_names`): the relative velocity ``damper_vel``, the
+absolute velocities ``sprung_vel`` and ``unsprung_vel`` and the acceleration
+``sprung_acc`` of the points the damper joins. :class:`ClippedLQR` asks for the full
+state and the road level under the wheels (a full-information design).
+
+Sign conventions: v = ``damper_vel`` > 0 in extension; F is the force on the body, so a
+dissipative damper has F v <= 0, and F = -c v.
+
+References
+----------
+Karnopp D, Crosby MJ, Harwood RA (1974), Vibration control using semi-active force
+generators, ASME J. Eng. Industry 96:619-626 (skyhook).
+Valášek M, Novák M, Šika Z, Vaculín O (1997), Extended ground-hook - new concept of
+semi-active control of truck's suspension, Vehicle System Dynamics 27:289-303.
+Ahmadian M, Pare CA (2000), A quarter-car experimental analysis of alternative
+semiactive control methods, J. Intell. Mater. Syst. Struct. 11:604-612 (hybrid).
+Savaresi SM, Silani E, Bittanti S (2005), Acceleration-driven-damper (ADD): an optimal
+control algorithm for comfort-oriented semiactive suspensions, ASME J. Dyn. Syst.
+Meas. Control 127:218-229.
+Tseng HE, Hedrick JK (1994), Semi-active control laws - optimal and sub-optimal,
+Vehicle System Dynamics 23:545-569 (clipped optimal control).
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from .._validation import nonnegative, one_of, positive, real_scalar
+from ..linear.statespace import discretize
+from .cost import Weights
+from .plant import Plant
+
+__all__ = [
+    "ADD",
+    "ClippedLQR",
+    "Controller",
+    "Groundhook",
+    "Hybrid",
+    "Passive",
+    "Policy",
+    "Skyhook",
+]
+
+KINDS = ("coefficient", "force")
+MODES = ("on_off", "continuous")
+#: Default sample time of the classic laws [s]: 1 kHz, a usual damper-ECU rate.
+DT_CLASSIC = 1e-3
+
+
+class Policy:
+    """A controller bound to a plant: called every ``dt`` seconds for one command per channel.
+
+    Attributes
+    ----------
+    kind : {"coefficient", "force"}
+        What the commands are: damping coefficients [N s/m] or forces on the body [N].
+    dt : float
+        Sample time [s].
+    preview_steps : int
+        How many future samples of the road (at ``dt``) the policy wants (0: none).
+    fallbacks : int
+        How many calls fell back to a safe command (solver failures; 0 for the laws).
+    last_fallback : bool
+        Whether the last call did.
+    """
+
+    preview_steps = 0
+
+    def __init__(self, kind: str, dt: float, fn=None) -> None:
+        self.kind = kind
+        self.dt = dt
+        self._fn = fn
+        self.fallbacks = 0
+        self.last_fallback = False
+
+    def reset(self) -> None:
+        """Forget any internal state (called before each closed-loop run)."""
+        self.fallbacks = 0
+        self.last_fallback = False
+
+    def __call__(self, t: float, y: np.ndarray, x: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Commands, shape (n_channels,), from time [s], measurements, state and road.
+
+        ``y`` is the measurement vector (:attr:`Plant.measurement_names`), ``x`` the
+        plant state, ``w`` the road inputs now and ahead, shape (n_dist, 1 +
+        preview_steps). Output-feedback laws use ``y`` only.
+        """
+        return self._fn(t, y, x, w)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Controller(abc.ABC):
+    """Base class of the controllers: settings only, validated, immutable.
+
+    Subclasses define ``dt`` (sample time [s]) and :meth:`bind`.
+    """
+
+    _KIND = "force"
+
+    @property
+    def kind(self) -> str:
+        """What the commands are: ``"coefficient"`` [N s/m] or ``"force"`` [N]."""
+        return self._KIND
+
+    @property
+    def label(self) -> str:
+        """A short name for tables and legends (the class name and its key setting)."""
+        return type(self).__name__
+
+    @abc.abstractmethod
+    def bind(self, plant: Plant) -> Policy:
+        """A policy for ``plant``."""
+
+    def _check_dt(self) -> None:
+        object.__setattr__(self, "dt", positive(type(self).__name__, "dt", self.dt, unit="s"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Passive(Controller):
+    """A constant damping coefficient: the semi-active damper used as a passive one.
+
+    Parameters
+    ----------
+    c : float
+        Damping coefficient [N s/m], >= 0 (the damper clips it to [c_min, c_max]).
+    dt : float
+        Sample time [s], > 0 (default 1 ms).
+
+    Examples
+    --------
+    >>> Passive(c=1500.0).label
+    'Passive(c=1500)'
+    """
+
+    c: float
+    dt: float = DT_CLASSIC
+    _KIND = "coefficient"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "c", nonnegative("Passive", "c", self.c, unit="N s/m"))
+        self._check_dt()
+
+    @property
+    def label(self) -> str:
+        """``Passive(c=...)``."""
+        return f"Passive(c={self.c:g})"
+
+    def bind(self, plant: Plant) -> Policy:
+        """A policy returning ``c`` for every channel."""
+        cmd = np.full(plant.n_channels, self.c)
+        return Policy(self.kind, self.dt, lambda t, y, x, w: cmd)
+
+
+def _velocity_law(where: str, plant: Plant, *bases: str) -> tuple[np.ndarray, ...]:
+    idx = [plant.signal(b, where=where) for b in bases]
+    return (plant.velocity_index, *idx)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Skyhook(Controller):
+    """Skyhook: damp the body's absolute velocity, as a damper hooked to the sky would.
+
+    The ideal force on the body is -c_sky v_s (v_s = ``sprung_vel``); a semi-active
+    damper can give it only while v_s v > 0.
+
+    ``mode="on_off"`` (Karnopp): c = c_max when v_s v > 0, else c_min
+    (a coefficient command). ``mode="continuous"`` (clipped): request F = -c_sky v_s
+    (a force command); its projection is -c_sky v_s clipped to the band when v_s v > 0,
+    and the soft force -c_min v otherwise.
+
+    Parameters
+    ----------
+    c_sky : float
+        Skyhook coefficient [N s/m], >= 0 (used by ``"continuous"``).
+    mode : {"on_off", "continuous"}
+        Switching or clipped-continuous law (default ``"continuous"``).
+    dt : float
+        Sample time [s], > 0 (default 1 ms).
+
+    Examples
+    --------
+    >>> Skyhook(c_sky=4000.0, mode="on_off").kind
+    'coefficient'
+    """
+
+    c_sky: float = 4000.0  # N s/m: the hard end of a passenger-car damper (issue 8)
+    mode: str = "continuous"
+    dt: float = DT_CLASSIC
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "c_sky", nonnegative("Skyhook", "c_sky", self.c_sky, unit="N s/m"))
+        object.__setattr__(self, "mode", one_of("Skyhook", "mode", self.mode, MODES))
+        self._check_dt()
+
+    @property
+    def kind(self) -> str:
+        """``"coefficient"`` for on-off, ``"force"`` for the continuous law."""
+        return "coefficient" if self.mode == "on_off" else "force"
+
+    @property
+    def label(self) -> str:
+        """``Skyhook on-off`` or ``Skyhook(c_sky=...)``."""
+        return "Skyhook on-off" if self.mode == "on_off" else f"Skyhook(c_sky={self.c_sky:g})"
+
+    def bind(self, plant: Plant) -> Policy:
+        """A policy reading ``damper_vel`` and ``sprung_vel``."""
+        iv, isv = _velocity_law("Skyhook", plant, "sprung_vel")
+        lo, hi, c = plant.c_min, plant.c_max, self.c_sky
+        if self.mode == "on_off":
+
+            def law(t, y, x, w):
+                return np.where(y[isv] * y[iv] > 0, hi, lo)
+
+            return Policy("coefficient", self.dt, law)
+        return Policy("force", self.dt, lambda t, y, x, w: -c * y[isv])
+
+
+@dataclass(frozen=True, kw_only=True)
+class Groundhook(Controller):
+    """Groundhook: damp the wheel's absolute velocity (road holding).
+
+    The ideal force on the wheel is -c_ground v_u (v_u = ``unsprung_vel``), i.e.
+    F = c_ground v_u on the body, possible while v_u v < 0. ``"on_off"``: c_max when
+    v_u v < 0, else c_min; ``"continuous"``: request F = c_ground v_u, projected.
+
+    Parameters
+    ----------
+    c_ground : float
+        Groundhook coefficient [N s/m], >= 0.
+    mode : {"on_off", "continuous"}
+        Default ``"continuous"``.
+    dt : float
+        Sample time [s], > 0 (default 1 ms).
+
+    Examples
+    --------
+    >>> Groundhook(c_ground=2000.0).label
+    'Groundhook(c_ground=2000)'
+    """
+
+    c_ground: float = 2000.0  # N s/m: illustrative, half the skyhook default
+    mode: str = "continuous"
+    dt: float = DT_CLASSIC
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "c_ground", nonnegative("Groundhook", "c_ground", self.c_ground, unit="N s/m")
+        )
+        object.__setattr__(self, "mode", one_of("Groundhook", "mode", self.mode, MODES))
+        self._check_dt()
+
+    @property
+    def kind(self) -> str:
+        """``"coefficient"`` for on-off, ``"force"`` for the continuous law."""
+        return "coefficient" if self.mode == "on_off" else "force"
+
+    @property
+    def label(self) -> str:
+        """``Groundhook on-off`` or ``Groundhook(c_ground=...)``."""
+        if self.mode == "on_off":
+            return "Groundhook on-off"
+        return f"Groundhook(c_ground={self.c_ground:g})"
+
+    def bind(self, plant: Plant) -> Policy:
+        """A policy reading ``damper_vel`` and ``unsprung_vel``."""
+        iv, iuv = _velocity_law("Groundhook", plant, "unsprung_vel")
+        lo, hi, c = plant.c_min, plant.c_max, self.c_ground
+        if self.mode == "on_off":
+            return Policy(
+                "coefficient", self.dt, lambda t, y, x, w: np.where(y[iuv] * y[iv] < 0, hi, lo)
+            )
+        return Policy("force", self.dt, lambda t, y, x, w: c * y[iuv])
+
+
+@dataclass(frozen=True, kw_only=True)
+class Hybrid(Controller):
+    """Hybrid skyhook-groundhook: alpha of skyhook and 1 - alpha of groundhook.
+
+    F = alpha F_sky + (1 - alpha) F_ground with F_sky = -c_sky v_s while v_s v > 0 (else
+    0) and F_ground = c_ground v_u while v_u v < 0 (else 0); requested as a force and
+    projected (the soft force when both parts are off). alpha = 1 is the clipped skyhook
+    (apart from the soft force), alpha = 0 the clipped groundhook.
+
+    Parameters
+    ----------
+    c_sky, c_ground : float
+        Skyhook and groundhook coefficients [N s/m], >= 0.
+    alpha : float
+        Share of skyhook, in [0, 1] (default 0.7).
+    dt : float
+        Sample time [s], > 0 (default 1 ms).
+
+    Examples
+    --------
+    >>> Hybrid(alpha=0.5).label
+    'Hybrid(alpha=0.5)'
+    """
+
+    c_sky: float = 4000.0  # N s/m, as Skyhook
+    c_ground: float = 2000.0  # N s/m, as Groundhook
+    alpha: float = 0.7  # comfort-leaning mix (illustrative, not tuned)
+    dt: float = DT_CLASSIC
+
+    def __post_init__(self) -> None:
+        w = "Hybrid"
+        object.__setattr__(self, "c_sky", nonnegative(w, "c_sky", self.c_sky, unit="N s/m"))
+        object.__setattr__(
+            self, "c_ground", nonnegative(w, "c_ground", self.c_ground, unit="N s/m")
+        )
+        a = real_scalar(w, "alpha", self.alpha, unit="-", rule="in [0, 1] [-]")
+        if not 0.0 <= a <= 1.0:
+            raise ValueError(f"{w}: alpha must be in [0, 1] [-]; got {a!r}.")
+        object.__setattr__(self, "alpha", a)
+        self._check_dt()
+
+    @property
+    def label(self) -> str:
+        """``Hybrid(alpha=...)``."""
+        return f"Hybrid(alpha={self.alpha:g})"
+
+    def bind(self, plant: Plant) -> Policy:
+        """A policy reading ``damper_vel``, ``sprung_vel`` and ``unsprung_vel``."""
+        iv, isv, iuv = _velocity_law("Hybrid", plant, "sprung_vel", "unsprung_vel")
+        a, cs, cg = self.alpha, self.c_sky, self.c_ground
+
+        def law(t, y, x, w):
+            v, vs, vu = y[iv], y[isv], y[iuv]
+            sky = np.where(vs * v > 0, -cs * vs, 0.0)
+            ground = np.where(vu * v < 0, cg * vu, 0.0)
+            return a * sky + (1.0 - a) * ground
+
+        return Policy("force", self.dt, law)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ADD(Controller):
+    """Acceleration-driven damper (Savaresi et al. 2005): c_max when a_s v > 0, else c_min.
+
+    a_s = ``sprung_acc`` is the body acceleration at the damper's top mount, measured at
+    the sample instant (with the command then in force). With F = -c v the damper
+    reduces |a_s| exactly when a_s and v have the same sign; the law is the optimal
+    switching law for comfort when the road is unknown.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time [s], > 0 (default 1 ms).
+
+    Examples
+    --------
+    >>> ADD().kind
+    'coefficient'
+    """
+
+    dt: float = DT_CLASSIC
+    _KIND = "coefficient"
+
+    def __post_init__(self) -> None:
+        self._check_dt()
+
+    def bind(self, plant: Plant) -> Policy:
+        """A policy reading ``damper_vel`` and ``sprung_acc``."""
+        iv, ia = _velocity_law("ADD", plant, "sprung_acc")
+        lo, hi = plant.c_min, plant.c_max
+
+        def law(t, y, x, w):
+            return np.where(y[ia] * y[iv] > 0, hi, lo)
+
+        return Policy("coefficient", self.dt, law)
+
+
+def lqr_design(plant: Plant, weights: Weights, dt: float):
+    """Discrete LQR of the force-input model at sample time ``dt`` for the stage cost.
+
+    The stage cost is that of ``weights`` at the samples, z^T W z + r |F|^2 with the
+    outputs z = C x + D F; the state is measured from the rest state of the current
+    road level, x - S zr (:meth:`Plant.road_static_gain`), where the design is
+    independent of the absolute road height.
+
+    Parameters
+    ----------
+    plant : Plant
+        The vehicle with its semi-active dampers (:meth:`Plant.force_model`).
+    weights : Weights
+        Stage cost.
+    dt : float
+        Sample time [s], > 0 (zero-order hold on the forces).
+
+    Returns
+    -------
+    K : ndarray
+        Gain, F = -K (x_mech - S zr), shape (n_channels, n_mech).
+    P : ndarray
+        The cost-to-go matrix, shape (n_mech, n_mech).
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> K, P = lqr_design(Plant(car), Weights(), 0.005)
+    >>> K.shape
+    (1, 4)
+    """
+    ss = plant.force_model()
+    nd = ss.n_control
+    Wv = weights.vector(ss.output_names, where="ClippedLQR")
+    C, D = ss.C, ss.D[:, :nd]
+    Phi, Gam, _, _ = discretize(ss.A, ss.B[:, :nd], ss.B[:, nd:], dt)
+    Q = C.T @ (Wv[:, None] * C)
+    N = C.T @ (Wv[:, None] * D)
+    R = D.T @ (Wv[:, None] * D) + weights.force * np.eye(nd)
+    R = R + 1e-12 * max(1.0, float(np.trace(R))) * np.eye(nd)
+    P = scipy.linalg.solve_discrete_are(Phi, Gam, Q, R, s=N)
+    K = np.linalg.solve(R + Gam.T @ P @ Gam, Gam.T @ P @ Phi + N.T)
+    return K, P
+
+
+@dataclass(frozen=True, kw_only=True)
+class ClippedLQR(Controller):
+    """Clipped optimal control: the LQR of the active suspension, projected by the damper.
+
+    The gain is the discrete LQR (:func:`lqr_design`) of the force-input model for the
+    stage cost ``weights`` at the sample time ``dt``; the requested force F = -K (x - S zr)
+    is what an ideal actuator would apply; the semi-active damper realises its projection
+    (Tseng & Hedrick 1994). The law asks for the plant's mechanical state and the road
+    level under each wheel (full information).
+
+    Parameters
+    ----------
+    weights : Weights
+        Stage cost (default :class:`Weights`).
+    dt : float
+        Sample time [s], > 0 (default 1 ms).
+
+    Examples
+    --------
+    >>> ClippedLQR().label
+    'Clipped LQR'
+    """
+
+    weights: Weights = field(default_factory=Weights)
+    dt: float = DT_CLASSIC
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.weights, Weights):
+            raise TypeError(
+                f"ClippedLQR: weights must be a suspopt.control.Weights; got "
+                f"{type(self.weights).__name__}."
+            )
+        self._check_dt()
+
+    @property
+    def label(self) -> str:
+        """``Clipped LQR``."""
+        return "Clipped LQR"
+
+    def bind(self, plant: Plant) -> Policy:
+        """A policy with the gain of :func:`lqr_design`."""
+        K, _ = lqr_design(plant, self.weights, self.dt)
+        S = plant.road_static_gain()
+        keep = np.array([plant.model.state_names.index(s) for s in plant.mechanical_states])
+        izr = np.array([i for i, _ in plant.road_pairs()])
+        KS = K @ S
+
+        def law(t, y, x, w):
+            return -(K @ x[keep]) + KS @ w[izr, 0]
+
+        return Policy("force", self.dt, law)

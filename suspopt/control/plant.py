@@ -1,0 +1,284 @@
+"""A vehicle model seen by a semi-active controller: channels, sensors, force-input model.
+
+:class:`Plant` binds a :class:`~suspopt.models.Model` with :class:`SemiActive` dampers to
+numeric parameter values and provides what controllers need and nothing re-derived:
+
+- the semi-active channels (command input, soft/hard coefficients, signal names);
+- the *measurement vector*: the model's outputs plus ideal sensors derived from them by
+  exact differentiation along the model's own dynamics, per channel
+  ``sprung_vel[<c>]`` (absolute velocity of the body point above the damper, m/s),
+  ``unsprung_vel[<c>]`` (of the wheel point, m/s) and ``sprung_acc[<c>]`` (m/s²), as an
+  integrating accelerometer pair would report them (noise-free);
+- :meth:`Plant.force_model`: the linear(ised) dynamics with the damper *forces* as inputs
+  (the active-suspension model behind clipped-optimal control and the MPC), obtained from
+  the model's exact Jacobians by the chain rule, with the valve lag states removed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from ..linear.statespace import StateSpace
+from ..models.core import Model
+from ..models.semiactive import SemiActiveChannel, semi_active_channels
+
+__all__ = ["Plant"]
+
+
+def _suffix(ch: SemiActiveChannel) -> str:
+    return "" if ch.corner is None else f"[{ch.corner}]"
+
+
+def _rate(model: Model, expr: ca.SX) -> ca.SX | None:
+    """D expr / dt along the model, when expr depends on the states only."""
+    if model.nu and ca.depends_on(expr, model.u):
+        return None
+    if model.nw and ca.depends_on(expr, model.w):
+        return None
+    return ca.jtimes(expr, model.x, model.xdot)
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """A model with semi-active dampers, bound to parameter values, for controllers.
+
+    Parameters
+    ----------
+    model : Model
+        A vehicle with at least one :class:`~suspopt.models.semiactive.SemiActive` damper.
+    params : dict, optional
+        Parameter values overriding the model's defaults.
+
+    Attributes
+    ----------
+    channels : tuple of SemiActiveChannel
+        The semi-active dampers, in input order.
+    c_min, c_max : ndarray
+        Soft and hard coefficient of each channel [N s/m], shape (n_channels,).
+    p : ndarray
+        Numeric parameter vector, shape (n_params,).
+    measurement_names : tuple of str
+        Names of the entries of the measurement vector: the model's outputs, then the
+        derived sensors ``sprung_vel[<c>]``, ``unsprung_vel[<c>]``, ``sprung_acc[<c>]``.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> plant = Plant(car)
+    >>> plant.c_max, plant.measurement_names[-3:]
+    (array([4000.]), ('sprung_vel', 'unsprung_vel', 'sprung_acc'))
+    """
+
+    model: Model
+    params: Mapping[str, float] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.model, Model):
+            raise TypeError(
+                f"Plant: model must be a suspopt Model; got {type(self.model).__name__}."
+            )
+        p = self.model.param_values(self.params, where="Plant")
+        channels = semi_active_channels(self.model)
+        if not channels:
+            raise ValueError(
+                f"Plant: {self.model.name} has no semi-active damper; build it with "
+                "dampers.SemiActive(c_min, c_max) at the corners to control."
+            )
+        values = dict(zip(self.model.param_names, p, strict=True))
+        c_min = np.array([values[c.c_min] for c in channels])
+        c_max = np.array([values[c.c_max] for c in channels])
+        bad = np.flatnonzero(~(c_max > c_min))
+        if bad.size:
+            c = channels[bad[0]]
+            raise ValueError(
+                f"Plant: {c.c_max} must be > {c.c_min} [N s/m]; got {c_max[bad[0]]!r} <= "
+                f"{c_min[bad[0]]!r}."
+            )
+        object.__setattr__(self, "p", p)
+        object.__setattr__(self, "values", values)
+        object.__setattr__(self, "channels", channels)
+        object.__setattr__(self, "c_min", c_min)
+        object.__setattr__(self, "c_max", c_max)
+        sensors = self._sensors()
+        object.__setattr__(self, "_sensor_exprs", sensors)
+        object.__setattr__(self, "measurement_names", self.model.output_names + tuple(sensors))
+
+    # ---------------------------------------------------------------- sensors
+    def _sensors(self) -> dict[str, ca.SX]:
+        m = self.model
+        y = {n: m.y[i] for i, n in enumerate(m.output_names)}
+        out: dict[str, ca.SX] = {}
+        for ch in self.channels:
+            sfx = _suffix(ch)
+            vel = y[ch.velocity]
+            wheel = y.get(f"wheel_pos{sfx}")
+            unsprung = _rate(m, wheel) if wheel is not None else None
+            if unsprung is not None:
+                sprung = unsprung + vel
+            elif "body_vel" in y and not sfx:
+                sprung = y["body_vel"]
+                unsprung = sprung - vel
+            else:
+                continue
+            out[f"sprung_vel{sfx}"] = sprung
+            out[f"unsprung_vel{sfx}"] = unsprung
+            acc = _rate(m, sprung)
+            if acc is not None:
+                out[f"sprung_acc{sfx}"] = acc
+        return out
+
+    @cached_property
+    def measure(self) -> ca.Function:
+        """``meas = measure(x, u, w, p)``: the measurement vector, shape (n_meas,)."""
+        m = self.model
+        expr = ca.vertcat(m.y, *self._sensor_exprs.values())
+        return ca.Function("measure", [m.x, m.u, m.w, m.p], [ca.densify(expr)])
+
+    def index(self, names, *, where: str = "Plant") -> np.ndarray:
+        """Positions of ``names`` in the measurement vector (``ValueError`` if unknown)."""
+        single = isinstance(names, str)
+        items = [names] if single else list(names)
+        idx = []
+        for n in items:
+            if n not in self.measurement_names:
+                raise ValueError(
+                    f"{where}: the plant has no measured signal {n!r}; available: "
+                    f"{', '.join(self.measurement_names)}."
+                )
+            idx.append(self.measurement_names.index(n))
+        return np.array(idx, dtype=int)
+
+    def signal(self, base: str, *, where: str = "Plant") -> np.ndarray:
+        """Positions of ``<base>[<corner>]`` for every channel (``<base>`` without corner)."""
+        return self.index([f"{base}{_suffix(c)}" for c in self.channels], where=where)
+
+    @property
+    def velocity_index(self) -> np.ndarray:
+        """Positions of the channels' relative velocities in the measurement vector."""
+        return self.index([c.velocity for c in self.channels])
+
+    @property
+    def n_channels(self) -> int:
+        """Number of semi-active dampers."""
+        return len(self.channels)
+
+    # ---------------------------------------------------------- force model
+    @cached_property
+    def mechanical_states(self) -> tuple[str, ...]:
+        """State names without the valve-lag states of the channels."""
+        lag = {c.lag_state for c in self.channels if c.lag_state}
+        return tuple(n for n in self.model.state_names if n not in lag)
+
+    @cached_property
+    def tau(self) -> np.ndarray:
+        """Valve time constant of each channel [s] (0 without a lag), shape (n_channels,)."""
+        return np.array([self.values[c.tau] if c.tau else 0.0 for c in self.channels])
+
+    def force_model(self) -> StateSpace:
+        """Linear dynamics with the damper forces as control inputs, about static equilibrium.
+
+        States: :attr:`mechanical_states`; inputs: the realised force of each channel
+        (named by its ``damper_force`` output) then the disturbances; outputs: the model's
+        outputs (``damper_force_req`` rows are meaningless here). Other nonlinear parts
+        are linearised at rest, as ``Model.linearize`` does. The force input matrix comes
+        from the Jacobians at a point where every damper moves (so that the force depends
+        on its command), the rest from the Jacobians at rest with the force held fixed:
+        x' = (A - B_F F_x) x + B_F F + (B_w - B_F F_w) w, by the chain rule.
+
+        Returns
+        -------
+        StateSpace
+            ``n_control`` = number of channels.
+        """
+        cached = self.__dict__.get("_force_model")
+        if cached is not None:
+            return cached
+        m = self.model
+        n = m.nx
+        keep = [m.state_names.index(s) for s in self.mechanical_states]
+        f_idx = [m.output_names.index(c.force) for c in self.channels]
+        v_idx = [m.output_names.index(c.velocity) for c in self.channels]
+        jac = m.jacobians
+        zx, zu, zw = np.zeros(n), np.zeros(m.nu), np.zeros(m.nw)
+        A0, Bu0, Bw0, C0, Du0, Dw0 = (np.array(a, dtype=float) for a in jac(zx, zu, zw, self.p))
+        A0, Bw0 = A0.reshape(n, n), Bw0.reshape(n, m.nw)
+        C0, Dw0 = C0.reshape(m.ny, n), Dw0.reshape(m.ny, m.nw)
+        # a moving point: every damper at 0.1 m/s, every command and valve mid-range
+        v_star = 0.1
+        Cv = C0[np.ix_(v_idx, keep)]
+        x1 = np.zeros(n)
+        x1[keep] = np.linalg.lstsq(Cv, np.full(len(v_idx), v_star), rcond=None)[0]
+        u1 = np.zeros(m.nu)
+        c_mid = 0.5 * (self.c_min + self.c_max)
+        for k, ch in enumerate(self.channels):
+            j = m.input_names.index(ch.input)
+            u1[j] = c_mid[k] if ch.command == "coefficient" else -c_mid[k] * v_star
+            if ch.lag_state:
+                x1[m.state_names.index(ch.lag_state)] = 0.5 * (self.c_max[k] - self.c_min[k])
+        A1, Bu1, _, C1, Du1, _ = (np.array(a, dtype=float) for a in jac(x1, u1, zw, self.p))
+        A1, Bu1 = A1.reshape(n, n), Bu1.reshape(n, m.nu)
+        C1, Du1 = C1.reshape(m.ny, n), Du1.reshape(m.ny, m.nu)
+        BF = np.zeros((n, len(self.channels)))
+        DF = np.zeros((m.ny, len(self.channels)))
+        for k, ch in enumerate(self.channels):
+            if ch.lag_state:  # the force depends on the valve state, not the command
+                h = m.state_names.index(ch.lag_state)
+                col_f, col_y, g = A1[:, h], C1[:, h], C1[f_idx[k], h]
+            else:
+                h = m.input_names.index(ch.input)
+                col_f, col_y, g = Bu1[:, h], Du1[:, h], Du1[f_idx[k], h]
+            if abs(g) < 1e-12:
+                raise ValueError(
+                    f"Plant.force_model: the force of {ch.input} does not depend on its "
+                    "command at a moving point; cannot form the force-input model."
+                )
+            BF[:, k] = col_f / g
+            DF[:, k] = col_y / g
+        Fx, Fw = C0[f_idx, :], Dw0[f_idx, :]
+        A = (A0 - BF @ Fx)[np.ix_(keep, keep)]
+        Bw = (Bw0 - BF @ Fw)[keep]
+        C = (C0 - DF @ Fx)[:, keep]
+        Dw = Dw0 - DF @ Fw
+        ss = StateSpace(
+            A,
+            np.hstack([BF[keep], Bw]),
+            C,
+            np.hstack([DF, Dw]),
+            self.mechanical_states,
+            tuple(c.force for c in self.channels) + m.disturbance_names,
+            m.output_names,
+            len(self.channels),
+        )
+        object.__setattr__(self, "_force_model", ss)
+        return ss
+
+    def road_pairs(self) -> list[tuple[int, int | None]]:
+        """(index of ``zr[<w>]``, index of ``zr_dot[<w>]`` or None) per wheel, in ``w``."""
+        names = self.model.disturbance_names
+        pairs = []
+        for i, nm in enumerate(names):
+            base, bracket, rest = nm.partition("[")
+            if base.endswith("_dot"):
+                continue
+            rate = f"{base}_dot{bracket}{rest}"
+            pairs.append((i, names.index(rate) if rate in names else None))
+        return pairs
+
+    def road_static_gain(self) -> np.ndarray:
+        """S with x_rest = S zr: the rest state of the force model for constant road levels.
+
+        Shape (n_mech, n_wheels); the columns follow :meth:`road_pairs`. States measured
+        from this rest state, x - S zr, no longer depend on the absolute road level.
+        """
+        ss = self.force_model()
+        nd = ss.n_control
+        Bzr = ss.B[:, [nd + i for i, _ in self.road_pairs()]]
+        return -np.linalg.solve(ss.A, Bzr)

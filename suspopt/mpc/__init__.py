@@ -1,0 +1,14 @@
+"""Semi-active model predictive control (QP form): damper forces as decision variables.
+
+:class:`SemiActiveMPC` predicts with the exact discretisation of the model's
+force-input linearisation, keeps the forces inside the semi-active band linearised
+along the predicted relative velocity, softly limits suspension travel, uses the road
+ahead when it is known, and solves one QP per step with OSQP (matrices built once,
+vectors updated, warm-started) or through cvxpy (DPP). It is a controller of
+:mod:`suspopt.control`: ``suspopt.control.evaluate`` runs it in closed loop.
+"""
+
+from .controller import BACKENDS, OSQP_DEFAULTS, MPCConfig, MPCPlan, SemiActiveMPC
+from .qp import CondensedQP
+
+__all__ = ["BACKENDS", "OSQP_DEFAULTS", "CondensedQP", "MPCConfig", "MPCPlan", "SemiActiveMPC"]

@@ -1,0 +1,546 @@
+"""Semi-active MPC: settings, the controller object and its real-time policy.
+
+:class:`SemiActiveMPC` is a controller like the classic laws of :mod:`suspopt.control`:
+``evaluate(model, [SemiActiveMPC(model)], ...)`` runs it in closed loop. At each sample
+it solves the condensed QP of :mod:`suspopt.mpc.qp` (damper forces as decision
+variables, the semi-active band linearised along the predicted relative velocity, soft
+travel limit, road preview over the horizon) and requests the first force.
+
+Back ends, one formulation:
+
+``"osqp"``
+    OSQP called directly: the matrices are factorised once at set-up, each step only
+    updates the vectors q, l, u and warm-starts from the previous solution shifted by
+    one step (the real-time path).
+``"cvxpy"``
+    The same QP as a cvxpy problem with Parameters (DPP: canonicalised once), solved by
+    OSQP through cvxpy with warm start; readable, slower per step.
+
+Fallback: when the solver does not report success, the policy applies the previous plan
+shifted by one step (while it lasts), else the passive force -c_passive v; every applied
+force is projected onto the exact band at the measured velocity, so it is admissible
+whatever happened, and :attr:`Policy.fallbacks` counts the failed steps.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from .._validation import nonnegative, one_of, positive
+from ..control.cost import Weights
+from ..control.laws import Controller, Policy
+from ..control.plant import Plant
+from ..errors import SolverError
+from ..models.core import Model
+from .qp import CondensedQP
+
+__all__ = ["MPCConfig", "MPCPlan", "SemiActiveMPC"]
+
+BACKENDS = ("osqp", "cvxpy")
+BANDS = ("box", "affine")
+
+#: OSQP settings the MPC passes through ``solver_options`` (OSQP 1.x names), with the
+#: MPC's defaults: tolerances suited to forces of O(1 kN), warm start on, a bounded
+#: number of iterations for a real-time step.
+OSQP_DEFAULTS = {
+    "eps_abs": 1e-3,
+    "eps_rel": 1e-3,
+    "max_iter": 400,
+    "check_termination": 5,
+    "polishing": False,
+    "adaptive_rho": True,
+    "warm_starting": True,
+    "scaling": 10,
+    "alpha": 1.6,
+    "rho": 0.1,
+    "sigma": 1e-6,
+    "verbose": False,
+    "time_limit": 0.0,
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class MPCConfig:
+    """Settings of :class:`SemiActiveMPC`.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time and prediction step [s], > 0 (default 5 ms).
+    horizon : int
+        Prediction horizon N [steps], >= 1 (default 20: 100 ms at 5 ms).
+    weights : Weights
+        Stage cost (default :class:`suspopt.control.Weights`).
+    travel_max : float
+        Soft limit of |susp_defl| [m], > 0 (default 0.05 m).
+    travel_weight : float
+        Penalty on exceeding it, per metre (linear) and per metre² / travel_max
+        (quadratic) [1/m], >= 0 (default 1e4).
+    band : {"box", "affine"}
+        How the semi-active band enters the QP at stages 1 ... N-1 (stage 0 is exact,
+        at the measured velocity): ``"box"`` bounds each planned force by the band at
+        the relative velocity predicted with the previous plan (simple bounds, always
+        feasible, the real-time default); ``"affine"`` keeps the band's sign from that
+        prediction but lets its width follow the planned velocity, affine in the
+        forces, with slacks (closer to the bilinear set, a harder QP).
+    band_weight : float
+        Penalty on leaving the affine band at stages 1 ... N-1 [1/N], >= 0 (default 1;
+        ``band="affine"`` only).
+    preview : bool
+        Whether the road ahead is known over the horizon (a preview sensor or a map);
+        without it the road ahead is taken as level at its current height (default True).
+    terminal : bool
+        Whether to add the LQR cost-to-go at the end of the horizon (default True).
+    backend : {"osqp", "cvxpy"}
+        QP back end (default ``"osqp"``).
+    passive_c : float, optional
+        Coefficient of the last-resort fallback [N s/m] (default (c_min + c_max) / 2 of
+        each damper).
+    solver_options : dict
+        OSQP settings overriding :data:`OSQP_DEFAULTS`; unknown keys raise ``TypeError``.
+
+    Examples
+    --------
+    >>> MPCConfig(horizon=10).horizon
+    10
+    """
+
+    dt: float = 0.005
+    horizon: int = 20
+    weights: Weights = field(default_factory=Weights)
+    travel_max: float = 0.05  # m: assumed free travel of a car corner before its stops
+    travel_weight: float = 1e4  # 1 cm over the limit adds 120, ~100 samples of stage cost
+    band: str = "box"
+    band_weight: float = 1.0
+    preview: bool = True
+    terminal: bool = True
+    backend: str = "osqp"
+    passive_c: float | None = None
+    solver_options: Mapping[str, object] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        w = "MPCConfig"
+        object.__setattr__(self, "dt", positive(w, "dt", self.dt, unit="s"))
+        if isinstance(self.horizon, bool) or not isinstance(self.horizon, (int, np.integer)):
+            raise TypeError(f"{w}: horizon must be an integer >= 1 [steps]; got {self.horizon!r}.")
+        if self.horizon < 1:
+            raise ValueError(f"{w}: horizon must be an integer >= 1 [steps]; got {self.horizon!r}.")
+        object.__setattr__(self, "horizon", int(self.horizon))
+        if not isinstance(self.weights, Weights):
+            raise TypeError(f"{w}: weights must be a suspopt.control.Weights.")
+        object.__setattr__(self, "travel_max", positive(w, "travel_max", self.travel_max, unit="m"))
+        object.__setattr__(
+            self, "travel_weight", nonnegative(w, "travel_weight", self.travel_weight, unit="1/m")
+        )
+        object.__setattr__(
+            self, "band_weight", nonnegative(w, "band_weight", self.band_weight, unit="1/N")
+        )
+        for name in ("preview", "terminal"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{w}: {name} must be True or False; got {getattr(self, name)!r}.")
+        object.__setattr__(self, "backend", one_of(w, "backend", self.backend, BACKENDS))
+        object.__setattr__(self, "band", one_of(w, "band", self.band, BANDS))
+        if self.passive_c is not None:
+            object.__setattr__(
+                self, "passive_c", nonnegative(w, "passive_c", self.passive_c, unit="N s/m")
+            )
+        if not isinstance(self.solver_options, Mapping):
+            raise TypeError(f"{w}: solver_options must be a dict of OSQP settings.")
+        unknown = [k for k in self.solver_options if k not in OSQP_DEFAULTS]
+        if unknown:
+            raise TypeError(
+                f"{w}: unknown solver option {', '.join(map(repr, unknown))}; available: "
+                f"{', '.join(OSQP_DEFAULTS)}."
+            )
+        object.__setattr__(self, "solver_options", MappingProxyType(dict(self.solver_options)))
+
+    def osqp_settings(self) -> dict:
+        """The OSQP settings used: :data:`OSQP_DEFAULTS` overridden by ``solver_options``."""
+        s = {**OSQP_DEFAULTS, **self.solver_options}
+        if not s["time_limit"]:
+            s.pop("time_limit")
+        return s
+
+
+@dataclass(frozen=True, eq=False)
+class MPCPlan:
+    """One MPC solution: the planned forces and the predicted motion.
+
+    Attributes
+    ----------
+    forces : ndarray
+        Planned damper forces [N], shape (n_channels, N).
+    states : ndarray
+        Predicted mechanical states x_1 ... x_N, shape (n_mech, N).
+    velocity : ndarray
+        Predicted relative velocity of each damper at stages 0 ... N-1 [m/s],
+        shape (n_channels, N).
+    status : str
+        The solver's status.
+    solve_time_s : float
+        Solver time of this QP [s].
+    """
+
+    forces: np.ndarray
+    states: np.ndarray
+    velocity: np.ndarray
+    status: str
+    solve_time_s: float
+
+
+class _OSQPBackend:
+    """OSQP with the QP's matrices set up once; per step: vectors, warm start, solve."""
+
+    def __init__(self, qp: CondensedQP, settings: dict) -> None:
+        import osqp
+
+        self._osqp = osqp
+        self.solver = osqp.OSQP()
+        self.qp = qp
+        q0, l0, u0 = qp.vectors(np.zeros(qp.nx + (qp.N + 1) * qp.nw), np.zeros(qp.N * qp.nd))
+        self.solver.setup(qp.P, q0, qp.A, l0, u0, **settings)
+        self.ok = {osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE}
+        # The extension object behind the Python wrapper: calling it directly saves the
+        # wrapper's per-call bookkeeping (about 20 us); the public API is the fallback.
+        core = getattr(self.solver, "_solver", None)
+        fast = all(hasattr(core, a) for a in ("update_data_vec", "warm_start", "solve"))
+        self._core = core if fast else None
+
+    def solve(self, q, lb, ub, z_warm):
+        core = self._core
+        if core is not None:
+            core.update_data_vec(q=q, l=lb, u=ub)
+            if z_warm is not None:
+                core.warm_start(z_warm, None)
+            core.solve()
+            info = core.info
+            z = np.array(core.solution.x)
+            return z, info.status_val in self.ok, str(info.status), float(info.solve_time)
+        self.solver.update(q=q, l=lb, u=ub)  # pragma: no cover - public-API path
+        if z_warm is not None:  # pragma: no cover
+            self.solver.warm_start(x=z_warm)
+        res = self.solver.solve(raise_error=False)  # pragma: no cover
+        return (  # pragma: no cover
+            np.array(res.x),
+            res.info.status_val in self.ok,
+            str(res.info.status),
+            float(res.info.solve_time),
+        )
+
+
+class _CvxpyBackend:
+    """The same QP with cvxpy Parameters (DPP), solved by OSQP through cvxpy."""
+
+    BIG = 1e9  # stands for an infinite bound (cvxpy parameters must be finite)
+
+    def __init__(self, qp: CondensedQP, settings: dict) -> None:
+        import cvxpy as cp
+
+        self.cp = cp
+        n = qp.n_z
+        m = qp.A.shape[0]
+        self.z = cp.Variable(n)
+        self.q = cp.Parameter(n)
+        self.l = cp.Parameter(m)
+        self.u = cp.Parameter(m)
+        L = qp.cholesky_factor()
+        objective = 0.5 * cp.sum_squares(L.T @ self.z) + self.q @ self.z
+        Az = qp.A @ self.z
+        self.problem = cp.Problem(cp.Minimize(objective), [Az >= self.l, Az <= self.u])
+        keep = {
+            "eps_abs",
+            "eps_rel",
+            "max_iter",
+            "polishing",
+            "adaptive_rho",
+            "alpha",
+            "rho",
+            "sigma",
+            "scaling",
+            "check_termination",
+        }
+        self.settings = {k: v for k, v in settings.items() if k in keep}
+
+    def solve(self, q, lb, ub, z_warm):
+        cp = self.cp
+        self.q.value = q
+        self.l.value = np.clip(lb, -self.BIG, self.BIG)
+        self.u.value = np.clip(ub, -self.BIG, self.BIG)
+        if z_warm is not None:
+            self.z.value = z_warm
+        t0 = time.perf_counter()
+        try:
+            self.problem.solve(solver=cp.OSQP, warm_start=True, **self.settings)
+        except cp.error.SolverError as exc:
+            return None, False, f"solver error: {exc}", time.perf_counter() - t0
+        status = self.problem.status
+        ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and self.z.value is not None
+        z = np.array(self.z.value) if ok else None
+        return z, ok, str(status), time.perf_counter() - t0
+
+
+@dataclass(frozen=True, eq=False)
+class SemiActiveMPC(Controller):
+    """Model predictive control of the semi-active dampers of ``model`` (QP form).
+
+    Parameters
+    ----------
+    model : Model
+        The prediction model: a vehicle with
+        :class:`~suspopt.models.semiactive.SemiActive` dampers. Its force-input
+        linearisation (:meth:`suspopt.control.Plant.force_model`) is discretised
+        exactly at ``config.dt``; valve lags are not predicted.
+    config : MPCConfig
+        Settings (default :class:`MPCConfig`).
+    params : dict, optional
+        Parameter values of the prediction model overriding its defaults.
+
+    Notes
+    -----
+    The policy needs the plant's mechanical state (by name) and the road under the
+    wheels now and, with ``config.preview``, over the horizon: it is a full-information
+    controller, as MPC studies of semi-active suspensions usually assume.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> mpc = SemiActiveMPC(car, config=MPCConfig(horizon=10))
+    >>> plan = mpc.plan(x={"zs_dot": 0.2})
+    >>> plan.forces.shape, bool(plan.forces[0, 0] <= 0.0)
+    ((1, 10), True)
+    """
+
+    model: Model
+    config: MPCConfig = field(default_factory=MPCConfig)
+    params: Mapping[str, float] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.model, Model):
+            raise TypeError(
+                f"SemiActiveMPC: model must be a suspopt Model; got {type(self.model).__name__}."
+            )
+        if not isinstance(self.config, MPCConfig):
+            raise TypeError("SemiActiveMPC: config must be an MPCConfig.")
+
+    @property
+    def dt(self) -> float:
+        """Sample time [s]."""
+        return self.config.dt
+
+    @property
+    def label(self) -> str:
+        """``MPC (osqp, N=20, preview)``."""
+        c = self.config
+        return f"MPC ({c.backend}, N={c.horizon}{', preview' if c.preview else ''})"
+
+    @property
+    def plant(self) -> Plant:
+        """The prediction model bound to its parameters."""
+        cached = self.__dict__.get("_plant")
+        if cached is None:
+            cached = Plant(self.model, self.params)
+            object.__setattr__(self, "_plant", cached)
+        return cached
+
+    @property
+    def qp(self) -> CondensedQP:
+        """The condensed QP (built once)."""
+        cached = self.__dict__.get("_qp")
+        if cached is None:
+            c = self.config
+            cached = CondensedQP.build(
+                self.plant,
+                dt=c.dt,
+                horizon=c.horizon,
+                weights=c.weights,
+                travel_max=c.travel_max,
+                travel_weight=c.travel_weight,
+                band_weight=c.band_weight,
+                terminal=c.terminal,
+                band=c.band,
+            )
+            object.__setattr__(self, "_qp", cached)
+        return cached
+
+    def bind(self, plant: Plant) -> _MPCPolicy:
+        """A real-time policy for ``plant`` (states, inputs and roads matched by name)."""
+        return _MPCPolicy(self, plant)
+
+    def policy(self) -> _MPCPolicy:
+        """A policy on the prediction model itself."""
+        return _MPCPolicy(self, self.plant)
+
+    def plan(self, x=None, w_ahead=None) -> MPCPlan:
+        """Solve the QP once from state ``x`` with the road ``w_ahead`` (a cold start).
+
+        Parameters
+        ----------
+        x : array_like or dict, optional
+            The model's state (all states, by position or by name; default rest).
+        w_ahead : array_like, optional
+            Road inputs at the N + 1 samples t, t + dt, ..., shape (n_dist, N + 1)
+            (default zero; only column 0 is used without preview).
+
+        Returns
+        -------
+        MPCPlan
+
+        Raises
+        ------
+        SolverError
+            The QP solver failed.
+        """
+        pol = self.policy()
+        xx = self.model.vector("x", x, where="SemiActiveMPC.plan")
+        N = self.config.horizon
+        W = np.zeros((self.model.nw, N + 1)) if w_ahead is None else np.asarray(w_ahead, float)
+        if W.shape != (self.model.nw, N + 1):
+            raise ValueError(
+                f"SemiActiveMPC.plan: w_ahead must have shape ({self.model.nw}, {N + 1}) "
+                f"(road inputs by samples over the horizon); got {W.shape}."
+            )
+        res = pol.solve(xx, W)
+        if res is None:
+            raise SolverError("SemiActiveMPC.plan: the QP solver failed.", status=pol.last_status)
+        return res
+
+
+class _MPCPolicy(Policy):
+    """The MPC's real-time loop: vectors, warm start, solve, fallback, projection."""
+
+    def __init__(self, mpc: SemiActiveMPC, plant: Plant) -> None:
+        cfg = mpc.config
+        super().__init__("force", cfg.dt)
+        self.mpc = mpc
+        self.qp = qp = mpc.qp
+        pred = mpc.plant
+        self.preview_steps = cfg.horizon if cfg.preview else 0
+        self.preview = cfg.preview
+        # map the plant's signals onto the prediction model's
+        try:
+            self.ix = np.array([plant.model.state_names.index(s) for s in pred.mechanical_states])
+            self.iw = np.array(
+                [plant.model.disturbance_names.index(s) for s in pred.model.disturbance_names]
+            )
+        except ValueError:
+            raise ValueError(
+                "SemiActiveMPC: the plant must have the prediction model's mechanical states "
+                f"({', '.join(pred.mechanical_states)}) and road inputs "
+                f"({', '.join(pred.model.disturbance_names)})."
+            ) from None
+        if [c.input for c in plant.channels] != [c.input for c in pred.channels]:
+            raise ValueError(
+                "SemiActiveMPC: the plant's semi-active dampers "
+                f"({', '.join(c.input for c in plant.channels)}) differ from the prediction "
+                f"model's ({', '.join(c.input for c in pred.channels)})."
+            )
+        self.iv = plant.velocity_index
+        self.c_min, self.c_max = plant.c_min, plant.c_max
+        c_pas = cfg.passive_c
+        self.c_passive = (
+            0.5 * (self.c_min + self.c_max) if c_pas is None else np.full(plant.n_channels, c_pas)
+        )
+        self.zr_rows = np.array([i for i, _ in pred.road_pairs()])
+        self.rate_rows = np.array([j for _, j in pred.road_pairs() if j is not None], dtype=int)
+        settings = cfg.osqp_settings()
+        self.backend = (_OSQPBackend if cfg.backend == "osqp" else _CvxpyBackend)(qp, settings)
+        self.last_status = ""
+        self.last_plan: MPCPlan | None = None
+        self.solve_times: list[float] = []
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous plan and the counters."""
+        super().reset()
+        self.z_prev = None
+        self.F_plan = None
+        self.plan_age = 0
+        self.solve_times = []
+        self.last_solve_time = 0.0
+        self._zeros = np.zeros(self.qp.N * self.qp.nd)
+
+    def _theta(self, x_mech: np.ndarray, W: np.ndarray) -> np.ndarray:
+        if not self.preview:
+            w0 = W[:, :1].copy()
+            w0[self.rate_rows] = 0.0  # level road ahead at the current height
+            W = np.repeat(w0, self.qp.N + 1, axis=1)
+        return np.concatenate([x_mech, W.T.ravel()])
+
+    def _solve_forces(self, x_full: np.ndarray, W: np.ndarray):
+        """(forces F_0..F_{N-1} [N] stage-major, theta) or (None, theta) on failure."""
+        qp = self.qp
+        N, nd = qp.N, qp.nd
+        x_m = x_full[self.ix]
+        Wm = W[self.iw]
+        if Wm.shape[1] < N + 1:
+            Wm = np.hstack([Wm, np.repeat(Wm[:, -1:], N + 1 - Wm.shape[1], axis=1)])
+        theta = self._theta(x_m, Wm[:, : N + 1])
+        if self.F_plan is not None:
+            F_nom = np.concatenate([self.F_plan[nd:], self.F_plan[-nd:]])
+        else:
+            F_nom = self._zeros
+        q, lb, ub = qp.vectors(theta, F_nom)
+        z_warm = None if self.z_prev is None else qp.shift(self.z_prev)
+        z, ok, status, t_solve = self.backend.solve(q, lb, ub, z_warm)
+        self.last_status = status
+        self.last_solve_time = t_solve
+        self.solve_times.append(t_solve)
+        if not ok or z is None or not np.all(np.isfinite(z)):
+            return None, theta
+        self.z_prev = z
+        return qp.forces(z), theta
+
+    def solve(self, x_full: np.ndarray, W: np.ndarray) -> MPCPlan | None:
+        """Solve from the plant state ``x_full`` and road ``W`` (n_dist, >= 1 column).
+
+        Returns the plan (forces, predicted states and velocities) or None on failure.
+        """
+        qp = self.qp
+        N, nd = qp.N, qp.nd
+        F, theta = self._solve_forces(x_full, W)
+        if F is None:
+            return None
+        self.F_plan = F
+        X = qp.Xn @ np.concatenate([theta, F])
+        v = qp.G[N * nd : 2 * N * nd] @ theta + qp.Vu @ F
+        plan = MPCPlan(
+            F.reshape(N, nd).T.copy(),
+            X.reshape(N, -1).T.copy(),
+            v.reshape(N, nd).T.copy(),
+            self.last_status,
+            self.last_solve_time,
+        )
+        self.last_plan = plan
+        return plan
+
+    def __call__(self, t, y, x, w):
+        """The force to request now [N], shape (n_channels,)."""
+        v0 = y[self.iv]
+        nd = self.qp.nd
+        F, _ = self._solve_forces(x, w)
+        if F is not None:
+            self.F_plan = F
+            self.plan_age = 0
+            F0 = F[:nd]
+            self.last_fallback = False
+        else:
+            self.fallbacks += 1
+            self.last_fallback = True
+            self.plan_age += 1
+            if self.F_plan is not None and self.plan_age < self.qp.N:
+                F0 = self.F_plan[self.plan_age * nd : (self.plan_age + 1) * nd]
+            else:
+                F0 = -self.c_passive * v0
+        vp = np.maximum(v0, 0.0)
+        vn = v0 - vp
+        lo = -self.c_max * vp - self.c_min * vn
+        hi = -self.c_min * vp - self.c_max * vn
+        return np.minimum(np.maximum(F0, lo), hi)

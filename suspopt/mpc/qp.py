@@ -1,0 +1,321 @@
+"""The condensed QP of the semi-active MPC: built once, only vectors change per step.
+
+Prediction (exact discretisation of the force-input model at the MPC's step dt, forces
+held, road linear between samples):
+
+    x_{k+1} = Φ x_k + Γ F_k + Γ0 w_k + Γ1 (w_{k+1} - w_k),     k = 0 ... N-1,
+
+so every predicted state is affine in the current state x_0, the stacked road samples
+w_0 ... w_N (the preview) and the forces F_0 ... F_{N-1}. The decision vector is
+z = [F (N n_d), e (N n_d), s (N n_t)]: forces [N], band slacks [N] and travel slacks [m].
+
+Cost: Σ_k z_kᵀ W z_k + r |F_k|² over k = 0 ... N-1 with the weighted outputs
+z_k = C x_k + D F_k + D_w w_k, plus the LQR cost-to-go (x_N - S zr_N)ᵀ P (x_N - S zr_N),
+plus ρ_e (Σ e + Σ e²) and ρ_s (Σ s + Σ s²/s_ref).
+
+Admissible set, sign-aware along the predicted relative velocity v_k = C_v x_k +
+D_v w_k (affine in F): with σ = sign of the velocity predicted from the previous plan,
+
+    σ = +1:  F + c_min v - e <= 0   and   F + c_max v + e >= 0,
+    σ = -1:  F + c_min v + e >= 0   and   F + c_max v - e <= 0,
+
+i.e. F between -c_max v and -c_min v on the predicted side. The four rows per stage and
+channel are fixed; σ only chooses which two have finite bounds, so the constraint
+matrix never changes. At k = 0 the velocity is measured, e_0 = 0: the band is exact.
+Soft travel limit: |susp_defl_k| <= travel_max + s_k, k = 1 ... N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+
+from ..control.cost import Weights
+from ..control.laws import lqr_design
+from ..control.plant import Plant
+from ..linear.statespace import discretize
+
+__all__ = ["CondensedQP"]
+
+INF = np.inf
+#: OSQP's infinity: bounds beyond it are treated as absent.
+BIG = 1e30
+
+
+@dataclass(frozen=True, eq=False)
+class CondensedQP:
+    """The matrices of the MPC's QP and the affine maps to its vectors.
+
+    Build with :meth:`build`; :meth:`vectors` gives ``q, l, u`` for a state, a preview and
+    the nominal forces. The QP is stored *scaled* (forces in units of ``F_scale``, travel
+    slacks in units of ``S_scale``) so that OSQP's ADMM converges in a few tens of
+    iterations; :meth:`forces` reads the forces [N] back from a solution.
+
+    ``band="box"``: stage k's force lies in the band at the velocity predicted with the
+    nominal forces (simple bounds; always feasible). ``band="affine"``: the four
+    sign-aware rows of the module docstring with the velocity affine in the forces and
+    slacks at stages 1 ... N-1 (tighter model, harder QP).
+    """
+
+    N: int
+    nd: int
+    nt: int
+    nx: int
+    nw: int
+    band: str
+    P: sp.csc_matrix
+    A: sp.csc_matrix
+    G: np.ndarray  # [q_F; v_c; d_c] = G @ [x0; Wv]  (unscaled: N, m/s, m)
+    Vu: np.ndarray  # v = v_c + Vu F  [m/s per N]
+    Xn: np.ndarray  # predicted states [x_1..x_N] = Xn @ [x0; Wv; F]
+    q_const: np.ndarray
+    c_min: np.ndarray
+    c_max: np.ndarray
+    travel_max: float
+    F_scale: float
+    S_scale: float
+    z_scale: np.ndarray
+    n_band_rows: int
+    l_bounds: np.ndarray
+    u_bounds: np.ndarray
+
+    @property
+    def n_z(self) -> int:
+        """Number of decision variables."""
+        return self.P.shape[0]
+
+    @property
+    def n_e(self) -> int:
+        """Number of band slacks (0 for ``band="box"``)."""
+        return self.N * self.nd if self.band == "affine" else 0
+
+    @classmethod
+    def build(
+        cls,
+        plant: Plant,
+        *,
+        dt: float,
+        horizon: int,
+        weights: Weights,
+        travel_max: float,
+        travel_weight: float,
+        band_weight: float,
+        terminal: bool = True,
+        band: str = "box",
+    ) -> CondensedQP:
+        """Form the QP for ``plant`` (see the module docstring for the formulation)."""
+        ss = plant.force_model()
+        nd = ss.n_control
+        nx = ss.A.shape[0]
+        nw = ss.B.shape[1] - nd
+        N = int(horizon)
+        Phi, Gam, G0, G1 = discretize(ss.A, ss.B[:, :nd], ss.B[:, nd:], dt)
+        names = ss.output_names
+        Wv = weights.vector(names, where="SemiActiveMPC")
+        wz = np.flatnonzero(Wv > 0)
+        Cz, Dz, Dzw = ss.C[wz], ss.D[wz, :nd], ss.D[wz, nd:]
+        iv = [names.index(c.velocity) for c in plant.channels]
+        Cv, Dvw = ss.C[iv], ss.D[iv, nd:]
+        it = [i for i, n in enumerate(names) if n.partition("[")[0] == "susp_defl"]
+        nt = len(it)
+        Ct, Dtw = ss.C[it], ss.D[it, nd:]
+        # stacked prediction: Xall = [x_0 .. x_N] = T @ [x0; w_0..w_N; F_0..F_{N-1}]
+        ntheta = nx + (N + 1) * nw
+        ncol = ntheta + N * nd
+        T = np.zeros(((N + 1) * nx, ncol))
+        T[:nx, :nx] = np.eye(nx)
+        for k in range(N):
+            row = Phi @ T[k * nx : (k + 1) * nx]
+            w0 = nx + k * nw
+            row[:, w0 : w0 + nw] += G0 - G1
+            row[:, w0 + nw : w0 + 2 * nw] += G1
+            f0 = ntheta + k * nd
+            row[:, f0 : f0 + nd] += Gam
+            T[(k + 1) * nx : (k + 2) * nx] = row
+
+        def sel_w(k):
+            E = np.zeros((nw, ncol))
+            E[:, nx + k * nw : nx + (k + 1) * nw] = np.eye(nw)
+            return E
+
+        def sel_f(k):
+            E = np.zeros((nd, ncol))
+            E[:, ntheta + k * nd : ntheta + (k + 1) * nd] = np.eye(nd)
+            return E
+
+        def xk(k):
+            return T[k * nx : (k + 1) * nx]
+
+        # weighted outputs of stages 0..N-1, velocities of stages 0..N-1, travel 1..N
+        Z = np.vstack([Cz @ xk(k) + Dz @ sel_f(k) + Dzw @ sel_w(k) for k in range(N)])
+        V = np.vstack([Cv @ xk(k) + Dvw @ sel_w(k) for k in range(N)])
+        D = np.vstack([Ct @ xk(k) + Dtw @ sel_w(k) for k in range(1, N + 1)])
+        wts = np.tile(Wv[wz], N)
+        Zt, Zf = Z[:, :ntheta], Z[:, ntheta:]
+        H = 2.0 * (Zf.T @ (wts[:, None] * Zf) + weights.force * np.eye(N * nd))
+        Qf = 2.0 * Zf.T @ (wts[:, None] * Zt)
+        if terminal:
+            _, Pn = lqr_design(plant, weights, dt)
+            S = plant.road_static_gain()
+            izr = [i for i, _ in plant.road_pairs()]
+            Ezr = np.zeros((len(izr), nw))
+            Ezr[np.arange(len(izr)), izr] = 1.0
+            Xt = xk(N) - S @ Ezr @ sel_w(N)
+            Xtt, Xtf = Xt[:, :ntheta], Xt[:, ntheta:]
+            H += 2.0 * Xtf.T @ Pn @ Xtf
+            Qf += 2.0 * Xtf.T @ Pn @ Xtt
+        H = 0.5 * (H + H.T)
+        nf = N * nd
+        ne = nf if band == "affine" else 0
+        ns = N * nt
+        F_scale = float(np.mean(plant.c_max)) * 0.25  # the force of c_max at 0.25 m/s
+        S_scale = 0.01  # m
+        z_scale = np.concatenate([np.full(nf + ne, F_scale), np.full(ns, S_scale)])
+        # cost in physical units, then scaled: slacks with linear and quadratic penalties
+        s_ref = max(float(travel_max), 1e-6)
+        Hs = np.concatenate(
+            [np.full(ne, 2.0 * band_weight / 1e3), np.full(ns, 2.0 * travel_weight / s_ref)]
+        )
+        q_const = np.concatenate(
+            [np.zeros(nf), np.full(ne, band_weight), np.full(ns, travel_weight)]
+        )
+        P = sp.block_diag([sp.csc_matrix(H), sp.diags(Hs)], format="csc")
+        Dz_ = sp.diags(z_scale)
+        P = (Dz_ @ P @ Dz_).tocsc()
+        q_const = q_const * z_scale
+        # constraint rows (physical), scaled by row below
+        Vt, Vf = V[:, :ntheta], V[:, ntheta:]
+        Dt_, Df = D[:, :ntheta], D[:, ntheta:]
+        c_min = np.tile(plant.c_min, N)
+        c_max = np.tile(plant.c_max, N)
+        I_F = np.eye(nf)
+        blocks, row_scale = [], []
+        if band == "affine":
+            Zs = np.zeros((nf, ns))
+            for c, sgn in ((c_min, -1), (c_min, 1), (c_max, 1), (c_max, -1)):
+                blocks.append(np.hstack([I_F + c[:, None] * Vf, sgn * np.eye(nf), Zs]))
+            row_scale.append(np.full(4 * nf, 1.0 / F_scale))
+        else:
+            blocks.append(np.hstack([I_F, np.zeros((nf, ns))]))
+            row_scale.append(np.full(nf, 1.0 / F_scale))
+        n_band_rows = sum(b.shape[0] for b in blocks)
+        blocks.append(np.hstack([Df, np.zeros((ns, ne)), -np.eye(ns)]))
+        blocks.append(np.hstack([Df, np.zeros((ns, ne)), np.eye(ns)]))
+        row_scale.append(np.full(2 * ns, 1.0 / S_scale))
+        n_z = nf + ne + ns
+        bound_idx = np.arange(nf, n_z)  # slacks >= 0
+        Bnd = np.zeros((bound_idx.size, n_z))
+        Bnd[np.arange(bound_idx.size), bound_idx] = 1.0
+        blocks.append(Bnd)
+        row_scale.append(1.0 / z_scale[bound_idx])
+        r = np.concatenate(row_scale)
+        A = sp.csc_matrix((r[:, None] * np.vstack(blocks)) * z_scale[None, :])
+        A.eliminate_zeros()
+        l_bounds = np.zeros(bound_idx.size)
+        u_bounds = np.full(bound_idx.size, BIG)
+        if ne:
+            u_bounds[:nd] = 0.0  # e_0 = 0: the band is exact at the measured velocity
+        G = np.vstack([Qf, Vt, Dt_])
+        return cls(
+            N,
+            nd,
+            nt,
+            nx,
+            nw,
+            band,
+            P,
+            A,
+            G,
+            Vf,
+            T[nx:],
+            q_const,
+            c_min,
+            c_max,
+            float(travel_max),
+            F_scale,
+            S_scale,
+            z_scale,
+            n_band_rows,
+            l_bounds,
+            u_bounds,
+        )
+
+    def vectors(self, theta: np.ndarray, F_nom: np.ndarray):
+        """Scaled ``q, l, u`` for ``theta = [x0; w_0..w_N]`` and the nominal forces [N].
+
+        The velocity signs (and, for ``band="box"``, the force bounds) come from the
+        prediction with ``F_nom`` (the previous plan shifted); the velocity at stage 0
+        does not depend on the forces, so stage 0 is exact. Infinite bounds are
+        returned as ±1e30 (OSQP's infinity).
+        """
+        nf = self.N * self.nd
+        g = self.G @ theta
+        q = self.q_const.copy()
+        q[:nf] = g[:nf] * self.F_scale
+        vc, dc = g[nf : 2 * nf], g[2 * nf :]
+        v_hat = vc + self.Vu @ F_nom
+        m = self.A.shape[0]
+        lo = np.empty(m)
+        up = np.empty(m)
+        nb = self.n_band_rows
+        if self.band == "affine":
+            pos = v_hat >= 0.0
+            a_off = self._neg_cmin_s * vc
+            c_off = self._neg_cmax_s * vc
+            lo[:nf] = -BIG
+            up[:nf] = np.where(pos, a_off, BIG)
+            lo[nf : 2 * nf] = np.where(pos, -BIG, a_off)
+            up[nf : 2 * nf] = BIG
+            lo[2 * nf : 3 * nf] = np.where(pos, c_off, -BIG)
+            up[2 * nf : 3 * nf] = BIG
+            lo[3 * nf : 4 * nf] = -BIG
+            up[3 * nf : 4 * nf] = np.where(pos, BIG, c_off)
+        else:
+            vp = np.maximum(v_hat, 0.0)
+            vn = v_hat - vp
+            lo[:nf] = self._neg_cmax_s * vp + self._neg_cmin_s * vn
+            up[:nf] = self._neg_cmin_s * vp + self._neg_cmax_s * vn
+        ns = dc.size
+        Ss = self.S_scale
+        lo[nb : nb + ns] = -BIG
+        up[nb : nb + ns] = (self.travel_max - dc) / Ss
+        lo[nb + ns : nb + 2 * ns] = (-self.travel_max - dc) / Ss
+        up[nb + ns : nb + 2 * ns] = BIG
+        lo[nb + 2 * ns :] = self.l_bounds
+        up[nb + 2 * ns :] = self.u_bounds
+        return q, lo, up
+
+    @property
+    def _neg_cmin_s(self) -> np.ndarray:
+        return self.__dict__["_ncmin"]
+
+    @property
+    def _neg_cmax_s(self) -> np.ndarray:
+        return self.__dict__["_ncmax"]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_ncmin", -self.c_min / self.F_scale)
+        object.__setattr__(self, "_ncmax", -self.c_max / self.F_scale)
+
+    def forces(self, z: np.ndarray) -> np.ndarray:
+        """The forces F_0 ... F_{N-1} [N] of a (scaled) solution, stage-major."""
+        nf = self.N * self.nd
+        return z[:nf] * self.F_scale
+
+    def shift(self, z: np.ndarray) -> np.ndarray:
+        """A solution shifted by one stage (the last stage repeated): a warm start."""
+        out = z.copy()
+        nf, ne, nd, nt = self.N * self.nd, self.n_e, self.nd, self.nt
+        for a, b, s in ((0, nf, nd), (nf, nf + ne, nd), (nf + ne, z.size, nt)):
+            if s and b > a:
+                out[a : b - s] = z[a + s : b]
+        return out
+
+    def cholesky_factor(self) -> np.ndarray:
+        """L with P = L Lᵀ (P is positive definite: every variable has a quadratic weight)."""
+        Pd = self.P.toarray()
+        jitter = 1e-12 * np.trace(Pd) / Pd.shape[0]
+        return scipy.linalg.cholesky(Pd + jitter * np.eye(Pd.shape[0]), lower=True)

@@ -1,0 +1,230 @@
+"""Closed-loop evaluation: the plant is the model, the forces are admissible, the table adds up."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import suspopt as so
+from suspopt.control import (
+    ADD,
+    ClippedLQR,
+    Groundhook,
+    Hybrid,
+    Passive,
+    Skyhook,
+    Weights,
+    evaluate,
+    format_table,
+)
+from suspopt.linear import weight_time_history
+from suspopt.models import dampers, full_car, quarter_car
+from suspopt.models.semiactive import SemiActive, band
+from suspopt.mpc import MPCConfig, SemiActiveMPC
+from suspopt.road import bump, flat, iso8608
+from tests.models.test_vehicles import CAR as FULL
+
+QC = dict(ms=250.0, mu=35.0, ks=16e3, kt=160e3)
+C_MIN, C_MAX = 300.0, 4000.0
+ROAD = iso8608("C", 120.0, 0.05, seed=4)
+
+
+def qc(**kw):
+    return quarter_car(**QC, damper=SemiActive(c_min=C_MIN, c_max=C_MAX, **kw))
+
+
+def test_passive_run_equals_simulate_of_the_linear_damper():
+    """The closed loop with a constant coefficient is suspopt.simulate of Linear(c) on
+    the same road samples (an independent path: the compiled fixed-step loop).
+    """
+    ev = evaluate(qc(), Passive(c=1500.0), road=ROAD, speed_mps=20.0, duration_s=1.0)
+    run = ev.runs[0]
+    traj = run.trajectory
+    w = {n: traj[n] for n in ("zr", "zr_dot")}
+    lin = so.simulate(
+        quarter_car(**QC, damper=dampers.Linear(c=1500.0)),
+        traj.t,
+        w=w,
+        x0=traj.x[:, 0],
+        method="rk4",
+    )
+    for name in ("body_acc", "susp_defl", "tyre_force", "damper_force"):
+        np.testing.assert_allclose(traj[name], lin[name], rtol=1e-9, atol=1e-9)
+    # table entries from the histories (Wk weighting by suspopt.linear, energy ∫ c v² dt)
+    r = run.metrics
+    assert r["body_acc_rms"] == pytest.approx(np.sqrt(np.mean(lin["body_acc"] ** 2)))
+    aw = weight_time_history(lin["body_acc"], lin.t, "Wk")
+    assert r["body_acc_w_rms"] == pytest.approx(np.sqrt(np.mean(aw**2)))
+    v = lin["damper_vel"]
+    assert r["energy_J"] == pytest.approx(np.trapezoid(1500.0 * v**2, lin.t), rel=1e-9)
+    static = (250.0 + 35.0) * 9.80665
+    assert r["tyre_load_rms_ratio"] == pytest.approx(
+        np.sqrt(np.mean(lin["tyre_force"] ** 2)) / static
+    )
+    assert r["susp_defl_peak"] == pytest.approx(np.max(np.abs(lin["susp_defl"])))
+
+
+def test_requested_and_realised_forces():
+    """Force-commanded damper: realised = projection of the request at every sample;
+    coefficient-commanded: realised = -clip(c) v while the request is -c v.
+    """
+    ev = evaluate(
+        qc(command="force"), Skyhook(c_sky=8000.0), road=ROAD, speed_mps=20.0, duration_s=1.0
+    )
+    run = ev.runs[0]
+    lo, hi = band(run.velocity, C_MIN, C_MAX)
+    np.testing.assert_allclose(run.realised, np.clip(run.requested, lo, hi), atol=1e-9)
+    assert np.any(np.abs(run.realised - run.requested) > 1.0)  # the projection did act
+    ev = evaluate(qc(), Skyhook(mode="on_off"), road=ROAD, speed_mps=20.0, duration_s=1.0)
+    run = ev.runs[0]
+    c = np.repeat(run.commands, 1, axis=1)[0]
+    c_held = np.append(np.repeat(c, 1), c[-1])
+    np.testing.assert_allclose(
+        run.realised[0], -np.clip(c_held, C_MIN, C_MAX) * run.velocity[0], atol=1e-9
+    )
+
+
+def test_table_roads_and_names():
+    roads = [ROAD, flat(120.0, 0.05).with_event(30.0, bump(1.0, 0.04))]
+    ev = evaluate(
+        qc(),
+        {"soft": Passive(c=C_MIN), "sky": Skyhook()},
+        road=roads,
+        speed_mps=25.0,
+        duration_s=0.5,
+        weights=Weights(),
+    )
+    assert [(r["controller"], r["road"]) for r in ev.table] == [
+        ("soft", ROAD.label),
+        ("soft", roads[1].label),
+        ("sky", ROAD.label),
+        ("sky", roads[1].label),
+    ]
+    assert ev.run("sky", 1).road == roads[1].label
+    assert "cost" in ev.table[0] and ev.table[0]["fallbacks"] == 0
+    text = format_table(ev.table)
+    assert text.splitlines()[0].startswith("controller") and "body_acc_rms [m/s²]" in text
+    with pytest.raises(KeyError, match="available: soft, sky"):
+        ev.run("mpc")
+
+
+def test_full_car_with_four_dampers():
+    car = full_car(
+        **FULL,
+        m2=80.0,
+        J_beta2=60.0,
+        E=1.5,
+        dampers=SemiActive(c_min=300.0, c_max=4000.0, tau=0.01),
+    )
+    road = so.road.two_tracks("C", 100.0, 0.05, track_m=1.5, seed=2)
+    ev = evaluate(
+        car,
+        [Skyhook(), SemiActiveMPC(car, config=MPCConfig(horizon=10))],
+        road=road,
+        speed_mps=20.0,
+        duration_s=0.3,
+    )
+    for run in ev.runs:
+        assert run.realised.shape == (4, 301)
+        assert run.metrics["max_band_distance_N"] <= 1e-9
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(duration_s=0.0105), "whole number"),
+        (dict(record_dt=0.0007), "whole multiple"),
+        (dict(speed_mps=-1.0), "speed_mps must be finite and > 0"),
+        (dict(duration_s=100.0), "outside the profile"),
+    ],
+)
+def test_bad_input(kwargs, match):
+    args = dict(road=ROAD, speed_mps=20.0, duration_s=0.1)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        evaluate(qc(), Skyhook(dt=0.002), **args)
+
+
+def test_bad_types():
+    with pytest.raises(TypeError, match="controllers"):
+        evaluate(qc(), ["skyhook"], road=ROAD, speed_mps=20.0, duration_s=0.1)
+    with pytest.raises(TypeError, match="RoadProfile"):
+        evaluate(qc(), Skyhook(), road=np.zeros(10), speed_mps=20.0, duration_s=0.1)
+    with pytest.raises(ValueError, match="no semi-active damper"):
+        evaluate(
+            quarter_car(**QC, damper=dampers.Linear(c=1.0)),
+            Skyhook(),
+            road=ROAD,
+            speed_mps=20.0,
+            duration_s=0.1,
+        )
+
+
+CONTROLLERS = [
+    Passive(c=1500.0),
+    Skyhook(),
+    Skyhook(mode="on_off"),
+    Groundhook(),
+    Groundhook(mode="on_off"),
+    Hybrid(),
+    ADD(),
+    ClippedLQR(),
+]
+
+
+@settings(max_examples=12)
+@given(
+    road_class=st.sampled_from("ABCD"),
+    seed=st.integers(0, 2**16),
+    speed=st.floats(10.0, 30.0),
+    ms=st.floats(150.0, 600.0),
+    ks=st.floats(8e3, 6e4),
+    c_min=st.floats(0.0, 1e3),
+    span=st.floats(200.0, 8e3),
+    tau=st.sampled_from([0.0, 0.005, 0.02]),
+    command=st.sampled_from(["coefficient", "force"]),
+)
+def test_every_controller_only_ever_realises_admissible_forces(
+    road_class, seed, speed, ms, ks, c_min, span, tau, command
+):
+    """Acceptance: F v <= 1e-9 and c_min v² - eps <= -F v <= c_max v² + eps at every
+    sample of every run, for every controller, any road and any parameters.
+    """
+    c_max = c_min + span
+    car = quarter_car(
+        ms=ms,
+        mu=40.0,
+        ks=ks,
+        kt=2e5,
+        damper=SemiActive(c_min=c_min, c_max=c_max, tau=tau, command=command),
+    )
+    road = iso8608(road_class, 30.0, 0.05, seed=seed)
+    mpc = SemiActiveMPC(car, config=MPCConfig(horizon=8))
+    ev = evaluate(car, [*CONTROLLERS, mpc], road=road, speed_mps=speed, duration_s=0.4)
+    for run in ev.runs:
+        F, v = run.realised, run.velocity
+        eps = 1e-9 * (1.0 + c_max * v**2)
+        assert np.all(F * v <= 1e-9), run.controller
+        assert np.all(c_min * v**2 - eps <= -F * v), run.controller
+        assert np.all(-F * v <= c_max * v**2 + eps), run.controller
+        assert run.metrics["max_band_distance_N"] <= 1e-9 * (1 + c_max), run.controller
+
+
+def test_half_car_and_half_truck():
+    """Every corner builder takes the damper; the laws and the MPC run on each."""
+    from suspopt.models import half_car
+    from suspopt.models.half_truck import half_truck
+    from tests.models.test_half_truck import TRUCK
+
+    sa = SemiActive(c_min=300.0, c_max=4000.0)
+    hc = half_car(m=1200.0, J=2000.0, m1=40.0, m2=40.0, a=1.2, b=1.5, k1=30e3, k2=25e3,
+                  k01=200e3, k02=200e3, damper_front=sa, damper_rear=sa)
+    st = SemiActive(c_min=5e3, c_max=6e4)
+    tr = half_truck(**TRUCK, dampers={"front": dampers.Linear(c=1e4), "rear": st, "trailer": st})
+    for car, n in ((hc, 2), (tr, 2)):
+        ev = evaluate(car, [Hybrid(c_sky=3e4), SemiActiveMPC(car, config=MPCConfig(horizon=5))],
+                      road=iso8608("C", 100.0, 0.05, seed=1), speed_mps=20.0, duration_s=0.2)
+        for run in ev.runs:
+            assert run.realised.shape[0] == n
+            assert run.metrics["max_band_distance_N"] <= 1e-9
+            assert run.fallbacks == 0
