@@ -35,6 +35,12 @@ Subcommands
     [pareto]; see :func:`design_spec`): prints them with each constraint, writes
     ``DIR/design.json`` and, with [pareto], ``pareto.csv`` and ``pareto.png``.
 
+``suspopt road [--class C] [--length-m 1000] [--dx-m 0.05] [--seed N] [--tracks 1|2]``
+``[--track-m 1.5] [--method ifft|cosines] [--out FILE.csv]``
+    Generates an ISO 8608 road profile (two tracks with the isotropic coherence), prints
+    each track's RMS, fitted Gd(n0) and class, and IRI, and writes ``x`` and the
+    elevations [m] to CSV.
+
 Exit codes: 0 success, 1 a solver failed, 2 bad arguments or a bad vehicle file (the
 message, on stderr, names the key or flag, the value and what is allowed).
 
@@ -596,8 +602,7 @@ def _run_identify(args: argparse.Namespace) -> int:
     for flag, name in (("--q-column", args.q_column), ("--F-column", args.F_column)):
         if name not in cols:
             raise CLIError(
-                f"data file {args.data}: no column {name!r} ({flag}); columns: "
-                f"{', '.join(cols)}."
+                f"data file {args.data}: no column {name!r} ({flag}); columns: {', '.join(cols)}."
             )
     t = cols.get(args.t_column)
     try:
@@ -608,8 +613,15 @@ def _run_identify(args: argparse.Namespace) -> int:
         raise CLIError(str(exc)) from None
     print(f"Bouc-Wen fit of {args.data} ({fit.method}, alpha fixed at 1):")
     for k, v in fit.params.items():
-        unit = {"gamma": "N^(1-n)/m", "nu": "N^(1-n)/m", "A": "N/m", "n": "-",
-                "c0": "N s/m", "k0": "N/m", "alpha": "-"}[k]
+        unit = {
+            "gamma": "N^(1-n)/m",
+            "nu": "N^(1-n)/m",
+            "A": "N/m",
+            "n": "-",
+            "c0": "N s/m",
+            "k0": "N/m",
+            "alpha": "-",
+        }[k]
         se = f" ± {fit.stderr[k]:.3g}" if k in fit.stderr else " (fixed)"
         print(f"  {k:>5} = {v:.6g}{se} [{unit}]")
     print(f"  NRMSE of the fit: {fit.nrmse:.4f}")
@@ -698,10 +710,14 @@ def design_spec(config: Mapping[str, Any], *, source: str = "config") -> dict:
     if par is not None:
         par = _design_table(config, "pareto", where, ("objectives", "n_points"))
     try:
-        road = Road(road_t.get("class", "C"), road_t.get("speed_mps", 20.0),
-                    level=road_t.get("level", "mean"))
+        road = Road(
+            road_t.get("class", "C"),
+            road_t.get("speed_mps", 20.0),
+            level=road_t.get("level", "mean"),
+        )
         cfg = DesignConfig(
-            n_starts=des.get("n_starts", 4), seed=des.get("seed", 0),
+            n_starts=des.get("n_starts", 4),
+            seed=des.get("seed", 0),
             method=des.get("method", "auto"),
         )
     except (TypeError, ValueError) as exc:
@@ -751,7 +767,10 @@ def _add_design(sub) -> None:
     )
     p.add_argument("config", type=Path, metavar="CONFIG.toml", help="design file")
     p.add_argument(
-        "--out", type=Path, default=Path("out/design"), metavar="DIR",
+        "--out",
+        type=Path,
+        default=Path("out/design"),
+        metavar="DIR",
         help="folder for design.json (and pareto.csv, pareto.png) (default out/design)",
     )
     p.set_defaults(run=_run_design)
@@ -772,29 +791,44 @@ def _run_design(args: argparse.Namespace) -> int:
     spec = design_spec(config, source=str(args.config))
     try:
         res = design.optimize(
-            spec["model"], spec["over"], spec["minimize"], spec["subject_to"], spec["road"],
+            spec["model"],
+            spec["over"],
+            spec["minimize"],
+            spec["subject_to"],
+            spec["road"],
             config=spec["config"],
         )
     except ValueError as exc:
         raise CLIError(f"design file {args.config}: {exc}") from None
-    print(f"{spec['model'].name}: minimise {res.objective_name} on class "
-          f"{res.road.road_class} at {res.road.speed_mps:g} m/s ({res.status}, "
-          f"{res.iterations} iterations)")
+    print(
+        f"{spec['model'].name}: minimise {res.objective_name} on class "
+        f"{res.road.road_class} at {res.road.speed_mps:g} m/s ({res.status}, "
+        f"{res.iterations} iterations)"
+    )
     for k, v in res.params.items():
         print(f"  {k} = {v:.6g} [{spec['model'].param_info[k].unit}]")
     print(f"  {res.objective_name} = {res.objective:.6g}")
     for c in res.constraints:
         note = f"  (active, multiplier {c.multiplier:.4g})" if c.active else ""
         print(f"  {c.name} = {c.value:.6g} {c.op} {c.limit:g} [{c.unit}]{note}")
-    out = {"suspopt_version": __version__, "design_file": str(args.config),
-           "model": spec["model"].name, "model_params": dict(spec["model"].params),
-           **res.as_dict()}
+    out = {
+        "suspopt_version": __version__,
+        "design_file": str(args.config),
+        "model": spec["model"].name,
+        "model_params": dict(spec["model"].params),
+        **res.as_dict(),
+    }
     _write_json(args.out / "design.json", out)
     if spec["pareto"] is not None:
         try:
             front = design.pareto(
-                spec["model"], spec["over"], spec["pareto"]["objectives"], spec["subject_to"],
-                spec["road"], n_points=spec["pareto"]["n_points"], config=spec["config"],
+                spec["model"],
+                spec["over"],
+                spec["pareto"]["objectives"],
+                spec["subject_to"],
+                spec["road"],
+                n_points=spec["pareto"]["n_points"],
+                config=spec["config"],
             )
         except ValueError as exc:
             raise CLIError(f"design file {args.config}: [pareto] {exc}") from None
@@ -811,6 +845,73 @@ def _run_design(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------- road
+def _add_road(sub) -> None:
+    p = sub.add_parser(
+        "road",
+        help="an ISO 8608 random road profile, written to CSV",
+        description="Generate an ISO 8608 road (one or two tracks), check its class and IRI.",
+    )
+    p.add_argument(
+        "--class", dest="road_class", default="C", metavar="A-H", help="ISO 8608 class (default C)"
+    )
+    p.add_argument("--length-m", type=float, default=1000.0, help="length [m] (default 1000)")
+    p.add_argument("--dx-m", type=float, default=0.05, help="spacing [m] (default 0.05)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the random phases")
+    p.add_argument(
+        "--tracks",
+        type=int,
+        choices=(1, 2),
+        default=1,
+        help="1 track, or 2 (left, right) with the isotropic coherence",
+    )
+    p.add_argument(
+        "--track-m",
+        type=float,
+        default=1.5,
+        help="distance between the two tracks [m] (default 1.5)",
+    )
+    p.add_argument(
+        "--method",
+        choices=("ifft", "cosines"),
+        default="ifft",
+        help="generation method (one track)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/road.csv"),
+        metavar="FILE.csv",
+        help="CSV with x [m] and one elevation column per track [m]",
+    )
+    p.set_defaults(run=_run_road)
+
+
+def _run_road(args: argparse.Namespace) -> int:
+    from . import road
+
+    try:
+        if args.tracks == 2:
+            prof = road.two_tracks(
+                args.road_class, args.length_m, args.dx_m, args.track_m, seed=args.seed
+            )
+        else:
+            prof = road.iso8608(
+                args.road_class, args.length_m, args.dx_m, seed=args.seed, method=args.method
+            )
+        names = ["z"] if prof.n_tracks == 1 else ["z_left", "z_right"]
+        for i, name in enumerate(names):
+            cls = road.classify_iso8608(prof, track=i, band=(max(0.011, 1.0 / prof.length_m), 2.83))
+            print(
+                f"{name}: RMS {1e3 * prof.track(i).std():.2f} mm, fitted Gd(n0) = "
+                f"{cls.Gd0:.3g} m³ (class {cls.road_class}), IRI {road.iri(prof, track=i):.2f} m/km"
+            )
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    _write_csv(args.out, {"x": prof.x, **{n: prof.track(i) for i, n in enumerate(names)}})
+    return 0
+
+
 # ---------------------------------------------------------------------------- main
 _SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
     _add_demo,
@@ -818,7 +919,7 @@ _SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
     _add_simulate,
     _add_identify,
 )
-_SUBCOMMANDS += (_add_design,)
+_SUBCOMMANDS += (_add_design, _add_road)
 
 
 def _parser() -> argparse.ArgumentParser:
