@@ -41,6 +41,11 @@ Subcommands
     each track's RMS, fitted Gd(n0) and class, and IRI, and writes ``x`` and the
     elevations [m] to CSV.
 
+``suspopt mpc [CONFIG.toml] [--out DIR]``
+    Runs semi-active controllers (passive, skyhook, groundhook, hybrid, ADD, clipped LQR,
+    MPC) in closed loop on an ISO 8608 road (see :func:`mpc_spec`), prints the comparison
+    table and writes it to ``DIR/comparison.csv``.
+
 Exit codes: 0 success, 1 a solver failed, 2 bad arguments or a bad vehicle file (the
 message, on stderr, names the key or flag, the value and what is allowed).
 
@@ -254,14 +259,18 @@ def load_vehicle(path: str | Path | None) -> VehicleSpec:
     if path is None:
         return vehicle_spec(None)
     p = Path(path)
+    return vehicle_spec(_read_toml(p, "vehicle file"), source=str(p))
+
+
+def _read_toml(path: Path, what: str = "file") -> dict:
+    """A TOML document, or CLIError naming the file and the problem."""
     try:
-        with p.open("rb") as fh:
-            config = tomllib.load(fh)
+        with Path(path).open("rb") as fh:
+            return tomllib.load(fh)
     except OSError as exc:
-        raise CLIError(f"vehicle file {p}: cannot read it ({exc.strerror or exc}).") from None
+        raise CLIError(f"{what} {path}: cannot read it ({exc.strerror or exc}).") from None
     except tomllib.TOMLDecodeError as exc:
-        raise CLIError(f"vehicle file {p}: not valid TOML ({exc}).") from None
-    return vehicle_spec(config, source=str(p))
+        raise CLIError(f"{what} {path}: not valid TOML ({exc}).") from None
 
 
 # ------------------------------------------------------------------------- helpers
@@ -779,16 +788,7 @@ def _add_design(sub) -> None:
 def _run_design(args: argparse.Namespace) -> int:
     from . import design
 
-    try:
-        with args.config.open("rb") as fh:
-            config = tomllib.load(fh)
-    except OSError as exc:
-        raise CLIError(
-            f"design file {args.config}: cannot read it ({exc.strerror or exc})."
-        ) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CLIError(f"design file {args.config}: not valid TOML ({exc}).") from None
-    spec = design_spec(config, source=str(args.config))
+    spec = design_spec(_read_toml(args.config, "design file"), source=str(args.config))
     try:
         res = design.optimize(
             spec["model"],
@@ -912,6 +912,163 @@ def _run_road(args: argparse.Namespace) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- mpc
+_MPC_KEYS = {
+    "vehicle": ("ms", "mu", "ks", "kt", "ct", "c_min", "c_max", "tau"),
+    "road": ("class", "speed_mps", "duration_s", "seed"),
+    "controllers": ("use", "passive_c", "c_sky", "c_ground", "alpha"),
+    "mpc": ("dt", "horizon", "travel_max", "preview", "backend"),
+}
+_CONTROLLERS = ("passive", "skyhook", "skyhook_on_off", "groundhook", "hybrid", "add", "lqr", "mpc")
+
+
+def mpc_spec(config: Mapping[str, Any], *, source: str = "config") -> dict:
+    """Read a semi-active comparison file (``suspopt mpc``) into library objects.
+
+    Tables: ``[vehicle]`` (quarter car ``ms, mu, ks, kt, ct`` [kg, N/m, N s/m] and the
+    semi-active damper ``c_min, c_max`` [N s/m], ``tau`` [s]), ``[road]`` (ISO 8608
+    ``class``, ``speed_mps`` [m/s], ``duration_s`` [s], ``seed``), ``[controllers]``
+    (``use``: names from passive, skyhook, skyhook_on_off, groundhook, hybrid, add, lqr,
+    mpc; ``passive_c``, ``c_sky``, ``c_ground`` [N s/m], ``alpha``) and ``[mpc]`` (``dt``
+    [s], ``horizon``, ``travel_max`` [m], ``preview``, ``backend``). Missing keys keep
+    defaults (the acceptance quarter car, c in [300, 4000] N s/m, class C at 20 m/s).
+
+    Parameters
+    ----------
+    config : mapping
+        The parsed TOML document.
+    source : str
+        Where it came from, for messages.
+
+    Returns
+    -------
+    dict
+        ``model``, ``controllers`` (dict name -> controller), ``road`` (RoadProfile),
+        ``speed_mps``, ``duration_s``.
+
+    Examples
+    --------
+    >>> spec = mpc_spec({"controllers": {"use": ["passive", "skyhook"]}})
+    >>> sorted(spec["controllers"])
+    ['passive', 'skyhook']
+    """
+    from . import control, mpc, road
+    from .models.semiactive import SemiActive
+
+    where = f"mpc file {source}"
+    unknown = [k for k in config if k not in _MPC_KEYS]
+    if unknown:
+        raise CLIError(
+            f"{where}: unknown table {', '.join(map(repr, unknown))}; "
+            f"allowed: {', '.join(_MPC_KEYS)}."
+        )
+    tables = {}
+    for name, keys in _MPC_KEYS.items():
+        table = dict(config.get(name, {}))
+        bad = [k for k in table if k not in keys]
+        if bad:
+            raise CLIError(
+                f"{where}: unknown key {', '.join(map(repr, bad))} in [{name}]; "
+                f"allowed: {', '.join(keys)}."
+            )
+        tables[name] = table
+    v = {
+        "ms": 250.0,
+        "mu": 35.0,
+        "ks": 16e3,
+        "kt": 160e3,
+        "ct": 0.0,
+        "c_min": 300.0,
+        "c_max": 4000.0,
+        "tau": 0.0,
+        **tables["vehicle"],
+    }
+    r = {"class": "C", "speed_mps": 20.0, "duration_s": 10.0, "seed": 1, **tables["road"]}
+    c = {
+        "use": ["passive", "skyhook", "mpc"],
+        "passive_c": 1500.0,
+        "c_sky": 4000.0,
+        "c_ground": 2000.0,
+        "alpha": 0.7,
+        **tables["controllers"],
+    }
+    bad = [n for n in c["use"] if n not in _CONTROLLERS]
+    if bad:
+        raise CLIError(
+            f"{where}: unknown controller {', '.join(map(repr, bad))} in "
+            f"[controllers] use; allowed: {', '.join(_CONTROLLERS)}."
+        )
+    try:
+        damper = SemiActive(c_min=v["c_min"], c_max=v["c_max"], tau=v["tau"])
+        model = quarter_car(v["ms"], v["mu"], v["ks"], v["kt"], damper, ct=v["ct"])
+        make = {
+            "passive": lambda: control.Passive(c=c["passive_c"]),
+            "skyhook": lambda: control.Skyhook(c_sky=c["c_sky"]),
+            "skyhook_on_off": lambda: control.Skyhook(c_sky=c["c_sky"], mode="on_off"),
+            "groundhook": lambda: control.Groundhook(c_ground=c["c_ground"]),
+            "hybrid": lambda: control.Hybrid(
+                c_sky=c["c_sky"], c_ground=c["c_ground"], alpha=c["alpha"]
+            ),
+            "add": lambda: control.ADD(),
+            "lqr": lambda: control.ClippedLQR(),
+            "mpc": lambda: mpc.SemiActiveMPC(model, config=mpc.MPCConfig(**tables["mpc"])),
+        }
+        controllers = {name: make[name]() for name in c["use"]}
+        length = r["speed_mps"] * (r["duration_s"] + 2.0) + 20.0
+        profile = road.iso8608(r["class"], length, 0.05, seed=r["seed"])
+    except (TypeError, ValueError) as exc:
+        raise CLIError(f"{where}: {exc}") from None
+    return {
+        "model": model,
+        "controllers": controllers,
+        "road": profile,
+        "speed_mps": float(r["speed_mps"]),
+        "duration_s": float(r["duration_s"]),
+    }
+
+
+def _add_mpc(sub) -> None:
+    p = sub.add_parser(
+        "mpc",
+        help="compare semi-active controllers (MPC, skyhook...) on a random road",
+        description="Run semi-active controllers in closed loop on an ISO 8608 road and "
+        "tabulate ride, travel, tyre load, energy and solve times.",
+    )
+    p.add_argument(
+        "config",
+        type=Path,
+        nargs="?",
+        default=None,
+        metavar="CONFIG.toml",
+        help="comparison file (see suspopt.cli.mpc_spec); default settings without",
+    )
+    p.add_argument("--out", type=Path, default=Path("out/mpc"), help="output folder")
+    p.set_defaults(run=_run_mpc)
+
+
+def _run_mpc(args: argparse.Namespace) -> int:
+    from .control import evaluate
+
+    config = {} if args.config is None else _read_toml(args.config, "mpc file")
+    spec = mpc_spec(config, source=str(args.config or "defaults"))
+    ev = evaluate(
+        spec["model"],
+        spec["controllers"],
+        road=spec["road"],
+        speed_mps=spec["speed_mps"],
+        duration_s=spec["duration_s"],
+    )
+    print(ev.format())
+    rows = [{k: v for k, v in row.items()} for row in ev.table]
+    path = _prepare_file(args.out / "comparison.csv")
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    _wrote(path)
+    return 0
+
+
 # ---------------------------------------------------------------------------- main
 _SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
     _add_demo,
@@ -919,7 +1076,7 @@ _SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
     _add_simulate,
     _add_identify,
 )
-_SUBCOMMANDS += (_add_design, _add_road)
+_SUBCOMMANDS += (_add_design, _add_road, _add_mpc)
 
 
 def _parser() -> argparse.ArgumentParser:

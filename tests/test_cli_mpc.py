@@ -1,0 +1,38 @@
+"""suspopt mpc: closed-loop comparison from a TOML file; bad files."""
+
+import csv
+
+import pytest
+
+from suspopt.cli import main, mpc_spec
+from suspopt.models.semiactive import SemiActive
+
+
+def test_mpc_command_compares_controllers(tmp_path, capsys):
+    cfg = tmp_path / "cmp.toml"
+    cfg.write_text(
+        '[road]\nclass = "C"\nspeed_mps = 20.0\nduration_s = 2.0\n'
+        '[controllers]\nuse = ["passive", "skyhook", "mpc"]\n[mpc]\nhorizon = 10\n'
+    )
+    out = tmp_path / "out"
+    assert main(["mpc", str(cfg), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "skyhook" in printed and str(out / "comparison.csv") in printed
+    with (out / "comparison.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["controller"] for r in rows] == ["passive", "skyhook", "mpc"]
+    acc = {r["controller"]: float(r["body_acc_rms"]) for r in rows}
+    assert acc["mpc"] < acc["passive"]  # the headline result, on a short record
+
+
+def test_mpc_spec_builds_the_semi_active_car_and_rejects_bad_keys():
+    spec = mpc_spec({"vehicle": {"c_min": 200.0, "c_max": 5000.0}})
+    assert spec["model"].input_names == ("u",)
+    assert spec["model"].params["c_max"] == 5000.0
+    assert isinstance(SemiActive(c_min=1.0, c_max=2.0), SemiActive)
+    with pytest.raises(Exception, match=r"unknown key 'cmax' in \[vehicle\]"):
+        mpc_spec({"vehicle": {"cmax": 1.0}})
+    with pytest.raises(Exception, match="unknown controller 'fuzzy'"):
+        mpc_spec({"controllers": {"use": ["fuzzy"]}})
+    with pytest.raises(Exception, match="unknown table 'solver'"):
+        mpc_spec({"solver": {}})
