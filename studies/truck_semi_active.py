@@ -116,10 +116,11 @@ def main(argv=None) -> int:
 
     from suspopt.plotting import subplots
 
-    fig, axes = subplots(1, 2, figsize=(13, 4.8))
+    road_names = sorted({r["road"] for r in res["rows"]})
+    fig, axes = subplots(1, len(road_names), figsize=(6.5 * len(road_names), 4.8))
     metrics = ["body_acc_rms", "trailer_acc_rms"] + [f"dlc_{a}" for a in AXLES]
     names = list(dict.fromkeys(r["controller"] for r in res["rows"]))
-    for ax, road_name in zip(axes, sorted({r["road"] for r in res["rows"]}), strict=False):
+    for ax, road_name in zip(axes, road_names, strict=True):
         ref = next(r for r in res["rows"] if r["road"] == road_name and r["controller"] == names[0])
         width = 0.8 / len(names)
         for j, name in enumerate(names):
