@@ -1,13 +1,21 @@
 """Linear analysis of any model: state-space form, frequency response, invariant points."""
 
-from .equivalent import EquivalentLinearisation, equivalent_damping, equivalent_linearisation
+from .equivalent import (
+    BoucWenEquivalent,
+    EquivalentLinearisation,
+    bouc_wen_coefficients,
+    equivalent_damping,
+    equivalent_linearisation,
+)
 from .invariant import InvariantPoint, find_invariant_points, invariant_points
 from .spectra import WheelLayout, output_psd, rms, road_damage, wheel_layout
 from .statespace import Mode, StateSpace, discretize, linearize
 from .weighting import WEIGHTINGS, comfort_reaction, vdv, weight_time_history, weighting
 
 __all__ = [
+    "BoucWenEquivalent",
     "EquivalentLinearisation",
+    "bouc_wen_coefficients",
     "equivalent_damping",
     "equivalent_linearisation",
     "WEIGHTINGS",

@@ -363,6 +363,26 @@ def _covariance_rms(ss, lay, road_class, level, Gd0, w, speed_mps, band, weighti
     (ω0 = 2π n0 V, so the PSD is exact at n0), accurate over the band; a first-order low cut
     at the band's lower edge keeps the displacement finite.
     """
+    P, C_rows = _stationary_covariance(
+        ss, lay, road_class, level, Gd0, w, speed_mps, band, weighting
+    )
+    out = {}
+    for name, (c, d) in C_rows.items():
+        out[name] = (
+            math.inf
+            if abs(d) > 1e-12 * max(1.0, np.abs(c).max())
+            else float(np.sqrt(max(c @ P @ c, 0.0)))
+        )
+    return out
+
+
+def _stationary_covariance(ss, lay, road_class, level, Gd0, w, speed_mps, band, weighting):
+    """The stationary covariance of :func:`_covariance_rms`'s augmented state.
+
+    Returns ``(P, C_rows)``: P the covariance of ``[x, r, xo, weighting-filter states]``,
+    whose leading ``ss.A.shape[0]`` block is the covariance of the model's own states
+    (SI units), and ``C_rows`` output name -> (row c, white-noise feedthrough d).
+    """
     V, _, g0 = _road_spectrum(road_class, level, Gd0, w, speed_mps)
     phi = (2 * np.pi * N0) ** 2 * g0 * V  # road-velocity PSD at n0 [m²/s²/Hz]
     n_lo, n_hi = band
@@ -412,14 +432,7 @@ def _covariance_rms(ss, lay, road_class, level, Gd0, w, speed_mps, band, weighti
         raise ValueError("rms: the linear model is not asymptotically stable; no stationary RMS.")
     q = phi / 2.0  # intensity of white noise with one-sided PSD phi
     P = scipy.linalg.solve_continuous_lyapunov(A_all, -q * np.outer(G_all, G_all))
-    out = {}
-    for name, (c, d) in C_rows.items():
-        out[name] = (
-            math.inf
-            if abs(d) > 1e-12 * max(1.0, np.abs(c).max())
-            else float(np.sqrt(max(c @ P @ c, 0.0)))
-        )
-    return out
+    return P, C_rows
 
 
 def road_damage(model: Model, road_class: str | None = "C", speed_mps: float = 20.0, **kw) -> dict:
