@@ -28,8 +28,23 @@ from suspopt.models import dampers, full_car, quarter_car
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import timed  # noqa: E402
 
-FCAR = dict(m=1200.0, m1=40.0, m2=80.0, J_alpha=2000.0, J_beta=500.0, J_beta2=60.0, a=1.2,
-            b=1.5, d1=0.75, d2=0.70, E=1.5, k1=30e3, k2=25e3, k01=200e3, k02=220e3)
+FCAR = dict(
+    m=1200.0,
+    m1=40.0,
+    m2=80.0,
+    J_alpha=2000.0,
+    J_beta=500.0,
+    J_beta2=60.0,
+    a=1.2,
+    b=1.5,
+    d1=0.75,
+    d2=0.70,
+    E=1.5,
+    k1=30e3,
+    k2=25e3,
+    k01=200e3,
+    k02=220e3,
+)
 
 
 def slsqp(model, names, box, objective, limits, method, n_freq=400):
@@ -43,8 +58,11 @@ def slsqp(model, names, box, objective, limits, method, n_freq=400):
         key = tuple(z)
         if key not in cache:
             p = dict(zip(names, lo + (hi - lo) * z, strict=True))
-            kw = {"method": method} if method == "covariance" else {"method": "psd",
-                                                                     "n_freq": n_freq}
+            kw = (
+                {"method": method}
+                if method == "covariance"
+                else {"method": "psd", "n_freq": n_freq}
+            )
             r = rms(model, "C", 20.0, weighting=W, params=p, **kw)
             loads = model.static_loads(p)
             cache[key] = (r, loads)
@@ -64,10 +82,14 @@ def slsqp(model, names, box, objective, limits, method, n_freq=400):
         return np.array(out)
 
     z0 = (np.array([model.params[k] for k in names]) - lo) / (hi - lo)
-    res = scipy.optimize.minimize(f, np.clip(z0, 0, 1), method="SLSQP",
-                                  bounds=[(0, 1)] * len(names),
-                                  constraints=[{"type": "ineq", "fun": g}],
-                                  options={"ftol": 1e-10, "maxiter": 200})
+    res = scipy.optimize.minimize(
+        f,
+        np.clip(z0, 0, 1),
+        method="SLSQP",
+        bounds=[(0, 1)] * len(names),
+        constraints=[{"type": "ineq", "fun": g}],
+        options={"ftol": 1e-10, "maxiter": 200},
+    )
     return res, f(res.x) * f0, res.nfev
 
 
@@ -82,28 +104,45 @@ def main() -> int:
     build = time.perf_counter() - t0
     t_so, res = timed(prob.optimize, 5)
     t_sp, (sp, f_sp, nfev) = timed(
-        lambda: slsqp(qc, ["ks", "cs"], box, "body_acc_w", {"susp_defl": 0.012}, "covariance"), 3)
+        lambda: slsqp(qc, ["ks", "cs"], box, "body_acc_w", {"susp_defl": 0.012}, "covariance"), 3
+    )
     print("quarter car, class C at 20 m/s, min body_acc_w s.t. RMS susp_defl <= 12 mm")
-    print(f"  suspopt  {t_so * 1e3:8.1f} ms  ({res.iterations} IPOPT iterations, "
-          f"first call with build {build * 1e3:.0f} ms)  body_acc_w = {res.objective:.8f}")
+    print(
+        f"  suspopt  {t_so * 1e3:8.1f} ms  ({res.iterations} IPOPT iterations, "
+        f"first call with build {build * 1e3:.0f} ms)  body_acc_w = {res.objective:.8f}"
+    )
     print(f"  SLSQP-FD {t_sp * 1e3:8.1f} ms  ({nfev} evaluations)  body_acc_w = {f_sp:.8f}")
     print(f"  ratio SLSQP / suspopt: {t_sp / t_so:.1f}")
 
-    fc = full_car(**FCAR, dampers={"FL": dampers.Linear(c=2500.0), "FR": dampers.Linear(c=2500.0),
-                                   "RL": dampers.Linear(c=2200.0), "RR": dampers.Linear(c=2200.0)})
+    fc = full_car(
+        **FCAR,
+        dampers={
+            "FL": dampers.Linear(c=2500.0),
+            "FR": dampers.Linear(c=2500.0),
+            "RL": dampers.Linear(c=2200.0),
+            "RR": dampers.Linear(c=2200.0),
+        },
+    )
     fbox = {"k1": (15e3, 60e3), "k2": (15e3, 60e3), "c1": (500.0, 8000.0), "c2": (500.0, 8000.0)}
-    limits = {"susp_defl[FL]": 0.012, "susp_defl[RL]": 0.012,
-              "tyre_force[FL]/static": 0.3, "tyre_force[RL]/static": 0.3}
+    limits = {
+        "susp_defl[FL]": 0.012,
+        "susp_defl[RL]": 0.012,
+        "tyre_force[FL]/static": 0.3,
+        "tyre_force[RL]/static": 0.3,
+    }
     t0 = time.perf_counter()
     fprob = design.DesignProblem(fc, fbox, "body_acc_w", limits, config=cfg)
     fres = fprob.optimize()
     t_first = time.perf_counter() - t0
     t_fso, fres = timed(fprob.optimize, 2)
     t_fsp, (fsp, ff_sp, fnfev) = timed(
-        lambda: slsqp(fc, list(fbox), fbox, "body_acc_w", limits, "psd"), 1)
+        lambda: slsqp(fc, list(fbox), fbox, "body_acc_w", limits, "psd"), 1
+    )
     print("full car per axle (k1, k2, c1, c2), travel and DLC limits, PSD objective (400 f)")
-    print(f"  suspopt  {t_fso:8.2f} s   ({fres.iterations} IPOPT iterations, first call with "
-          f"build {t_first:.2f} s)  body_acc_w = {fres.objective:.8f}")
+    print(
+        f"  suspopt  {t_fso:8.2f} s   ({fres.iterations} IPOPT iterations, first call with "
+        f"build {t_first:.2f} s)  body_acc_w = {fres.objective:.8f}"
+    )
     print(f"  SLSQP-FD {t_fsp:8.2f} s   ({fnfev} evaluations)  body_acc_w = {ff_sp:.8f}")
     print(f"  ratio SLSQP / suspopt: {t_fsp / t_fso:.1f}")
     return 0

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from suspopt.linear import rms, wheel_layout
-from suspopt.models import dampers, full_car, quarter_car
+from suspopt.models import dampers, full_car, presets, quarter_car
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import timed  # noqa: E402
@@ -28,24 +28,7 @@ INPUTS = ["zr[FL]", "zr[FR]", "zr[RL]", "zr[RR]"]
 
 def main() -> int:
     """Run the comparisons and print the ratios."""
-    car = full_car(
-        m=1200.0,
-        m1=40.0,
-        m2=80.0,
-        J_alpha=2000.0,
-        J_beta=500.0,
-        J_beta2=60.0,
-        a=1.2,
-        b=1.5,
-        d1=0.75,
-        d2=0.70,
-        E=1.5,
-        k1=30e3,
-        k2=25e3,
-        k01=200e3,
-        k02=220e3,
-        dampers=dampers.Linear(c=2500.0),
-    )
+    car = full_car(**presets.MIDSIZE_CAR, dampers=dampers.Linear(c=2500.0))
     ss = car.linearize()
     f = np.logspace(-1, 2, 1000)
     t_so, G = timed(lambda: ss.freqresp(f, input=INPUTS), 50)

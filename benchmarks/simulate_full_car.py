@@ -26,28 +26,12 @@ import numpy as np
 import scipy.integrate
 
 import suspopt as so
-from suspopt.models import dampers, full_car
+from suspopt.models import dampers, full_car, presets
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import matched, rel_error, report, timed  # noqa: E402
 
-CAR = dict(
-    m=1200.0,
-    m1=40.0,
-    m2=80.0,
-    J_alpha=2000.0,
-    J_beta=500.0,
-    J_beta2=60.0,
-    a=1.2,
-    b=1.5,
-    d1=0.75,
-    d2=0.70,
-    E=1.5,
-    k1=30e3,
-    k2=25e3,
-    k01=200e3,
-    k02=220e3,
-)
+CAR = dict(presets.MIDSIZE_CAR)
 CB, CR = 1200.0, 3000.0  # bump and rebound damping [N s/m]
 SPEED = 20.0  # m/s
 

@@ -39,8 +39,23 @@ from suspopt import design
 from suspopt.models import dampers, full_car, quarter_car
 
 QCAR = {"ms": 250.0, "mu": 35.0, "ks": 16e3, "kt": 160e3}
-FCAR = dict(m=1200.0, m1=40.0, m2=80.0, J_alpha=2000.0, J_beta=500.0, J_beta2=60.0, a=1.2,
-            b=1.5, d1=0.75, d2=0.70, E=1.5, k1=30e3, k2=25e3, k01=200e3, k02=220e3)
+FCAR = dict(
+    m=1200.0,
+    m1=40.0,
+    m2=80.0,
+    J_alpha=2000.0,
+    J_beta=500.0,
+    J_beta2=60.0,
+    a=1.2,
+    b=1.5,
+    d1=0.75,
+    d2=0.70,
+    E=1.5,
+    k1=30e3,
+    k2=25e3,
+    k01=200e3,
+    k02=220e3,
+)
 SPEED = 20.0  # m/s
 CLASSES = ("B", "C", "D")
 QBOX = {"ks": (10e3, 40e3), "cs": (300.0, 6000.0)}
@@ -55,28 +70,52 @@ def run(*, quick: bool = False) -> dict:
     fronts = {}
     for cls in CLASSES:
         fronts[("quarter_car", cls)] = design.pareto(
-            qc, QBOX, ("body_acc_w", "tyre_force/static"), road=(cls, SPEED),
-            n_points=4 if quick else 12, config=cfg,
+            qc,
+            QBOX,
+            ("body_acc_w", "tyre_force/static"),
+            road=(cls, SPEED),
+            n_points=4 if quick else 12,
+            config=cfg,
         )
-    fc = full_car(**FCAR, dampers={"FL": dampers.Linear(c=2500.0), "FR": dampers.Linear(c=2500.0),
-                                   "RL": dampers.Linear(c=2200.0), "RR": dampers.Linear(c=2200.0)})
+    fc = full_car(
+        **FCAR,
+        dampers={
+            "FL": dampers.Linear(c=2500.0),
+            "FR": dampers.Linear(c=2500.0),
+            "RL": dampers.Linear(c=2200.0),
+            "RR": dampers.Linear(c=2200.0),
+        },
+    )
     fcfg = design.DesignConfig(n_starts=1, n_freq=120 if quick else 400)
     fronts[("full_car", "C")] = design.pareto(
-        fc, FBOX, ("body_acc_w", "tyre_force[RL]/static"), road=("C", SPEED),
-        n_points=3 if quick else 8, config=fcfg,
+        fc,
+        FBOX,
+        ("body_acc_w", "tyre_force[RL]/static"),
+        road=("C", SPEED),
+        n_points=3 if quick else 8,
+        config=fcfg,
     )
     damping = []
     for cls in CLASSES:
-        res = design.optimize(qc, QBOX, "body_acc_w", {"susp_defl": TRAVEL_RMS_M},
-                              road=(cls, SPEED), config=cfg)
+        res = design.optimize(
+            qc, QBOX, "body_acc_w", {"susp_defl": TRAVEL_RMS_M}, road=(cls, SPEED), config=cfg
+        )
         ks, cs = res.params["ks"], res.params["cs"]
         con = res.constraints[0]
-        damping.append({
-            "class": cls, "travel_limit_m": TRAVEL_RMS_M, "ks": ks, "cs": cs,
-            "zeta": cs / (2 * math.sqrt(ks * QCAR["ms"])), "body_acc_w": res.objective,
-            "susp_defl": con.value, "multiplier": con.multiplier,
-            "iterations": res.iterations, "solve_time_s": res.solve_time_s,
-        })
+        damping.append(
+            {
+                "class": cls,
+                "travel_limit_m": TRAVEL_RMS_M,
+                "ks": ks,
+                "cs": cs,
+                "zeta": cs / (2 * math.sqrt(ks * QCAR["ms"])),
+                "body_acc_w": res.objective,
+                "susp_defl": con.value,
+                "multiplier": con.multiplier,
+                "iterations": res.iterations,
+                "solve_time_s": res.solve_time_s,
+            }
+        )
     return {"fronts": fronts, "damping": damping}
 
 
@@ -99,8 +138,11 @@ def main(argv=None) -> int:
     axes[1].set_title("Full car over (c1, c2), class C (labels: c1 [N s/m])")
     rows = res["damping"]
     axes[2].plot([r["class"] for r in rows], [r["zeta"] for r in rows], "o-")
-    axes[2].set(xlabel="ISO 8608 class", ylabel="comfort-optimal damping ratio ζ [-]",
-                title=f"RMS susp_defl <= {TRAVEL_RMS_M * 1e3:g} mm")
+    axes[2].set(
+        xlabel="ISO 8608 class",
+        ylabel="comfort-optimal damping ratio ζ [-]",
+        title=f"RMS susp_defl <= {TRAVEL_RMS_M * 1e3:g} mm",
+    )
     axes[2].grid(True, alpha=0.3)
     for ax in axes[:2]:
         ax.legend(fontsize=8)
@@ -111,13 +153,19 @@ def main(argv=None) -> int:
         w.writeheader()
         for (vehicle, cls), front in res["fronts"].items():
             for i in range(len(front)):
-                w.writerow({
-                    "vehicle": vehicle, "class": cls, "point": i,
-                    "f1": front.values[i, 0], "f2": front.values[i, 1],
-                    "slope": front.slope[i],
-                    "params": ";".join(f"{k}={v[i]:.6g}" for k, v in front.params.items()),
-                    "iterations": int(front.iterations[i]), "warm": bool(front.warm[i]),
-                })
+                w.writerow(
+                    {
+                        "vehicle": vehicle,
+                        "class": cls,
+                        "point": i,
+                        "f1": front.values[i, 0],
+                        "f2": front.values[i, 1],
+                        "slope": front.slope[i],
+                        "params": ";".join(f"{k}={v[i]:.6g}" for k, v in front.params.items()),
+                        "iterations": int(front.iterations[i]),
+                        "warm": bool(front.warm[i]),
+                    }
+                )
     with open(args.out / "damping.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()

@@ -30,7 +30,7 @@ import sys
 from pathlib import Path
 
 from suspopt.control import Groundhook, Hybrid, Passive, Skyhook, Weights, evaluate
-from suspopt.models import full_car
+from suspopt.models import full_car, presets
 from suspopt.models.semiactive import SemiActive
 from suspopt.mpc import MPCConfig, SemiActiveMPC
 from suspopt.road import two_tracks
@@ -38,23 +38,7 @@ from suspopt.road import two_tracks
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import save  # noqa: E402
 
-CAR = dict(
-    m=1200.0,
-    m1=40.0,
-    m2=80.0,
-    J_alpha=2000.0,
-    J_beta=500.0,
-    J_beta2=60.0,
-    a=1.2,
-    b=1.5,
-    d1=0.75,
-    d2=0.70,
-    E=1.5,
-    k1=30e3,
-    k2=25e3,
-    k01=200e3,
-    k02=220e3,
-)
+CAR = dict(presets.MIDSIZE_CAR)
 DAMPER = {"c_min": 300.0, "c_max": 4000.0}
 SEED = 1
 

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from suspopt.control import Groundhook, Passive, Skyhook, Weights, evaluate
-from suspopt.models import dampers, half_truck
+from suspopt.models import dampers, half_truck, presets
 from suspopt.models.semiactive import SemiActive
 from suspopt.mpc import MPCConfig, SemiActiveMPC
 from suspopt.road import iso8608
@@ -40,27 +40,7 @@ from suspopt.road import iso8608
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import save  # noqa: E402
 
-TRUCK = dict(
-    mc=4500.0,
-    Jc=15000.0,
-    mt=30000.0,
-    Jt=4.0e5,
-    mu1=550.0,
-    mu2=1000.0,
-    mu3=1000.0,
-    kf=4.0e5,
-    kr=1.0e6,
-    kt=1.0e6,
-    k5=2.0e7,
-    ktf=2.0e6,
-    ktr=4.0e6,
-    ktt=4.0e6,
-    l1=1.2,
-    l2=2.6,
-    l4=2.4,
-    l5=5.5,
-    l6=4.5,
-)
+TRUCK = dict(presets.TRACTOR_SEMITRAILER)
 DAMPER = {"c_min": 2000.0, "c_max": 40000.0}
 AXLES = ("front", "rear", "trailer")
 SEED, SPEED = 1, 20.0

@@ -26,7 +26,7 @@ import sys
 from pathlib import Path
 
 import suspopt as so
-from suspopt.models import dampers, full_car, half_car, quarter_car
+from suspopt.models import dampers, full_car, half_car, presets, quarter_car
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import save  # noqa: E402
@@ -88,25 +88,7 @@ def models() -> dict[str, so.Model]:
     except ImportError:  # the truck model is not part of this installation
         return out
     out["half truck"] = half_truck(
-        mc=4500.0,
-        Jc=15000.0,
-        mt=30000.0,
-        Jt=4.0e5,
-        mu1=550.0,
-        mu2=1000.0,
-        mu3=1000.0,
-        kf=4.0e5,
-        kr=1.0e6,
-        kt=1.0e6,
-        k5=2.0e7,
-        ktf=2.0e6,
-        ktr=4.0e6,
-        ktt=4.0e6,
-        l1=1.2,
-        l2=2.6,
-        l4=2.4,
-        l5=5.5,
-        l6=4.5,
+        **presets.TRACTOR_SEMITRAILER,
         dampers={
             "front": dampers.Linear(c=1.0e4),
             "rear": dampers.Linear(c=2.0e4),

@@ -1,6 +1,6 @@
 """Symbolic vehicle and damper models (CasADi); they know nothing of solvers or plots."""
 
-from . import dampers, tyres
+from . import dampers, presets, tyres
 from .core import Attachment, Component, ComponentContext, Constraint, Model, ParamInfo
 from .full_car import full_car
 from .half_car import half_car
@@ -18,6 +18,7 @@ __all__ = [
     "full_car",
     "half_car",
     "half_truck",
+    "presets",
     "quarter_car",
     "single_dof",
     "tyres",
