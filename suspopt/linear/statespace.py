@@ -193,7 +193,14 @@ class StateSpace:
             R = 1.0 / (s[None, :] - lam[:, None])  # (n, n_f)
         X = VinvB[:, :, None] * R[:, None, :]  # (n, m, n_f)
         n, m, nf = X.shape
-        return (CV @ X.reshape(n, m * nf)).reshape(C.shape[0], m, nf)
+        X = X.reshape(n, m * nf)
+        out = np.empty((C.shape[0], m * nf), dtype=complex)
+        # products in blocks small enough for BLAS to stay single-threaded: a threaded
+        # product spins on a loaded machine and is then 20x slower than this loop
+        step = max(64, 65536 // max(1, n * C.shape[0]))
+        for k in range(0, m * nf, step):
+            out[:, k : k + step] = CV @ X[:, k : k + step]
+        return out.reshape(C.shape[0], m, nf)
 
     def _eig(self):
         """Eigen-decomposition of A, cached; (None, None) when V is ill-conditioned."""
