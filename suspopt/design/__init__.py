@@ -28,6 +28,7 @@ from .problem import (
     optimize,
 )
 from .sweep import Evaluation, SweepResult, grid_designs, scatter, sweep
+from .timedomain import TimeDomainResult, optimize_time_domain
 
 __all__ = [
     "ConstraintValue",
@@ -41,8 +42,10 @@ __all__ = [
     "Road",
     "StartRecord",
     "SweepResult",
+    "TimeDomainResult",
     "grid_designs",
     "optimize",
+    "optimize_time_domain",
     "pareto",
     "quantity_unit",
     "scatter",
