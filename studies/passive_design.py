@@ -14,7 +14,7 @@ Model
     wheelbase delay and two-track coherence for the full car. Damping ratio of the
     quarter car ζ = cs / (2 sqrt(ks ms)).
 Writes
-    ``out/studies/design_passive/``: ``pareto.png`` (quarter-car fronts over (ks, cs) on
+    ``out/studies/passive_design/``: ``pareto.png`` (quarter-car fronts over (ks, cs) on
     B-D, the full-car front over (c1, c2) on C, the optimal ζ against the road class),
     ``pareto.csv`` (every front point), ``damping.csv`` (class, travel limit, optimal
     ks, cs, ζ, objective, multiplier) and ``metadata.json``.
@@ -23,7 +23,7 @@ The classic result it shows: along every front the damping grows from the comfor
 the road-holding end, and with a fixed RMS travel limit the comfort-optimal damping
 ratio rises on rougher roads (the travel constraint becomes active).
 
-Run ``python studies/design_passive.py [--quick] [--out DIR]``.
+Run ``python studies/passive_design.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
@@ -122,7 +122,7 @@ def run(*, quick: bool = False) -> dict:
 def main(argv=None) -> int:
     """Run, plot and save figure, data and metadata."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("out/studies/design_passive"))
+    ap.add_argument("--out", type=Path, default=Path("out/studies/passive_design"))
     ap.add_argument("--quick", action="store_true", help="fewer front points, one start")
     args = ap.parse_args(argv)
     res = run(quick=args.quick)
