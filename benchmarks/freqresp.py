@@ -67,7 +67,7 @@ def main() -> int:
         )
     layout = wheel_layout(car)
     t_rms, _ = timed(lambda: rms(ss, "C", 20.0, layout=layout), 10)
-    print(f"  full car RMS (PSD, delay and coherence, 600 frequencies) {t_rms * 1e3:8.2f} ms")
+    print(f"  full car RMS (PSD, delay and coherence, 400 frequencies) {t_rms * 1e3:8.2f} ms")
     qc = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
     qss = qc.linearize()
     t_cov, _ = timed(

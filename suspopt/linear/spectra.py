@@ -131,9 +131,26 @@ def _wheel_response(ss: StateSpace, layout: WheelLayout, f: np.ndarray) -> np.nd
     missing = [n for n in names if n not in ss.input_names]
     if missing:
         raise ValueError(f"rms: the model has no road input {', '.join(missing)} for this layout.")
-    G = ss.freqresp(f, input=names)  # (n_out, 2 n_wheel, n_f)
-    jw = 2j * np.pi * f
-    return G[:, 0::2, :] + jw * G[:, 1::2, :]
+    iz = [ss.input_names.index(n) for n in names[0::2]]
+    iv = [ss.input_names.index(n) for n in names[1::2]]
+    # zr_dot = s zr folded in exactly: since s (sI - A)^-1 = I + A (sI - A)^-1,
+    # h = C (sI - A)^-1 (Bz + A Bv) + (Dz + C Bv) + s Dv -- half the inputs to evaluate
+    Bz, Bv = ss.B[:, iz], ss.B[:, iv]
+    Dz, Dv = ss.D[:, iz], ss.D[:, iv]
+    wheels = StateSpace(
+        ss.A,
+        Bz + ss.A @ Bv,
+        ss.C,
+        Dz + ss.C @ Bv,
+        ss.state_names,
+        tuple(names[0::2]),
+        ss.output_names,
+    )
+    object.__setattr__(wheels, "_eig_cache", ss._eig())  # same A: reuse its modes
+    H = wheels.freqresp(f)  # (n_out, n_wheel, n_f)
+    if np.any(Dv):
+        H = H + (2j * np.pi * f)[None, None, :] * Dv[:, :, None]
+    return H
 
 
 def _prepare(model_or_ss, params, layout):
@@ -261,7 +278,7 @@ def rms(
     method: str = "auto",
     params: Mapping[str, float] | None = None,
     layout: WheelLayout | None = None,
-    n_freq: int = 600,
+    n_freq: int = 400,
 ) -> dict[str, float]:
     """RMS of each output on an ISO 8608 road at a speed.
 
