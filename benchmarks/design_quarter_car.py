@@ -23,28 +23,12 @@ import scipy.optimize
 
 from suspopt import design
 from suspopt.linear import rms
-from suspopt.models import dampers, full_car, quarter_car
+from suspopt.models import dampers, full_car, presets, quarter_car
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import timed  # noqa: E402
 
-FCAR = dict(
-    m=1200.0,
-    m1=40.0,
-    m2=80.0,
-    J_alpha=2000.0,
-    J_beta=500.0,
-    J_beta2=60.0,
-    a=1.2,
-    b=1.5,
-    d1=0.75,
-    d2=0.70,
-    E=1.5,
-    k1=30e3,
-    k2=25e3,
-    k01=200e3,
-    k02=220e3,
-)
+FCAR = dict(presets.MIDSIZE_CAR)
 
 
 def slsqp(model, names, box, objective, limits, method, n_freq=400):

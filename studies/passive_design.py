@@ -36,26 +36,10 @@ from pathlib import Path
 
 import suspopt as so
 from suspopt import design
-from suspopt.models import dampers, full_car, quarter_car
+from suspopt.models import dampers, full_car, presets, quarter_car
 
-QCAR = {"ms": 250.0, "mu": 35.0, "ks": 16e3, "kt": 160e3}
-FCAR = dict(
-    m=1200.0,
-    m1=40.0,
-    m2=80.0,
-    J_alpha=2000.0,
-    J_beta=500.0,
-    J_beta2=60.0,
-    a=1.2,
-    b=1.5,
-    d1=0.75,
-    d2=0.70,
-    E=1.5,
-    k1=30e3,
-    k2=25e3,
-    k01=200e3,
-    k02=220e3,
-)
+QCAR = dict(presets.QUARTER_CAR)
+FCAR = dict(presets.MIDSIZE_CAR)
 SPEED = 20.0  # m/s
 CLASSES = ("B", "C", "D")
 QBOX = {"ks": (10e3, 40e3), "cs": (300.0, 6000.0)}
