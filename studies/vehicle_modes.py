@@ -31,20 +31,8 @@ from suspopt.models import dampers, full_car, half_car, presets, quarter_car
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import save  # noqa: E402
 
-CAR = dict(
-    m=1200.0,
-    m1=40.0,
-    J_alpha=2000.0,
-    J_beta=500.0,
-    a=1.2,
-    b=1.5,
-    d1=0.75,
-    d2=0.70,
-    k1=30e3,
-    k2=25e3,
-    k01=200e3,
-    k02=220e3,
-)
+# the preset car without its rear-axle entries (each model below sets its own rear)
+CAR = {k: v for k, v in presets.MIDSIZE_CAR.items() if k not in ("m2", "J_beta2", "E")}
 C_FRONT, C_REAR = 2500.0, 2200.0
 
 
