@@ -289,9 +289,7 @@ class Outputs:
             return
         target = path.resolve() if path.is_symlink() else path  # keep a link, write its file
         try:
-            fd, tmp = tempfile.mkstemp(
-                dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"
-            )
+            fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
         except OSError as exc:
             raise WriteError(f"cannot write {path} ({exc.strerror or exc}).") from None
         tmp_path = Path(tmp)
@@ -306,8 +304,7 @@ class Outputs:
                 tmp_path.unlink()
             if isinstance(exc, OSError):
                 raise WriteError(
-                    f"cannot write {path} ({exc.strerror or exc}); no file of this run was "
-                    "written."
+                    f"cannot write {path} ({exc.strerror or exc}); no file of this run was written."
                 ) from None
             raise
         self._staged.append((tmp_path, path))

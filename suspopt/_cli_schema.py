@@ -236,8 +236,10 @@ class NameList(Check):
         if self.max_len is not None and self.max_len == self.min_len:
             size = f"a list of {self.min_len} different names"
         else:
-            size = "a non-empty list of different names" if self.min_len <= 1 else (
-                f"a list of at least {self.min_len} different names"
+            size = (
+                "a non-empty list of different names"
+                if self.min_len <= 1
+                else (f"a list of at least {self.min_len} different names")
             )
         return f"{size} from {', '.join(self.names)}"
 
@@ -251,8 +253,9 @@ class NameList(Check):
             raise self.bad()
         for v in value:
             if not isinstance(v, str) or v not in self.names:
-                raise Bad(f"{show(v)} is not allowed{did_you_mean(v, self.names)}: "
-                          f"must be {self.rule}")
+                raise Bad(
+                    f"{show(v)} is not allowed{did_you_mean(v, self.names)}: must be {self.rule}"
+                )
         dup = sorted({v for v in value if value.count(v) > 1})
         if dup:
             raise Bad(f"{', '.join(map(show, dup))} appears twice: must be {self.rule}")
@@ -330,13 +333,17 @@ def table_of(where: str, parent: str | None, name: str, value: object) -> dict:
     )
 
 
-def unknown_keys(where: str, table: str | None, given: Mapping, allowed: Sequence[str],
-                 what: str = "key") -> None:
+def unknown_keys(
+    where: str, table: str | None, given: Mapping, allowed: Sequence[str], what: str = "key"
+) -> None:
     """The error for the first key of ``given`` not in ``allowed``."""
     for k, v in given.items():
         if k not in allowed:
             raise fail(
-                where, table, k, v,
+                where,
+                table,
+                k,
+                v,
                 f"unknown {what}{did_you_mean(k, allowed)}; allowed: {', '.join(allowed)}",
             )
 
@@ -423,4 +430,3 @@ def first_given(given: Mapping, *names: str) -> str:
 def default_note(given: Mapping, name: str) -> str:
     """``" (the default)"`` when ``name`` was not written by the user."""
     return "" if name in given else " (the default)"
-

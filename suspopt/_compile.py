@@ -192,8 +192,18 @@ class CompiledLoop:
         dp = ctypes.POINTER(ctypes.c_double)
         ptr = [a.ctypes.data_as(dp) for a in arrs]
         status = self._batch(
-            S, N, ptr[0], ptr[1], ptr[2], ptr[3], Theta.shape[1], ptr[4], P.shape[1], ptr[5],
-            Y.ctypes.data_as(dp), bad.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
+            S,
+            N,
+            ptr[0],
+            ptr[1],
+            ptr[2],
+            ptr[3],
+            Theta.shape[1],
+            ptr[4],
+            P.shape[1],
+            ptr[5],
+            Y.ctypes.data_as(dp),
+            bad.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
         )
         if status == -2:
             raise MemoryError("suspopt: the compiled simulation loop ran out of memory.")

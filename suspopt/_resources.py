@@ -44,9 +44,7 @@ def _limit() -> tuple[float, str]:
         except ValueError:
             gb = float("nan")
         if not gb > 0.0 or gb == float("inf"):
-            raise ValueError(
-                f"SUSPOPT_MAX_MEMORY_GB must be a number of GiB > 0; got {env!r}."
-            )
+            raise ValueError(f"SUSPOPT_MAX_MEMORY_GB must be a number of GiB > 0; got {env!r}.")
         return gb * _GIB, "set by SUSPOPT_MAX_MEMORY_GB"
     return 0.5 * _physical_bytes(), (
         "half of this machine's memory; SUSPOPT_MAX_MEMORY_GB or suspopt.set_memory_limit "

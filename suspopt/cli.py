@@ -418,9 +418,7 @@ def check_vehicle(
         return CheckedVehicle(values, "linear", {"c": 1500.0}, where)
     d = table_of(where, table, "damper", damper)
     if "type" not in d:
-        raise CLIError(
-            f"{where}: [{dname}] type is missing: it must be {_DAMPER_TYPE.rule}."
-        )
+        raise CLIError(f"{where}: [{dname}] type is missing: it must be {_DAMPER_TYPE.rule}.")
     dtype = check_key(where, dname, "type", d.pop("type"), _DAMPER_TYPE)
     args = read_table(where, dname, d, _DAMPERS[dtype].keys, needs=f'type = "{dtype}"')
     return CheckedVehicle(values, dtype, args, where)
@@ -435,12 +433,15 @@ def build_vehicle(checked: CheckedVehicle, source: str) -> VehicleSpec:
         model = quarter_car(v["ms"], v["mu"], v["ks"], v["kt"], damper=damper, ct=v["ct"])
     except (TypeError, ValueError) as exc:  # pragma: no cover - the checks cover the rules
         raise CLIError(f"{checked.source}: {exc}") from None
-    return VehicleSpec(model, checked.damper_type, dict(checked.damper_args),
-                       kind.damping_params, source)
+    return VehicleSpec(
+        model, checked.damper_type, dict(checked.damper_args), kind.damping_params, source
+    )
 
 
 def vehicle_spec(
-    config: Mapping[str, Any] | None = None, *, source: str = "defaults",
+    config: Mapping[str, Any] | None = None,
+    *,
+    source: str = "defaults",
     table: str | None = None,
 ) -> VehicleSpec:
     """Build the vehicle described by a parsed vehicle file (see the module docstring).
@@ -506,9 +507,7 @@ def _checked_vehicle_file(path: Path | None) -> CheckedVehicle:
 # ----------------------------------------------------------------------- helpers
 def _flags(args: argparse.Namespace, table: Mapping[str, Key]) -> dict[str, Any]:
     """The checked values of the flags of ``table`` (keys: flag names)."""
-    return {
-        flag: flag_value(flag, getattr(args, _dest(flag)), key) for flag, key in table.items()
-    }
+    return {flag: flag_value(flag, getattr(args, _dest(flag)), key) for flag, key in table.items()}
 
 
 def _dest(flag: str) -> str:
@@ -521,9 +520,19 @@ def _given(args: argparse.Namespace, flag: str) -> bool:
 
 #: The metavar of a flag in --help (its unit, or its choices).
 _METAVARS = {
-    "--class": "A-H", "--length-m": "M", "--dx-m": "M", "--seed": "N", "--tracks": "1|2",
-    "--track-m": "M", "--method": "ifft|cosines", "--step-mm": "MM", "--step-at-s": "S",
-    "--duration-s": "S", "--dt-s": "S", "--q-column": "NAME", "--F-column": "NAME",
+    "--class": "A-H",
+    "--length-m": "M",
+    "--dx-m": "M",
+    "--seed": "N",
+    "--tracks": "1|2",
+    "--track-m": "M",
+    "--method": "ifft|cosines",
+    "--step-mm": "MM",
+    "--step-at-s": "S",
+    "--duration-s": "S",
+    "--dt-s": "S",
+    "--q-column": "NAME",
+    "--F-column": "NAME",
     "--t-column": "NAME",
 }
 _FILE_EPILOG = (
@@ -621,7 +630,12 @@ SIM_CHUNK = 100_000
 
 
 def _step_chunks(
-    spec: VehicleSpec, n: int, dt_s: float, height_m: float, at_s: float, bar=None,
+    spec: VehicleSpec,
+    n: int,
+    dt_s: float,
+    height_m: float,
+    at_s: float,
+    bar=None,
     chunk: int | None = None,
 ) -> Iterator[dict[str, np.ndarray]]:
     """The step response on t = 0, dt, ..., n dt, in pieces of ``chunk`` intervals.
@@ -892,9 +906,7 @@ def _run_linearize(args: argparse.Namespace) -> int:
 SIMULATE_FLAGS: Mapping[str, Key] = MappingProxyType(
     {
         "--step-mm": Key(Real(-1000.0, 1000.0, unit="mm"), 10.0, "road step height"),
-        "--step-at-s": Key(
-            Real(0.0, unit="s"), 1.0, "time of the step, before the end of the run"
-        ),
+        "--step-at-s": Key(Real(0.0, unit="s"), 1.0, "time of the step, before the end of the run"),
         "--duration-s": Key(_pos("s"), 5.0, "simulated time"),
         "--dt-s": Key(_pos("s"), 1e-3, "sample interval, shorter than --duration-s"),
     }
@@ -942,9 +954,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         path = out.file(args.out, "--out", inputs=[args.vehicle])
         _disk(path.parent, (n + 1) * n_cols * 8.0, cause)
         with progress(args.quiet, "simulate", total=n + 1, unit="samples") as bar:
-            out.csv(
-                path, _step_chunks(spec, n, dt, f["--step-mm"] * 1e-3, f["--step-at-s"], bar)
-            )
+            out.csv(path, _step_chunks(spec, n, dt, f["--step-mm"] * 1e-3, f["--step-at-s"], bar))
         out.commit()
     return 0
 
@@ -998,16 +1008,12 @@ def _read_columns(path: Path, wanted: Mapping[str, str], optional: set[str]):
         if name not in header:
             if flag in optional:
                 continue
-            raise CLIError(
-                f"{path}: no column {name!r} ({flag}); columns: {', '.join(header)}."
-            )
+            raise CLIError(f"{path}: no column {name!r} ({flag}); columns: {', '.join(header)}.")
         idx[flag] = header.index(name)
     cols = {flag: np.empty(len(rows) - 1) for flag in idx}
     for i, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
-            raise CLIError(
-                f"{path}: line {i} has {len(row)} fields, the header {len(header)}."
-            )
+            raise CLIError(f"{path}: line {i} has {len(row)} fields, the header {len(header)}.")
         for flag, j in idx.items():
             try:
                 v = float(row[j])
@@ -1038,8 +1044,12 @@ def _run_identify(args: argparse.Namespace) -> int:
         try:
             with progress(args.quiet, "identify", unit="evaluations") as bar:
                 fit = identify_bouc_wen(
-                    cols["--q-column"], cols["--F-column"], t, fit_linear=args.linear,
-                    seed=f["--seed"], progress=bar,
+                    cols["--q-column"],
+                    cols["--F-column"],
+                    t,
+                    fit_linear=args.linear,
+                    seed=f["--seed"],
+                    progress=bar,
                 )
         except (TypeError, ValueError) as exc:  # the record: too short, not a cycle ...
             raise CLIError(f"{args.data}: {exc}") from None
@@ -1101,9 +1111,7 @@ DESIGN_KEYS: Mapping[str, Mapping[str, Key]] = MappingProxyType(
         "design": MappingProxyType(
             {
                 "minimize": Key(
-                    _ByHand(
-                        'a quantity name (e.g. "body_acc_w") or a table of quantity = weight'
-                    ),
+                    _ByHand('a quantity name (e.g. "body_acc_w") or a table of quantity = weight'),
                     "body_acc_w",
                     "the objective",
                 ),
@@ -1122,9 +1130,7 @@ DESIGN_KEYS: Mapping[str, Mapping[str, Key]] = MappingProxyType(
                 ),
                 "n_starts": Key(Integer(1), 4, "starting points"),
                 "seed": Key(SEED, 0, "seed of the Latin hypercube of starts"),
-                "method": Key(
-                    Choice(("auto", "covariance", "psd")), "auto", "RMS transcription"
-                ),
+                "method": Key(Choice(("auto", "covariance", "psd")), "auto", "RMS transcription"),
             }
         ),
         "pareto": MappingProxyType(
@@ -1162,10 +1168,14 @@ def _quantity(where: str, table: str, key: str, name: object, given: object):
 
     names, _ = _design_catalogue()
     if not isinstance(name, str) or name not in names:
-        what = f"{show(name)} is not a known quantity" if name is not given else (
-            "unknown quantity")
+        what = (
+            f"{show(name)} is not a known quantity" if name is not given else ("unknown quantity")
+        )
         raise fail(
-            where, table, key, given,
+            where,
+            table,
+            key,
+            given,
             f"{what}{_hint(name, names)}; allowed: {', '.join(names)}",
         )
     return name, quantity_unit(name)
@@ -1214,7 +1224,10 @@ def design_spec(config: Mapping[str, Any], *, source: str = "config") -> dict:
     checked = check_vehicle(tables.get("vehicle"), where, "vehicle")
     if checked.damper_type != "linear":
         raise fail(
-            where, "vehicle.damper", "type", checked.damper_type,
+            where,
+            "vehicle.damper",
+            "type",
+            checked.damper_type,
             'must be "linear" for design (the RMS objectives need a linear vehicle)',
         )
     road_t = read_table(where, "road", tables.get("road", {}), DESIGN_KEYS["road"])
@@ -1234,19 +1247,28 @@ def design_spec(config: Mapping[str, Any], *, source: str = "config") -> dict:
         if not any(minimize.values()):
             raise fail(where, "design", "minimize", mini, "the weights must not all be 0")
     else:
-        raise fail(where, "design", "minimize", mini,
-                   f"must be {DESIGN_KEYS['design']['minimize'].check.rule}")
+        raise fail(
+            where,
+            "design",
+            "minimize",
+            mini,
+            f"must be {DESIGN_KEYS['design']['minimize'].check.rule}",
+        )
 
     # decision box
     over = des["over"]
     if not isinstance(over, Mapping) or not over:
-        raise fail(where, "design", "over", over,
-                   f"must be {DESIGN_KEYS['design']['over'].check.rule}")
+        raise fail(
+            where, "design", "over", over, f"must be {DESIGN_KEYS['design']['over'].check.rule}"
+        )
     bounds = {}
     for k, v in over.items():
         if k not in pinfo:
             raise fail(
-                where, "design.over", k, v,
+                where,
+                "design.over",
+                k,
+                v,
                 f"unknown parameter{_hint(k, tuple(pinfo))}; allowed: {', '.join(pinfo)}",
             )
         info = pinfo[k]
@@ -1261,8 +1283,9 @@ def design_spec(config: Mapping[str, Any], *, source: str = "config") -> dict:
             raise fail(where, "design.over", k, v, rule)
         if not (info.admits(lo) and info.admits(hi)):
             op = ">" if info.strict else ">="
-            raise fail(where, "design.over", k, v,
-                       f"both bounds must be {op} {info.lower:g} [{info.unit}]")
+            raise fail(
+                where, "design.over", k, v, f"both bounds must be {op} {info.lower:g} [{info.unit}]"
+            )
         bounds[k] = (lo, hi)
 
     # constraints
@@ -1270,12 +1293,17 @@ def design_spec(config: Mapping[str, Any], *, source: str = "config") -> dict:
     st = des["subject_to"]
     if st is not None:
         if not isinstance(st, Mapping):
-            raise fail(where, "design", "subject_to", st,
-                       f"must be {DESIGN_KEYS['design']['subject_to'].check.rule}")
+            raise fail(
+                where,
+                "design",
+                "subject_to",
+                st,
+                f"must be {DESIGN_KEYS['design']['subject_to'].check.rule}",
+            )
         cons = {}
         for k, v in st.items():
             _, unit = _quantity(where, "design.subject_to", k, k, v)
-            rule = (f'must be a limit > 0 [{unit}], or ["<=", limit] or [">=", limit]')
+            rule = f'must be a limit > 0 [{unit}], or ["<=", limit] or [">=", limit]'
             if isinstance(v, list) and len(v) == 2 and v[0] in ("<=", ">="):
                 op, lim = v
             elif isinstance(v, list):
@@ -1373,11 +1401,17 @@ def _run_design(args: argparse.Namespace) -> int:
     with Outputs() as out:
         folder = out.folder(args.out, "--out", DESIGN_FILES)
         try:
-            with progress(args.quiet, "design: starts", total=spec["config"].n_starts,
-                          unit="starts") as bar:
+            with progress(
+                args.quiet, "design: starts", total=spec["config"].n_starts, unit="starts"
+            ) as bar:
                 res = design.optimize(
-                    model, spec["over"], spec["minimize"], spec["subject_to"], spec["road"],
-                    config=spec["config"], progress=bar,
+                    model,
+                    spec["over"],
+                    spec["minimize"],
+                    spec["subject_to"],
+                    spec["road"],
+                    config=spec["config"],
+                    progress=bar,
                 )
         except (TypeError, ValueError) as exc:  # pragma: no cover - checked above
             raise CLIError(f"{args.config}: {exc}") from None
@@ -1402,12 +1436,18 @@ def _run_design(args: argparse.Namespace) -> int:
         front = None
         if spec["pareto"] is not None:
             try:
-                with progress(args.quiet, "pareto: points", total=spec["pareto"]["n_points"],
-                              unit="points") as bar:
+                with progress(
+                    args.quiet, "pareto: points", total=spec["pareto"]["n_points"], unit="points"
+                ) as bar:
                     front = design.pareto(
-                        model, spec["over"], spec["pareto"]["objectives"], spec["subject_to"],
-                        spec["road"], n_points=spec["pareto"]["n_points"],
-                        config=spec["config"], progress=bar,
+                        model,
+                        spec["over"],
+                        spec["pareto"]["objectives"],
+                        spec["subject_to"],
+                        spec["road"],
+                        n_points=spec["pareto"]["n_points"],
+                        config=spec["config"],
+                        progress=bar,
                     )
             except (TypeError, ValueError) as exc:  # pragma: no cover - checked above
                 raise CLIError(f"{args.config}: [pareto] {exc}") from None
@@ -1437,8 +1477,9 @@ ROAD_FLAGS: Mapping[str, Key] = MappingProxyType(
             Real(0.0, 0.25, lo_open=True, unit="m"), 0.05, "spacing (the IRI needs <= 0.25 m)"
         ),
         "--seed": Key(SEED, None, "seed of the random phases"),
-        "--tracks": Key(Integer(1, 2), 1, "1 track, or 2 (left, right) with the isotropic "
-                        "coherence"),
+        "--tracks": Key(
+            Integer(1, 2), 1, "1 track, or 2 (left, right) with the isotropic coherence"
+        ),
         "--track-m": Key(_pos("m"), 1.5, "distance between the two tracks (--tracks 2)"),
         "--method": Key(Choice(("ifft", "cosines")), "ifft", "generation method (--tracks 1)"),
     }
@@ -1501,11 +1542,11 @@ def _run_road(args: argparse.Namespace) -> int:
             with progress(args.quiet, "road", total=1 + 3 * tracks, unit="steps") as bar:
                 bar.set_postfix_str("generating")
                 if tracks == 2:
-                    prof = road.two_tracks(f["--class"], length, dx, f["--track-m"],
-                                           seed=f["--seed"])
+                    prof = road.two_tracks(
+                        f["--class"], length, dx, f["--track-m"], seed=f["--seed"]
+                    )
                 else:
-                    prof = road.iso8608(f["--class"], length, dx, seed=f["--seed"],
-                                        method=method)
+                    prof = road.iso8608(f["--class"], length, dx, seed=f["--seed"], method=method)
                 bar.update(1)
                 for i, name in enumerate(names):
                     bar.set_postfix_str(f"classifying {name}")
@@ -1524,8 +1565,7 @@ def _run_road(args: argparse.Namespace) -> int:
         for line in lines:
             say(line)
         columns = {"x": prof.x, **{nm: prof.track(i) for i, nm in enumerate(names)}}
-        with progress(args.quiet, f"writing {path.name}", total=prof.x.size,
-                      unit="rows") as bar:
+        with progress(args.quiet, f"writing {path.name}", total=prof.x.size, unit="rows") as bar:
             out.csv(path, [columns], bar=bar)
         out.commit()
     return 0
@@ -1575,12 +1615,13 @@ def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
 
     def horizon_keys(cls):
         return {
-            "dt": Key(_pos("s"), _config_default(cls, "dt"),
-                      "sample time, a whole multiple of 1 ms"),
-            "horizon": Key(Integer(1, unit="steps"), _config_default(cls, "horizon"),
-                           "prediction horizon"),
-            "travel_max": Key(_pos("m"), _config_default(cls, "travel_max"),
-                              "soft travel limit"),
+            "dt": Key(
+                _pos("s"), _config_default(cls, "dt"), "sample time, a whole multiple of 1 ms"
+            ),
+            "horizon": Key(
+                Integer(1, unit="steps"), _config_default(cls, "horizon"), "prediction horizon"
+            ),
+            "travel_max": Key(_pos("m"), _config_default(cls, "travel_max"), "soft travel limit"),
             "preview": Key(Bool(), _config_default(cls, "preview"), "road ahead known"),
         }
 
@@ -1604,10 +1645,14 @@ def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
             ),
             "controllers": MappingProxyType(
                 {
-                    "use": Key(NameList(_CONTROLLERS), ("passive", "skyhook", "mpc"),
-                               "the controllers to compare"),
-                    "passive_c": Key(_nonneg("N s/m"), 1500.0,
-                                     "passive coefficient, in [c_min, c_max]"),
+                    "use": Key(
+                        NameList(_CONTROLLERS),
+                        ("passive", "skyhook", "mpc"),
+                        "the controllers to compare",
+                    ),
+                    "passive_c": Key(
+                        _nonneg("N s/m"), 1500.0, "passive coefficient, in [c_min, c_max]"
+                    ),
                     "c_sky": Key(_nonneg("N s/m"), 4000.0, "skyhook gain"),
                     "c_ground": Key(_nonneg("N s/m"), 2000.0, "groundhook gain"),
                     "alpha": Key(Real(0.0, 1.0, unit="-"), 0.7, "hybrid's share of skyhook"),
@@ -1616,17 +1661,26 @@ def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
             "mpc": MappingProxyType(
                 {
                     **horizon_keys(MPCConfig),
-                    "backend": Key(Choice(("osqp", "cvxpy")), _config_default(MPCConfig,
-                                   "backend"), "QP back end"),
+                    "backend": Key(
+                        Choice(("osqp", "cvxpy")),
+                        _config_default(MPCConfig, "backend"),
+                        "QP back end",
+                    ),
                 }
             ),
             "nmpc": MappingProxyType(
                 {
                     **horizon_keys(NMPCConfig),
-                    "method": Key(Choice(("rti", "ipopt")), _config_default(NMPCConfig,
-                                  "method"), "NLP method"),
-                    "qp_solver": Key(Choice(("osqp", "qpoases", "qrqp")),
-                                     _config_default(NMPCConfig, "qp_solver"), "QP solver"),
+                    "method": Key(
+                        Choice(("rti", "ipopt")),
+                        _config_default(NMPCConfig, "method"),
+                        "NLP method",
+                    ),
+                    "qp_solver": Key(
+                        Choice(("osqp", "qpoases", "qrqp")),
+                        _config_default(NMPCConfig, "qp_solver"),
+                        "QP solver",
+                    ),
                 }
             ),
         }
@@ -1686,14 +1740,29 @@ def _check_mpc(config: Mapping[str, Any], where: str) -> _MpcPlan:
     # the band of the semi-active damper
     if not v["c_min"] < v["c_max"]:
         if "c_max" in gv or "c_min" not in gv:
-            raise fail(where, "vehicle", "c_max", v["c_max"],
-                       f"must be > c_min = {v['c_min']:g}{default_note(gv, 'c_min')} [N s/m]")
-        raise fail(where, "vehicle", "c_min", v["c_min"],
-                   f"must be < c_max = {v['c_max']:g}{default_note(gv, 'c_max')} [N s/m]")
+            raise fail(
+                where,
+                "vehicle",
+                "c_max",
+                v["c_max"],
+                f"must be > c_min = {v['c_min']:g}{default_note(gv, 'c_min')} [N s/m]",
+            )
+        raise fail(
+            where,
+            "vehicle",
+            "c_min",
+            v["c_min"],
+            f"must be < c_max = {v['c_max']:g}{default_note(gv, 'c_max')} [N s/m]",
+        )
     if not v["c_min"] <= c["passive_c"] <= v["c_max"]:
         note = "" if "passive_c" in gc else " (the default; give passive_c)"
-        raise fail(where, "controllers", "passive_c", c["passive_c"],
-                   f"must be in [c_min, c_max] = [{v['c_min']:g}, {v['c_max']:g}] [N s/m]{note}")
+        raise fail(
+            where,
+            "controllers",
+            "passive_c",
+            c["passive_c"],
+            f"must be in [c_min, c_max] = [{v['c_min']:g}, {v['c_max']:g}] [N s/m]{note}",
+        )
     # sample times: every controller's a whole multiple of the recording step, and the
     # run a whole number of each
     used = c["use"]
@@ -1702,23 +1771,34 @@ def _check_mpc(config: Mapping[str, Any], where: str) -> _MpcPlan:
         if name in used:
             dt = t[name]["dt"]
             if not _whole(dt, _RECORD_DT):
-                raise fail(where, name, "dt", dt,
-                           f"must be a whole multiple of {_RECORD_DT:g} s (the recording step "
-                           "of the closed loop)")
+                raise fail(
+                    where,
+                    name,
+                    "dt",
+                    dt,
+                    f"must be a whole multiple of {_RECORD_DT:g} s (the recording step "
+                    "of the closed loop)",
+                )
             dts[name] = dt
     dur = r["duration_s"]
     for name, dt in dts.items():
         if not _whole(dur, dt):
-            of = f"[{name}] dt = {dt:g} s" if name in ("mpc", "nmpc") else (
-                f"the {_RECORD_DT:g} s sample time of {name}")
+            of = (
+                f"[{name}] dt = {dt:g} s"
+                if name in ("mpc", "nmpc")
+                else (f"the {_RECORD_DT:g} s sample time of {name}")
+            )
             raise fail(where, "road", "duration_s", dur, f"must be a whole number of {of}")
     # sizes: each MPC's QP, the records of the runs, the road (the run plus the preview)
     previews = {"": 0.0}
     for name in ("mpc", "nmpc"):
         if name in used:
             N = t[name]["horizon"]
-            need = (float(N) ** 2 * _BYTES_PER_STAGE2 if name == "mpc"
-                    else float(N) * _BYTES_PER_NMPC_STAGE)
+            need = (
+                float(N) ** 2 * _BYTES_PER_STAGE2
+                if name == "mpc"
+                else float(N) * _BYTES_PER_NMPC_STAGE
+            )
             _memory(where, need, f"[{name}] horizon = {N} (a plan of {N} stages)")
             if t[name]["preview"]:
                 previews[name] = N * t[name]["dt"]
@@ -1862,7 +1942,10 @@ def _add_mpc(sub) -> None:
         help="comparison file (see suspopt.cli.mpc_spec); default settings without",
     )
     p.add_argument(
-        "--out", type=Path, default=Path("out/mpc"), metavar="DIR",
+        "--out",
+        type=Path,
+        default=Path("out/mpc"),
+        metavar="DIR",
         help="output folder for comparison.csv (default out/mpc)",
     )
     p.set_defaults(run=_run_mpc)
@@ -1931,8 +2014,7 @@ def _apply_globals(args: argparse.Namespace) -> None:
     except ValueError as exc:  # a bad SUSPOPT_MAX_MEMORY_GB
         raise CLIError(str(exc).rstrip(".")) from None
     if args.max_memory_gb is not None:
-        _resources.set_memory_limit(flag_value("--max-memory-gb", args.max_memory_gb,
-                                               _MEMORY_FLAG))
+        _resources.set_memory_limit(flag_value("--max-memory-gb", args.max_memory_gb, _MEMORY_FLAG))
 
 
 class _OneLineWarnings:
@@ -1987,9 +2069,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser = _parser()
             args, extra = parser.parse_known_args(argv)
             if extra:  # reported by the subcommand's parser: "suspopt road: error: ..."
-                getattr(args, "parser", parser).error(
-                    f"unrecognized arguments: {' '.join(extra)}"
-                )
+                getattr(args, "parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
         except SystemExit as exc:  # --help, --version, or a usage error already printed
             flush_stdout()
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)

@@ -221,11 +221,12 @@ def test_a_law_without_a_derivative_at_rest_is_refused(tmp_path, capsys, text, c
     ("text", "needles"),
     [
         ("ms = 250.0\nkss = 16000.0\n", ["kss = 16000.0", "unknown key", "allowed", "ks"]),
-        ("[damper]\ntype = 'magic'\n", ['[damper] type = "magic"', "linear", "coulomb",
-                                        "asymmetric"]),
+        (
+            "[damper]\ntype = 'magic'\n",
+            ['[damper] type = "magic"', "linear", "coulomb", "asymmetric"],
+        ),
         ("ms = -250.0\n", ["ms = -250.0", "> 0", "[kg]"]),
-        ("[damper]\ntype = 'linear'\nF0 = 100.0\n", ["[damper] F0 = 100.0", "unknown key",
-                                                       "c"]),
+        ("[damper]\ntype = 'linear'\nF0 = 100.0\n", ["[damper] F0 = 100.0", "unknown key", "c"]),
         ("[damper]\ntype = 'coulomb'\n", ["[damper] F0 is missing", 'type = "coulomb"']),
         ("model = 'half_car'\n", ['model = "half_car"', "quarter_car"]),
         ("ms = 'heavy'\n", ['ms = "heavy"', "a number > 0 [kg]"]),

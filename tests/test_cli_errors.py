@@ -51,9 +51,11 @@ def one_line(err: str, cmd: str) -> str:
 
 def leftovers(folder: Path) -> list[str]:
     """Temporary files of a run left in ``folder`` (there must be none)."""
-    return sorted(p.name for p in folder.iterdir() if p.name.endswith(".tmp")) if (
-        folder.exists()
-    ) else []
+    return (
+        sorted(p.name for p in folder.iterdir() if p.name.endswith(".tmp"))
+        if (folder.exists())
+        else []
+    )
 
 
 def write(path: Path, text: str) -> Path:
@@ -93,8 +95,9 @@ def test_folder_the_probe_cannot_write_into(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(_cli_io.tempfile, "mkstemp", denied)
     code, out, err = run(capsys, "road", "--length-m", "100", "--out", str(tmp_path / "r.csv"))
     assert code == 2
-    assert (f"--out = {tmp_path / 'r.csv'}: cannot write into the folder {tmp_path} "
-            "(Permission denied)") in one_line(err, "road")
+    assert (
+        f"--out = {tmp_path / 'r.csv'}: cannot write into the folder {tmp_path} (Permission denied)"
+    ) in one_line(err, "road")
 
 
 def test_unwritable_outputs(tmp_path, capsys):
@@ -210,14 +213,20 @@ def design_file(path: Path, line: str = "", extra: str = "") -> Path:
         ("minimize = 3", "[design] minimize = 3: must be a quantity name"),
         ("minimize = true", "[design] minimize = true: must be a quantity name"),
         ("minimize = []", "[design] minimize = []: must be a quantity name"),
-        ("minimize = 'body_ac'", '[design] minimize = "body_ac": unknown quantity (did you '
-                                 'mean "body_acc"?)'),
-        ("minimize = {body_acc_w = -1.0}", "[design.minimize] body_acc_w = -1.0: must be a "
-                                           "number >= 0"),
+        (
+            "minimize = 'body_ac'",
+            '[design] minimize = "body_ac": unknown quantity (did you mean "body_acc"?)',
+        ),
+        (
+            "minimize = {body_acc_w = -1.0}",
+            "[design.minimize] body_acc_w = -1.0: must be a number >= 0",
+        ),
         ("minimize = {body_acc_w = 0}", "the weights must not all be 0"),
         ("subject_to = 4", "[design] subject_to = 4: must be a table of quantity = limit"),
-        ("subject_to = {susp_defl = -0.01}", "[design.subject_to] susp_defl = -0.01: must be a "
-                                             "limit > 0 [m]"),
+        (
+            "subject_to = {susp_defl = -0.01}",
+            "[design.subject_to] susp_defl = -0.01: must be a limit > 0 [m]",
+        ),
         ("subject_to = {susp_defl = ['<', 0.01]}", '[design.subject_to] susp_defl = ["<", 0.01]'),
         ("subject_to = {susp_defl = '0.01'}", '[design.subject_to] susp_defl = "0.01"'),
         ("n_starts = 0", "[design] n_starts = 0: must be an integer >= 1"),
@@ -240,13 +249,18 @@ def test_design_file_mistakes(tmp_path, capsys, line, needle):
 @pytest.mark.parametrize(
     ("over", "needle"),
     [
-        ('cs = ["300", "6000"]', '[design.over] cs = ["300", "6000"]: must be [lower, upper], '
-                                 "two numbers with lower < upper [N s/m]"),
+        (
+            'cs = ["300", "6000"]',
+            '[design.over] cs = ["300", "6000"]: must be [lower, upper], '
+            "two numbers with lower < upper [N s/m]",
+        ),
         ("cs = [6000.0, 300.0]", "[design.over] cs = [6000.0, 300.0]: must be [lower, upper]"),
         ("cs = 300.0", "[design.over] cs = 300.0: must be [lower, upper]"),
         ("ms = [-1.0, 300.0]", "[design.over] ms = [-1.0, 300.0]: both bounds must be > 0 [kg]"),
-        ("kss = [1.0, 2.0]", '[design.over] kss = [1.0, 2.0]: unknown parameter (did you mean '
-                             '"ks"?)'),
+        (
+            "kss = [1.0, 2.0]",
+            '[design.over] kss = [1.0, 2.0]: unknown parameter (did you mean "ks"?)',
+        ),
     ],
 )
 def test_design_bounds_mistakes(tmp_path, capsys, over, needle):
@@ -320,13 +334,17 @@ def test_design_solver_failure_writes_nothing(tmp_path, capsys):
         ("[road]\nseed = -1\n", "[road] seed = -1: must be an integer in [0, 4294967295]"),
         ("[controllers]\nuse = 7\n", "[controllers] use = 7: must be a non-empty list"),
         ("[controllers]\nuse = []\n", "[controllers] use = []: must be a non-empty list"),
-        ('[controllers]\nuse = "passive"\n',
-         '[controllers] use = "passive": must be a non-empty list of different names from '
-         'passive, skyhook'),
+        (
+            '[controllers]\nuse = "passive"\n',
+            '[controllers] use = "passive": must be a non-empty list of different names from '
+            "passive, skyhook",
+        ),
         ('[controllers]\nuse = ["passive", "passive"]\n', '"passive" appears twice'),
         ('[controllers]\nuse = ["fuzzy"]\n', '"fuzzy" is not allowed'),
-        ("[mpc]\nhorizon = 1000000000\n", "[mpc] horizon = 1000000000 (a plan of 1000000000 "
-                                          "stages) needs about"),
+        (
+            "[mpc]\nhorizon = 1000000000\n",
+            "[mpc] horizon = 1000000000 (a plan of 1000000000 stages) needs about",
+        ),
         ("[mpc]\nhorizon = 0\n", "[mpc] horizon = 0: must be an integer >= 1 [steps]"),
         ("[mpc]\nhorizon = 20.0\n", "[mpc] horizon = 20.0: must be an integer >= 1 [steps]"),
         ("[road]\nduration_s = 1e9\n", "[road] duration_s = 1e+09 s"),
@@ -369,8 +387,9 @@ def test_mpc_file_mistakes(tmp_path, capsys, text, needle):
 )
 def test_flag_mistakes(tmp_path, capsys, argv, needle):
     """Flag mistakes."""
-    code, out, err = run(capsys, *argv, "--out" if argv[0] != "identify" else "--json",
-                         str(tmp_path / "o" / "x.csv"))
+    code, out, err = run(
+        capsys, *argv, "--out" if argv[0] != "identify" else "--json", str(tmp_path / "o" / "x.csv")
+    )
     assert code == 2
     assert needle in one_line(err, argv[0]), err
     assert not (tmp_path / "o").exists()
@@ -386,8 +405,18 @@ def test_usage_errors_are_one_line(capsys):
 
 def test_road_takes_a_lowercase_class(tmp_path, capsys):
     """Road takes a lowercase class."""
-    code, out, err = run(capsys, "road", "--class", "d", "--length-m", "100", "--seed", "1",
-                         "--out", str(tmp_path / "r.csv"))
+    code, out, err = run(
+        capsys,
+        "road",
+        "--class",
+        "d",
+        "--length-m",
+        "100",
+        "--seed",
+        "1",
+        "--out",
+        str(tmp_path / "r.csv"),
+    )
     assert code == 0, err
     assert (tmp_path / "r.csv").exists()
 
@@ -491,6 +520,7 @@ def test_long_simulation_in_pieces_is_the_one_piece_result(tmp_path, capsys, mon
 # ------------------------------------------------------------ unexpected errors
 def test_unexpected_error_is_one_line_and_debug_shows_it(tmp_path, capsys, monkeypatch):
     """Unexpected error is one line and debug shows it."""
+
     def boom(*a, **k):
         raise RuntimeError("boom\nsecond line")
 
@@ -499,14 +529,17 @@ def test_unexpected_error_is_one_line_and_debug_shows_it(tmp_path, capsys, monke
     assert code == 1
     assert "unexpected RuntimeError: boom second line" in one_line(err, "linearize")
     assert "--debug" in err
-    for argv in (["--debug", "linearize", "--vehicle", str(EXAMPLE)],
-                 ["linearize", "--vehicle", str(EXAMPLE), "--debug"]):
+    for argv in (
+        ["--debug", "linearize", "--vehicle", str(EXAMPLE)],
+        ["linearize", "--vehicle", str(EXAMPLE), "--debug"],
+    ):
         with pytest.raises(RuntimeError, match="boom"):
             main(argv)
 
 
 def test_solver_failure_is_exit_1(tmp_path, capsys, monkeypatch):
     """Solver failure is exit 1."""
+
     def fail(*a, **k):
         raise SolverError("the integration diverged", status="bad")
 
@@ -518,6 +551,7 @@ def test_solver_failure_is_exit_1(tmp_path, capsys, monkeypatch):
 
 def test_memory_error_is_one_line(tmp_path, capsys, monkeypatch):
     """Memory error is one line."""
+
     def oom(*a, **k):
         raise MemoryError
 
@@ -572,8 +606,11 @@ def test_docstring_and_help_name_every_key_and_flag(capsys):
                 assert key in doc, (table, key)
     for name in cli._CONTROLLERS:
         assert name in doc
-    for cmd, flags in (("road", cli.ROAD_FLAGS), ("simulate", cli.SIMULATE_FLAGS),
-                       ("identify", cli.IDENTIFY_FLAGS)):
+    for cmd, flags in (
+        ("road", cli.ROAD_FLAGS),
+        ("simulate", cli.SIMULATE_FLAGS),
+        ("identify", cli.IDENTIFY_FLAGS),
+    ):
         assert main([cmd, "--help"]) == 0
         text = capsys.readouterr().out
         for flag in flags:
@@ -586,15 +623,17 @@ def test_docstring_and_help_name_every_key_and_flag(capsys):
 
 # ------------------------------------------------------------------ subprocesses
 def _suspopt(*argv, **kw):
-    return subprocess.Popen([sys.executable, "-m", "suspopt", *argv], text=True,
-                            stderr=subprocess.PIPE, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "suspopt", *argv], text=True, stderr=subprocess.PIPE, **kw
+    )
 
 
 def test_closed_stdout_pipe(tmp_path):
     """``suspopt road | head -0``: the reader is gone before the first line."""
     out = tmp_path / "r.csv"
-    p = _suspopt("road", "--length-m", "100", "--seed", "1", "--out", str(out),
-                 stdout=subprocess.PIPE)
+    p = _suspopt(
+        "road", "--length-m", "100", "--seed", "1", "--out", str(out), stdout=subprocess.PIPE
+    )
     p.stdout.close()  # no reader: every write to stdout fails with EPIPE
     err = p.stderr.read()
     p.wait(timeout=120)
@@ -618,8 +657,16 @@ def test_closed_stdout_pipe_on_help():
 def test_ctrl_c_during_a_run(tmp_path):
     """SIGINT once the run is writing: exit 130, one line, no file, no temporary file."""
     folder = tmp_path / "o"
-    p = _suspopt("simulate", "--vehicle", str(EXAMPLE), "--duration-s", "1000", "--out",
-                 str(folder / "s.csv"), stdout=subprocess.PIPE)
+    p = _suspopt(
+        "simulate",
+        "--vehicle",
+        str(EXAMPLE),
+        "--duration-s",
+        "1000",
+        "--out",
+        str(folder / "s.csv"),
+        stdout=subprocess.PIPE,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and p.poll() is None:
         if leftovers(folder):  # the temporary CSV exists: the work has started

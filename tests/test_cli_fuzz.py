@@ -40,6 +40,7 @@ TMP = Path(tempfile.mkdtemp(prefix="suspopt-fuzz-"))
 # ------------------------------------------------------------------- a TOML writer
 def toml_string(s: str) -> str:
     """A TOML basic string (every non-ASCII or non-printable character escaped)."""
+
     def esc(c):
         if c.isascii() and c.isprintable() and c not in '"\\':
             return c
@@ -101,30 +102,45 @@ int64 = st.integers(-(2**63), 2**63 - 1)
 
 def positive_bad():  # a rule "> 0"
     """Positive bad."""
-    return st.one_of(not_number, not_finite, st.floats(max_value=0.0, allow_nan=False),
-                     st.integers(max_value=0))
+    return st.one_of(
+        not_number, not_finite, st.floats(max_value=0.0, allow_nan=False), st.integers(max_value=0)
+    )
 
 
 def nonneg_bad():  # a rule ">= 0"
     """Nonneg bad."""
-    return st.one_of(not_number, not_finite, st.floats(max_value=-1e-300, allow_nan=False),
-                     st.integers(max_value=-1))
+    return st.one_of(
+        not_number,
+        not_finite,
+        st.floats(max_value=-1e-300, allow_nan=False),
+        st.integers(max_value=-1),
+    )
 
 
 def range_bad(lo, hi):  # a rule "in [lo, hi]"
     """Range bad."""
     return st.one_of(
-        not_number, not_finite,
+        not_number,
+        not_finite,
         st.floats(max_value=lo).filter(lambda x: x < lo),
         st.floats(min_value=hi).filter(lambda x: x > hi),
-        st.integers(max_value=math.ceil(lo) - 1), st.integers(min_value=math.floor(hi) + 1),
+        st.integers(max_value=math.ceil(lo) - 1),
+        st.integers(min_value=math.floor(hi) + 1),
     )
 
 
 def int_bad(lo, hi=None):  # an integer in [lo, hi]; a float (even 4.0) is not an integer
     """Int bad."""
-    out = [text, st.booleans(), small_list, small_table, dates, not_finite,
-           st.floats(allow_nan=False, allow_infinity=False), st.integers(max_value=lo - 1)]
+    out = [
+        text,
+        st.booleans(),
+        small_list,
+        small_table,
+        dates,
+        not_finite,
+        st.floats(allow_nan=False, allow_infinity=False),
+        st.integers(max_value=lo - 1),
+    ]
     if hi is not None:
         out.append(st.integers(min_value=hi + 1, max_value=2**63 - 1))
     return st.one_of(*out)
@@ -137,13 +153,15 @@ def seed_bad():
 
 def choice_bad(names, fold=False):
     """Values that are not one of ``names``."""
+
     def ok(v):
         if not isinstance(v, str):
             return False
         return v in names or (fold and v.upper() in [n.upper() for n in names])
 
     return st.one_of(text, st.booleans(), int64, st.floats(), small_list, dates).filter(
-        lambda v: not ok(v))
+        lambda v: not ok(v)
+    )
 
 
 def bool_bad():
@@ -174,8 +192,14 @@ DAMPER_VALID = {
 }
 MPC_RULES = {
     "vehicle": {
-        "ms": positive_bad(), "mu": positive_bad(), "ks": positive_bad(), "kt": positive_bad(),
-        "ct": nonneg_bad(), "c_min": nonneg_bad(), "c_max": positive_bad(), "tau": nonneg_bad(),
+        "ms": positive_bad(),
+        "mu": positive_bad(),
+        "ks": positive_bad(),
+        "kt": positive_bad(),
+        "ct": nonneg_bad(),
+        "c_min": nonneg_bad(),
+        "c_max": positive_bad(),
+        "tau": nonneg_bad(),
     },
     "road": {
         "class": choice_bad(CLASSES, fold=True),
@@ -185,13 +209,22 @@ MPC_RULES = {
     },
     "controllers": {
         "use": st.one_of(
-            st.just([]), st.just("passive"), text, int64, st.booleans(), small_table,
+            st.just([]),
+            st.just("passive"),
+            text,
+            int64,
+            st.booleans(),
+            small_table,
             st.lists(text, min_size=1, max_size=3).filter(
-                lambda v: not set(v) <= set(cli._CONTROLLERS)),
+                lambda v: not set(v) <= set(cli._CONTROLLERS)
+            ),
             st.sampled_from(cli._CONTROLLERS).map(lambda n: [n, n]),
         ),
-        "passive_c": st.one_of(nonneg_bad(), st.floats(4000.0, 1e300, exclude_min=True),
-                               st.floats(0.0, 300.0, exclude_max=True)),
+        "passive_c": st.one_of(
+            nonneg_bad(),
+            st.floats(4000.0, 1e300, exclude_min=True),
+            st.floats(0.0, 300.0, exclude_max=True),
+        ),
         "c_sky": nonneg_bad(),
         "c_ground": nonneg_bad(),
         "alpha": range_bad(0.0, 1.0),
@@ -229,6 +262,8 @@ def valid_limit(v) -> bool:
     if isinstance(v, list) and len(v) == 2 and v[0] in ("<=", ">="):
         v = v[1]
     return _real(v) and v > 0
+
+
 unknown_quantity = text.filter(lambda s: s not in cli._design_catalogue()[0])
 DESIGN_RULES = {
     "road": {
@@ -238,36 +273,72 @@ DESIGN_RULES = {
     },
     "design": {
         "minimize": st.one_of(
-            int64, st.floats(), st.booleans(), small_list, dates, unknown_quantity,
+            int64,
+            st.floats(),
+            st.booleans(),
+            small_list,
+            dates,
+            unknown_quantity,
             st.just({}),
             st.dictionaries(st.sampled_from(QUANTITIES), nonneg_bad(), min_size=1, max_size=2),
             st.dictionaries(st.sampled_from(QUANTITIES), st.just(0.0), min_size=1, max_size=2),
             st.dictionaries(unknown_quantity, st.just(1.0), min_size=1, max_size=1),
         ),
         "over": st.one_of(
-            int64, st.floats(), text, st.booleans(), small_list, dates, st.just({}),
-            st.fixed_dictionaries({"cs": st.one_of(
-                not_number, int64, st.lists(st.floats(0, 1e4), max_size=1),
-                st.lists(st.floats(0, 1e4), min_size=3, max_size=4),
-                st.tuples(st.floats(0, 1e4), st.floats(0, 1e4)).map(sorted).map(
-                    lambda ab: [ab[1], ab[0]] if ab[0] != ab[1] else [ab[0], ab[0]]),
-                st.tuples(st.floats(-1e4, -1e-3), st.floats(1.0, 1e4)).map(list),
-                st.tuples(not_number, st.floats(0, 1e4)).map(list),
-                st.tuples(st.floats(0, 1e4), not_finite).map(list),
-            ).filter(lambda v: not valid_cs_bounds(v))}),
-            st.fixed_dictionaries({"ms": st.tuples(st.floats(-1e3, 0.0), st.floats(1.0, 1e3))
-                                   .map(list)}),
-            st.dictionaries(text.filter(lambda s: s not in cli._design_catalogue()[1]),
-                            st.just([1.0, 2.0]), min_size=1, max_size=1),
+            int64,
+            st.floats(),
+            text,
+            st.booleans(),
+            small_list,
+            dates,
+            st.just({}),
+            st.fixed_dictionaries(
+                {
+                    "cs": st.one_of(
+                        not_number,
+                        int64,
+                        st.lists(st.floats(0, 1e4), max_size=1),
+                        st.lists(st.floats(0, 1e4), min_size=3, max_size=4),
+                        st.tuples(st.floats(0, 1e4), st.floats(0, 1e4))
+                        .map(sorted)
+                        .map(lambda ab: [ab[1], ab[0]] if ab[0] != ab[1] else [ab[0], ab[0]]),
+                        st.tuples(st.floats(-1e4, -1e-3), st.floats(1.0, 1e4)).map(list),
+                        st.tuples(not_number, st.floats(0, 1e4)).map(list),
+                        st.tuples(st.floats(0, 1e4), not_finite).map(list),
+                    ).filter(lambda v: not valid_cs_bounds(v))
+                }
+            ),
+            st.fixed_dictionaries(
+                {"ms": st.tuples(st.floats(-1e3, 0.0), st.floats(1.0, 1e3)).map(list)}
+            ),
+            st.dictionaries(
+                text.filter(lambda s: s not in cli._design_catalogue()[1]),
+                st.just([1.0, 2.0]),
+                min_size=1,
+                max_size=1,
+            ),
         ),
         "subject_to": st.one_of(
-            int64, st.floats(), text, st.booleans(), small_list, dates,
-            st.fixed_dictionaries({"susp_defl": st.one_of(
-                positive_bad(), st.just([]), st.just(["<"]),
-                st.tuples(st.sampled_from(["<", "=", "=<", "le"]), st.floats(0.1, 1.0)).map(list),
-                st.tuples(st.sampled_from(["<=", ">="]), positive_bad()).map(list),
-                st.lists(st.floats(0.1, 1.0), min_size=3, max_size=3),
-            ).filter(lambda v: not valid_limit(v))}),
+            int64,
+            st.floats(),
+            text,
+            st.booleans(),
+            small_list,
+            dates,
+            st.fixed_dictionaries(
+                {
+                    "susp_defl": st.one_of(
+                        positive_bad(),
+                        st.just([]),
+                        st.just(["<"]),
+                        st.tuples(st.sampled_from(["<", "=", "=<", "le"]), st.floats(0.1, 1.0)).map(
+                            list
+                        ),
+                        st.tuples(st.sampled_from(["<=", ">="]), positive_bad()).map(list),
+                        st.lists(st.floats(0.1, 1.0), min_size=3, max_size=3),
+                    ).filter(lambda v: not valid_limit(v))
+                }
+            ),
             st.dictionaries(unknown_quantity, st.just(0.1), min_size=1, max_size=1),
         ),
         "n_starts": st.one_of(int_bad(1), st.integers(10**15, 2**63 - 1)),
@@ -276,7 +347,12 @@ DESIGN_RULES = {
     },
     "pareto": {
         "objectives": st.one_of(
-            text, int64, st.booleans(), small_table, dates, st.just([]),
+            text,
+            int64,
+            st.booleans(),
+            small_table,
+            dates,
+            st.just([]),
             st.lists(st.sampled_from(QUANTITIES), min_size=1, max_size=1),
             st.lists(st.sampled_from(QUANTITIES), min_size=3, max_size=4),
             st.sampled_from(QUANTITIES).map(lambda q: [q, q]),
@@ -288,25 +364,34 @@ DESIGN_RULES = {
 }
 ROAD_FLAGS = {
     "--class": choice_bad(CLASSES, fold=True).map(str),
-    "--length-m": st.one_of(st.floats(max_value=20.0, exclude_max=True), not_finite,
-                            st.floats(1e13, 1e300)).map(repr),
-    "--dx-m": st.one_of(st.floats(max_value=0.0), st.floats(0.25, 1e300, exclude_min=True),
-                        not_finite).map(repr),
-    "--seed": st.one_of(st.integers(max_value=-1), st.integers(min_value=2**32),
-                        st.floats(allow_nan=False).filter(lambda f: not f.is_integer())),
-    "--tracks": st.one_of(st.integers(max_value=0), st.integers(min_value=3),
-                          st.floats(allow_nan=False)),
+    "--length-m": st.one_of(
+        st.floats(max_value=20.0, exclude_max=True), not_finite, st.floats(1e13, 1e300)
+    ).map(repr),
+    "--dx-m": st.one_of(
+        st.floats(max_value=0.0), st.floats(0.25, 1e300, exclude_min=True), not_finite
+    ).map(repr),
+    "--seed": st.one_of(
+        st.integers(max_value=-1),
+        st.integers(min_value=2**32),
+        st.floats(allow_nan=False).filter(lambda f: not f.is_integer()),
+    ),
+    "--tracks": st.one_of(
+        st.integers(max_value=0), st.integers(min_value=3), st.floats(allow_nan=False)
+    ),
     "--track-m": st.one_of(st.floats(max_value=0.0), not_finite),
     "--method": choice_bad(["ifft", "cosines"]).map(str),
 }
 SIMULATE_FLAGS = {
-    "--step-mm": st.one_of(st.floats(max_value=-1000.0, exclude_max=True),
-                           st.floats(min_value=1000.0, exclude_min=True), not_finite),
-    "--step-at-s": st.one_of(st.floats(max_value=-1e-300),
-                             st.floats(min_value=5.0), not_finite),
+    "--step-mm": st.one_of(
+        st.floats(max_value=-1000.0, exclude_max=True),
+        st.floats(min_value=1000.0, exclude_min=True),
+        not_finite,
+    ),
+    "--step-at-s": st.one_of(st.floats(max_value=-1e-300), st.floats(min_value=5.0), not_finite),
     "--duration-s": st.one_of(st.floats(max_value=0.0), not_finite, st.floats(1e25, 1e300)),
-    "--dt-s": st.one_of(st.floats(max_value=0.0), not_finite, st.floats(min_value=5.0),
-                        st.floats(1e-300, 1e-24)),
+    "--dt-s": st.one_of(
+        st.floats(max_value=0.0), not_finite, st.floats(min_value=5.0), st.floats(1e-300, 1e-24)
+    ),
 }
 IDENTIFY_FLAGS = {
     "--seed": ROAD_FLAGS["--seed"],
@@ -314,6 +399,8 @@ IDENTIFY_FLAGS = {
     "--F-column": st.one_of(st.just(""), st.sampled_from(["f", "q2", "Force"])),
     "--t-column": st.sampled_from(["time", "T", "", " "]),
 }
+
+
 def _number(s: str) -> bool:
     try:
         float(s)
@@ -322,8 +409,10 @@ def _number(s: str) -> bool:
     return True
 
 
-junk_flag_text = st.one_of(text.filter(lambda s: not _number(s)),
-                           st.sampled_from(["", " ", "1,5", "0x10", "1e", "--", "nan"]))
+junk_flag_text = st.one_of(
+    text.filter(lambda s: not _number(s)),
+    st.sampled_from(["", " ", "1,5", "0x10", "1e", "--", "nan"]),
+)
 
 
 # ---------------------------------------------------------------------- running
@@ -361,8 +450,14 @@ def unknown_key_name(known):
 def bad_vehicle(draw):
     """(document, table, key): a vehicle file with one bad key."""
     dtype = draw(st.sampled_from(list(DAMPER_RULES)))
-    doc = {"ms": 250.0, "mu": 35.0, "ks": 16e3, "kt": 160e3, "ct": 0.0,
-           "damper": {"type": dtype, **DAMPER_VALID[dtype]}}
+    doc = {
+        "ms": 250.0,
+        "mu": 35.0,
+        "ks": 16e3,
+        "kt": 160e3,
+        "ct": 0.0,
+        "damper": {"type": dtype, **DAMPER_VALID[dtype]},
+    }
     where = draw(st.sampled_from(["top", "damper", "unknown", "unknown_damper", "type"]))
     if where == "top":
         key = draw(st.sampled_from(list(VEHICLE_RULES)))
@@ -440,10 +535,14 @@ def test_mpc_cross_key_rules(capsys, tmp_path):
     cases = [
         ("[vehicle]\nc_max = 200.0\n", "[vehicle] c_max = 200.0: must be > c_min = 300"),
         ("[vehicle]\nc_min = 5000.0\n", "[vehicle] c_min = 5000.0: must be < c_max = 4000"),
-        ("[vehicle]\nc_min = 2000.0\n",
-         "[controllers] passive_c = 1500.0: must be in [c_min, c_max]"),
-        ("[road]\nduration_s = 0.0105\n[controllers]\nuse = ['mpc']\n",
-         "[road] duration_s = 0.0105: must be a whole number of [mpc] dt = 0.005 s"),
+        (
+            "[vehicle]\nc_min = 2000.0\n",
+            "[controllers] passive_c = 1500.0: must be in [c_min, c_max]",
+        ),
+        (
+            "[road]\nduration_s = 0.0105\n[controllers]\nuse = ['mpc']\n",
+            "[road] duration_s = 0.0105: must be a whole number of [mpc] dt = 0.005 s",
+        ),
         ("[vehicle]\nmu = 1e-12\n", "the car's fastest mode"),
         ("solver = 1\n", "solver = 1: unknown table"),
         ("road = 1\n", "road = 1: must be a table"),
@@ -457,8 +556,12 @@ def test_mpc_cross_key_rules(capsys, tmp_path):
 # ----------------------------------------------------------------- design files
 BASE_DESIGN = {
     "road": {"class": "C", "speed_mps": 20.0},
-    "design": {"minimize": "body_acc_w", "n_starts": 1, "over": {"cs": [300.0, 6000.0]},
-               "subject_to": {"susp_defl": 0.02}},
+    "design": {
+        "minimize": "body_acc_w",
+        "n_starts": 1,
+        "over": {"cs": [300.0, 6000.0]},
+        "subject_to": {"susp_defl": 0.02},
+    },
     "pareto": {"objectives": ["body_acc_w", "susp_defl"], "n_points": 3},
 }
 
@@ -472,10 +575,15 @@ def bad_design(draw):
         doc["vehicle"] = {}
         choice = draw(st.sampled_from(["value", "damper"]))
         if choice == "damper":
-            doc["vehicle"]["damper"] = {"type": draw(st.sampled_from(["coulomb", "asymmetric"])),
-                                        "F0": 1.0, "c_bump": 1.0, "c_rebound": 1.0}
             doc["vehicle"]["damper"] = {
-                k: v for k, v in doc["vehicle"]["damper"].items()
+                "type": draw(st.sampled_from(["coulomb", "asymmetric"])),
+                "F0": 1.0,
+                "c_bump": 1.0,
+                "c_rebound": 1.0,
+            }
+            doc["vehicle"]["damper"] = {
+                k: v
+                for k, v in doc["vehicle"]["damper"].items()
                 if k in ("type", *DAMPER_VALID[doc["vehicle"]["damper"]["type"]])
             }
             return doc, "vehicle.damper", "type"
@@ -544,8 +652,9 @@ def test_simulate_flags_fuzz(case, capsys):
     """A bad value of one simulate flag: the flag named, exit 2."""
     flag, value = case
     out = TMP / "never-sim" / "s.csv"
-    code, o, e = run(["simulate", "--vehicle", str(EXAMPLE), f"{flag}={value}", "--out",
-                      str(out)], capsys)
+    code, o, e = run(
+        ["simulate", "--vehicle", str(EXAMPLE), f"{flag}={value}", "--out", str(out)], capsys
+    )
     assert_one_line(code, o, e, "simulate", flag)
     assert not out.parent.exists()
 

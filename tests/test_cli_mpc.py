@@ -32,7 +32,7 @@ def test_mpc_spec_builds_the_semi_active_car_and_rejects_bad_keys():
     assert spec["model"].input_names == ("u",)
     assert spec["model"].params["c_max"] == 5000.0
     assert isinstance(SemiActive(c_min=1.0, c_max=2.0), SemiActive)
-    with pytest.raises(CLIError, match=r'\[vehicle\] cmax = 1.0: unknown key \(did you'):
+    with pytest.raises(CLIError, match=r"\[vehicle\] cmax = 1.0: unknown key \(did you"):
         mpc_spec({"vehicle": {"cmax": 1.0}})
     with pytest.raises(CLIError, match=r'\[controllers\] use = \["fuzzy"\]: "fuzzy" is not'):
         mpc_spec({"controllers": {"use": ["fuzzy"]}})

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
-STUDIES = sorted(p for p in (Path(__file__).parents[1] / "studies").glob("*.py")
-                 if not p.name.startswith("_"))
+STUDIES = sorted(
+    p for p in (Path(__file__).parents[1] / "studies").glob("*.py") if not p.name.startswith("_")
+)
 
 
 def load(path: Path):

@@ -377,7 +377,10 @@ def psd_variances(
     mapped = one.map(n_freq, "serial")
     Kflat = np.concatenate([K[:, :, k] for k in range(n_freq)], axis=1)  # (nwh, nwh n_f)
     S_all = mapped(
-        ca.repmat(p, 1, n_freq), ca.DM(omega).T, ca.DM(np.cos(phase)), ca.DM(np.sin(phase)),
+        ca.repmat(p, 1, n_freq),
+        ca.DM(omega).T,
+        ca.DM(np.cos(phase)),
+        ca.DM(np.sin(phase)),
         ca.DM(Kflat),
     )  # (n_ch, n_f)
     weights = ca.DM(mag2 * (G * wts)[None, :])

@@ -71,9 +71,11 @@ class ParetoFront:
         """One dict per point: objectives, slope, parameters, every quantity, iterations."""
         out = []
         for i, pt in enumerate(self.points):
-            row = {self.objectives[0]: float(self.values[i, 0]),
-                   self.objectives[1]: float(self.values[i, 1]),
-                   "slope": float(self.slope[i])}
+            row = {
+                self.objectives[0]: float(self.values[i, 0]),
+                self.objectives[1]: float(self.values[i, 1]),
+                "slope": float(self.slope[i]),
+            }
             row.update({k: float(v[i]) for k, v in self.params.items()})
             row.update({k: v for k, v in pt.quantities.items() if k not in row})
             row["iterations"] = int(self.iterations[i])
@@ -149,7 +151,13 @@ def pareto(
     if f1 == f2:
         raise ValueError(f"pareto: the two objectives must differ; got {f1!r} twice.")
     prob = DesignProblem(
-        model, over, f1, subject_to, road, weighting=weighting, config=config,
+        model,
+        over,
+        f1,
+        subject_to,
+        road,
+        weighting=weighting,
+        config=config,
         report=(f2, *report),
     )
     if f2 not in prob.quantities:

@@ -398,9 +398,7 @@ def _kind(model: Model, name: str, weighting: Mapping[str, str]):
     kinds = "an output, <output>_w, <tyre_force>/static, road_damage"
     if statics:
         kinds += ", " + ", ".join(sorted(statics))
-    raise ValueError(
-        f"design: unknown quantity {name!r}; use {kinds}. Outputs: {', '.join(outs)}."
-    )
+    raise ValueError(f"design: unknown quantity {name!r}; use {kinds}. Outputs: {', '.join(outs)}.")
 
 
 def quantity_names(model: Model, weighting: Mapping[str, str]) -> tuple[str, ...]:
@@ -410,8 +408,13 @@ def quantity_names(model: Model, weighting: Mapping[str, str]) -> tuple[str, ...
     """
     outs = model.output_names
     statics = list(static_expressions(model)) if corner_table(model) else []
-    cands = [*outs, *(o + "_w" for o in outs), *(o + "/static" for o in outs), "road_damage",
-             *statics]
+    cands = [
+        *outs,
+        *(o + "_w" for o in outs),
+        *(o + "/static" for o in outs),
+        "road_damage",
+        *statics,
+    ]
     return tuple(dict.fromkeys(n for n in cands if _resolvable(model, n, weighting)))
 
 
@@ -563,9 +566,7 @@ class DesignProblem:
             obj = {minimize: 1.0}
             self.objective_name = minimize
         elif isinstance(minimize, Mapping) and minimize:
-            obj = {
-                k: real_scalar(where, f"minimize[{k!r}]", v) for k, v in minimize.items()
-            }
+            obj = {k: real_scalar(where, f"minimize[{k!r}]", v) for k, v in minimize.items()}
             if not any(obj.values()):
                 raise ValueError(f"{where}: minimize weights must not all be zero; got {obj!r}.")
             neg = {k: v for k, v in obj.items() if v < 0}
@@ -655,8 +656,9 @@ class DesignProblem:
         ch_index = {c.name: i for i, c in enumerate(chans)}
         rms_ch = {c.name: ca.sqrt(var[i]) for i, c in enumerate(chans)}
         stat_sx = static_expressions(model) if corner_table(model) else {}
-        stat_fn = ca.Function("statics", [model.p], [ca.vertcat(*model.static.values(),
-                                                                 *stat_sx.values(), 0)])
+        stat_fn = ca.Function(
+            "statics", [model.p], [ca.vertcat(*model.static.values(), *stat_sx.values(), 0)]
+        )
         stat_vals = stat_fn(p)
         stat_keys = list(model.static) + list(stat_sx)
         stat = {k: stat_vals[i] for i, k in enumerate(stat_keys)}
@@ -922,9 +924,15 @@ class DesignProblem:
         try:
             sol = solver(**args)
         except RuntimeError as exc:  # an evaluation error inside IPOPT
-            return {"success": False, "status": f"error: {str(exc).splitlines()[-1][:120]}",
-                    "x": x0, "x0": x0, "iterations": 0, "time_s": time.perf_counter() - t,
-                    "f": math.nan}
+            return {
+                "success": False,
+                "status": f"error: {str(exc).splitlines()[-1][:120]}",
+                "x": x0,
+                "x0": x0,
+                "iterations": 0,
+                "time_s": time.perf_counter() - t,
+                "f": math.nan,
+            }
         dt = time.perf_counter() - t
         st = solver.stats()
         x = self._physical(sol["x"])
@@ -1018,12 +1026,18 @@ class DesignProblem:
         best = min(good, key=lambda r: r["f"])
         return self._result(best, runs, solve_time)
 
-    def _result(self, best: dict, runs: Sequence[dict], solve_time: float,
-                cons: Sequence[tuple[str, str, float]] | None = None) -> DesignResult:
+    def _result(
+        self,
+        best: dict,
+        runs: Sequence[dict],
+        solve_time: float,
+        cons: Sequence[tuple[str, str, float]] | None = None,
+    ) -> DesignResult:
         cons = self.constraints if cons is None else cons
         x = best["x"]
-        q = dict(zip(self.quantities, np.asarray(self._q(x), dtype=float).ravel().tolist(),
-                     strict=True))
+        q = dict(
+            zip(self.quantities, np.asarray(self._q(x), dtype=float).ravel().tolist(), strict=True)
+        )
         if self.config.verify:
             self._verify(x, q)
         cvals = []
@@ -1035,8 +1049,9 @@ class DesignProblem:
             if not close:
                 lam = 0.0  # interior-point multipliers of inactive constraints are ~1e-10
             cvals.append(
-                ConstraintValue(name, op, v, q[name], lam, bool(close and lam != 0.0),
-                                self.units[name])
+                ConstraintValue(
+                    name, op, v, q[name], lam, bool(close and lam != 0.0), self.units[name]
+                )
             )
         records = tuple(
             StartRecord(
@@ -1239,7 +1254,13 @@ def optimize(
     ('Solve_Succeeded', 405)
     """
     prob = DesignProblem(
-        model, over, minimize, subject_to, road, weighting=weighting, config=config,
+        model,
+        over,
+        minimize,
+        subject_to,
+        road,
+        weighting=weighting,
+        config=config,
         report=report,
     )
     return prob.optimize(x0=x0, progress=progress)

@@ -74,8 +74,15 @@ class Evaluation:
                 f"{quantities!r}."
             )
         prob = DesignProblem(
-            model, {}, quantities[0], None, road, weighting=weighting, config=config,
-            report=tuple(quantities[1:]), _evaluation_only=True,
+            model,
+            {},
+            quantities[0],
+            None,
+            road,
+            weighting=weighting,
+            config=config,
+            report=tuple(quantities[1:]),
+            _evaluation_only=True,
         )
         self.quantities = prob.quantities
         self.param_names = model.param_names

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 
 from .._numeric import dominant_index
-from ..models.core import Model
 from .validity import kinks
+
+if TYPE_CHECKING:  # annotations only: linear/ needs no runtime import of models/
+    from ..models.core import Model
 
 __all__ = ["Mode", "StateSpace", "linearize", "discretize"]
 

@@ -27,11 +27,14 @@ the terms compared), so their verdict does not depend on the machine.
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from ..models.core import Model
+if TYPE_CHECKING:  # annotations only: linear/ needs no runtime import of models/
+    from ..models.core import Model
+
 
 __all__ = ["departure", "kinks"]
 

@@ -147,6 +147,7 @@ def weighting(name: str) -> StateSpace:
     # a cascade of second-order sections, each realised on its own: well scaled (a single
     # 8th-order polynomial realisation has coefficients near (2π 100)^8)
     import scipy.signal  # lazy: scipy.signal/ndimage take ~0.5 s to import
+
     A, B, C, D = series_siso(scipy.signal.tf2ss(n, d) for n, d in _sections(WEIGHTINGS[name]))
     return StateSpace(A, B, C, D, tuple(f"w{i}" for i in range(A.shape[0])), ("a",), ("a_w",))
 
@@ -186,6 +187,7 @@ def weight_time_history(a, t, name: str) -> np.ndarray:
         raise ValueError("weight_time_history: a and t must be finite.")
     ss = weighting(name)
     import scipy.signal  # lazy: scipy.signal/ndimage take ~0.5 s to import
+
     _, y, _ = scipy.signal.lsim(ss.to_scipy(), a, t)
     return np.asarray(y, dtype=float).reshape(-1)
 

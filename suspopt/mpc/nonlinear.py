@@ -323,9 +323,7 @@ class _Transcription:
         # copies through the Jacobians) and the stage's dense Gauss-Newton block.
         nodes = int(m.ode.n_nodes()) + int(m.out.n_nodes())
         per_stage = 100.0 * 8 * nodes + 8.0 * 50 * (nx + nu + nw) ** 2
-        check_memory(
-            "NonlinearMPC", N * per_stage, f"horizon = {N} ({nx + nu} variables a stage)"
-        )
+        check_memory("NonlinearMPC", N * per_stage, f"horizon = {N} ({nx + nu} variables a stage)")
         p = plant.p
         names = m.output_names
         self.model = m

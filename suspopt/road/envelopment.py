@@ -64,11 +64,7 @@ def _check_tyre(where: str, radius_m: object, static_deflection_m: object) -> tu
 
 
 def _check_n_springs(where: str, n_springs: object) -> int:
-    if (
-        isinstance(n_springs, bool)
-        or not isinstance(n_springs, (int, np.integer))
-        or n_springs < 8
-    ):
+    if isinstance(n_springs, bool) or not isinstance(n_springs, (int, np.integer)) or n_springs < 8:
         raise ValueError(f"{where}: n_springs must be an integer >= 8; got {n_springs!r}.")
     return int(n_springs)
 
@@ -80,8 +76,9 @@ def _tracks(profile: RoadProfile, track: int | None) -> list[int]:
     return [int(track)]
 
 
-def _result(profile: RoadProfile, track: int | None, tracks: list[np.ndarray],
-            what: str) -> RoadProfile:
+def _result(
+    profile: RoadProfile, track: int | None, tracks: list[np.ndarray], what: str
+) -> RoadProfile:
     z = tracks[0] if (track is not None or profile.z.ndim == 1) else np.vstack(tracks)
     label = f"{profile.label}, {what}" if profile.label else what
     if track is not None and profile.n_tracks > 1:
@@ -291,8 +288,8 @@ def _window(z: np.ndarray, dx: float, R: float) -> tuple[np.ndarray, np.ndarray]
         maximum_filter1d,
         minimum_filter1d,
     )
-    return (maximum_filter1d(z, size, mode="nearest"),
-            minimum_filter1d(z, size, mode="nearest"))
+
+    return (maximum_filter1d(z, size, mode="nearest"), minimum_filter1d(z, size, mode="nearest"))
 
 
 def _radial_track(z, dx, R, d0, sin_all, cos_all) -> np.ndarray:
@@ -320,8 +317,19 @@ def _radial_track(z, dx, R, d0, sin_all, cos_all) -> np.ndarray:
     for start in range(0, n, chunk):
         sl = slice(start, min(start + chunk, n))
         use = cos_l > cos_need[sl].min() - 1e-12
-        zc_all[sl] = _balance(z, dx, u_all[sl], zmax[sl], lo_all[sl], hi_all[sl],
-                              guess_all[sl], R, sin_l[use], cos_l[use], F0)
+        zc_all[sl] = _balance(
+            z,
+            dx,
+            u_all[sl],
+            zmax[sl],
+            lo_all[sl],
+            hi_all[sl],
+            guess_all[sl],
+            R,
+            sin_l[use],
+            cos_l[use],
+            F0,
+        )
     return zc_all - (R - d0)
 
 
@@ -551,6 +559,7 @@ def spring_deflections(
     per = max(1, _CHUNK_ELEMENTS // int(lower.sum()))
     for start in range(0, xs.size, per):
         sl = slice(start, start + per)
-        out[sl, lower], _ = _deflections(z, dx, u_c[sl], zs[sl], zmax[sl], R, sin[lower],
-                                         cos[lower])
+        out[sl, lower], _ = _deflections(
+            z, dx, u_c[sl], zs[sl], zmax[sl], R, sin[lower], cos[lower]
+        )
     return theta, (out[0] if scalar else out)

@@ -125,8 +125,9 @@ def _base_samples(dx: float) -> int:
     return max(1, int(math.floor(round(_BASE_M / dx, 9) + 0.5)))
 
 
-def iri(profile: RoadProfile, *, track: int | None = None,
-        speed_mps: float = IRI_SPEED_MPS) -> float | np.ndarray:
+def iri(
+    profile: RoadProfile, *, track: int | None = None, speed_mps: float = IRI_SPEED_MPS
+) -> float | np.ndarray:
     """International Roughness Index of a profile [m/km], by the standard algorithm.
 
     The golden-car quarter car (:data:`GOLDEN_CAR`) runs over the profile at 80 km/h;
@@ -186,8 +187,9 @@ def iri(profile: RoadProfile, *, track: int | None = None,
     """
     where = "iri"
     if not isinstance(profile, RoadProfile):
-        raise TypeError(f"{where}: profile must be a suspopt.road.RoadProfile; "
-                        f"got {type(profile).__name__}.")
+        raise TypeError(
+            f"{where}: profile must be a suspopt.road.RoadProfile; got {type(profile).__name__}."
+        )
     v = positive(where, "speed_mps", speed_mps, unit="m/s")
     dx = profile.dx_m
     if dx > _MAX_DX_M * (1 + 1e-9):
@@ -225,8 +227,9 @@ def iri(profile: RoadProfile, *, track: int | None = None,
     return float(out[0]) if track is not None or profile.n_tracks == 1 else out
 
 
-def iri_response(f_cycle_per_m, *, speed_mps: float = IRI_SPEED_MPS,
-                 tyre_patch: bool = False) -> np.ndarray:
+def iri_response(
+    f_cycle_per_m, *, speed_mps: float = IRI_SPEED_MPS, tyre_patch: bool = False
+) -> np.ndarray:
     """The golden car's linear response from profile elevation to the IRI's slope signal.
 
     H(Ω) = j 2π Ω · C (jω I - A)^-1 B with ω = 2π Ω V: for a profile y = Y e^{j 2π Ω x}
@@ -272,9 +275,7 @@ def iri_response(f_cycle_per_m, *, speed_mps: float = IRI_SPEED_MPS,
     f = np.asarray(f_cycle_per_m, dtype=float)
     if not np.all(np.isfinite(f)) or np.any(f < 0):
         bad = f[~(np.isfinite(f) & (f >= 0))].ravel()[0]
-        raise ValueError(
-            f"{where}: f_cycle_per_m must be finite and >= 0 [cycle/m]; got {bad!r}."
-        )
+        raise ValueError(f"{where}: f_cycle_per_m must be finite and >= 0 [cycle/m]; got {bad!r}.")
     if not isinstance(tyre_patch, (bool, np.bool_)):
         raise TypeError(f"{where}: tyre_patch must be True or False; got {tyre_patch!r}.")
     A, B = _golden_car_ab()

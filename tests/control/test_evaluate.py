@@ -226,8 +226,20 @@ def test_half_car_and_half_truck():
     from tests.models.test_half_truck import TRUCK
 
     sa = SemiActive(c_min=300.0, c_max=4000.0)
-    hc = half_car(m=1200.0, J=2000.0, m1=40.0, m2=40.0, a=1.2, b=1.5, k1=30e3, k2=25e3,
-                  k01=200e3, k02=200e3, damper_front=sa, damper_rear=sa)
+    hc = half_car(
+        m=1200.0,
+        J=2000.0,
+        m1=40.0,
+        m2=40.0,
+        a=1.2,
+        b=1.5,
+        k1=30e3,
+        k2=25e3,
+        k01=200e3,
+        k02=200e3,
+        damper_front=sa,
+        damper_rear=sa,
+    )
     st = SemiActive(c_min=5e3, c_max=6e4)
     tr = half_truck(**TRUCK, dampers={"front": dampers.Linear(c=1e4), "rear": st, "trailer": st})
     for car, n in ((hc, 2), (tr, 2)):
@@ -237,8 +249,9 @@ def test_half_car_and_half_truck():
             SemiActiveMPC(car, config=MPCConfig(horizon=5)),
             NonlinearMPC(car, config=NMPCConfig(horizon=5)),
         ]
-        ev = evaluate(car, ctrls, road=iso8608("C", 100.0, 0.05, seed=1), speed_mps=20.0,
-                      duration_s=0.2)
+        ev = evaluate(
+            car, ctrls, road=iso8608("C", 100.0, 0.05, seed=1), speed_mps=20.0, duration_s=0.2
+        )
         for run in ev.runs:
             assert run.realised.shape[0] == n
             assert run.metrics["max_band_distance_N"] <= 1e-9
@@ -280,8 +293,9 @@ def test_sensor_noise_has_the_requested_std_and_is_shared_by_the_controllers():
     plant = Plant(car)
     a, b = _Recorder(), _Recorder(dt=2e-3)
     noise = {"body_acc": 0.2, "damper_vel": 0.01}
-    ev = evaluate(car, {"a": a, "b": b}, road=ROAD, speed_mps=20.0, duration_s=4.0,
-                  sensor_noise=noise, seed=3)
+    ev = evaluate(
+        car, {"a": a, "b": b}, road=ROAD, speed_mps=20.0, duration_s=4.0, sensor_noise=noise, seed=3
+    )
     na, nb = _noise_seen(a, plant), _noise_seen(b, plant)
     assert na.shape == (4000, len(plant.measurement_names))
     for name, std in noise.items():
@@ -310,8 +324,9 @@ def test_sensor_noise_names_without_corner():
     from suspopt.control.observer import resolve_signals
 
     names = ("body_acc", "sprung_acc[FL]", "sprung_acc[FR]", "susp_defl[FL]")
-    got = resolve_signals("evaluate", "sensor_noise", {"sprung_acc": 0.1, "sprung_acc[FR]": 0.3},
-                          names)
+    got = resolve_signals(
+        "evaluate", "sensor_noise", {"sprung_acc": 0.1, "sprung_acc[FR]": 0.3}, names
+    )
     assert got == {1: 0.1, 2: 0.3}
 
 
@@ -331,8 +346,15 @@ def test_bad_sensor_noise(noise, error, match):
 
 def test_bad_seed():
     with pytest.raises(TypeError, match=r"seed must be None or an integer in \[0, 4294967295\]"):
-        evaluate(qc(), Skyhook(), road=ROAD, speed_mps=20.0, duration_s=0.1,
-                 sensor_noise={"body_acc": 0.1}, seed=1.5)
+        evaluate(
+            qc(),
+            Skyhook(),
+            road=ROAD,
+            speed_mps=20.0,
+            duration_s=0.1,
+            sensor_noise={"body_acc": 0.1},
+            seed=1.5,
+        )
 
 
 def test_a_plant_too_stiff_for_a_fixed_step_is_refused_up_front():

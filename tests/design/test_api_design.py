@@ -8,13 +8,31 @@ from suspopt import design
 from suspopt.models import dampers, quarter_car
 from suspopt.plotting import plot_pareto
 
-FUNCTIONS = [design.optimize, design.pareto, design.sweep, design.grid_designs, design.scatter,
-             design.quantity_unit, design.DesignProblem, design.Evaluation, plot_pareto,
-             design.DesignProblem.evaluate, design.DesignProblem.gradient,
-             design.DesignProblem.reference_quantities, design.DesignProblem.best_achievable,
-             design.Evaluation.batch]
-CLASSES = [design.DesignConfig, design.DesignResult, design.ConstraintValue, design.StartRecord,
-           design.ParetoFront, design.SweepResult, design.Road]
+FUNCTIONS = [
+    design.optimize,
+    design.pareto,
+    design.sweep,
+    design.grid_designs,
+    design.scatter,
+    design.quantity_unit,
+    design.DesignProblem,
+    design.Evaluation,
+    plot_pareto,
+    design.DesignProblem.evaluate,
+    design.DesignProblem.gradient,
+    design.DesignProblem.reference_quantities,
+    design.DesignProblem.best_achievable,
+    design.Evaluation.batch,
+]
+CLASSES = [
+    design.DesignConfig,
+    design.DesignResult,
+    design.ConstraintValue,
+    design.StartRecord,
+    design.ParetoFront,
+    design.SweepResult,
+    design.Road,
+]
 
 
 @pytest.mark.parametrize("fn", FUNCTIONS, ids=lambda f: f.__qualname__)

@@ -47,9 +47,13 @@ def test_design_command_writes_the_optimum_and_the_front(tmp_path, capsys):
     assert "ks =" in out and "susp_defl" in out and "wrote" in out
     data = json.loads((tmp_path / "out" / "design.json").read_text())
     car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
-    ref = design.optimize(car, {"ks": (10e3, 40e3), "cs": (300.0, 6000.0)}, "body_acc_w",
-                          {"susp_defl": 0.012, "tyre_force/static": 0.3},
-                          config=design.DesignConfig(n_starts=2))
+    ref = design.optimize(
+        car,
+        {"ks": (10e3, 40e3), "cs": (300.0, 6000.0)},
+        "body_acc_w",
+        {"susp_defl": 0.012, "tyre_force/static": 0.3},
+        config=design.DesignConfig(n_starts=2),
+    )
     assert data["objective"] == pytest.approx(ref.objective, rel=1e-9)
     assert data["params"]["cs"] == pytest.approx(ref.params["cs"], rel=1e-6)
     assert (tmp_path / "out" / "pareto.png").stat().st_size > 0
@@ -65,10 +69,10 @@ def test_design_command_bad_files(tmp_path, capsys):
     assert '[design] minimise = "body_acc": unknown key (did you mean "minimize"?)' in (
         capsys.readouterr().err
     )
-    bad.write_text('[design.over]\nks = [10e3, 40e3]\n[design.subject_to]\nsusp_defl = 0.001\n')
+    bad.write_text("[design.over]\nks = [10e3, 40e3]\n[design.subject_to]\nsusp_defl = 0.001\n")
     assert main(["design", str(bad), "--out", str(tmp_path)]) == 1
     assert "cannot be met" in capsys.readouterr().err
-    bad.write_text('[design.over]\nkss = [1.0, 2.0]\n')
+    bad.write_text("[design.over]\nkss = [1.0, 2.0]\n")
     assert main(["design", str(bad)]) == 2
     assert '[design.over] kss = [1.0, 2.0]: unknown parameter (did you mean "ks"?)' in (
         capsys.readouterr().err

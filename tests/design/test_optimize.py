@@ -88,16 +88,23 @@ def test_weighted_optimum_matches_scipy_on_the_independent_formula():
     res = design.optimize(car(), BOX, "body_acc_w", {"susp_defl": LIMIT})
 
     def f(v):
-        return quarter_car_rms(CAR["ms"], CAR["mu"], v[0] * 1e4, v[1] * 1e3, CAR["kt"],
-                               weighted=True)["body_acc"]
+        return quarter_car_rms(
+            CAR["ms"], CAR["mu"], v[0] * 1e4, v[1] * 1e3, CAR["kt"], weighted=True
+        )["body_acc"]
 
     def g(v):
-        return LIMIT - quarter_car_rms(CAR["ms"], CAR["mu"], v[0] * 1e4, v[1] * 1e3,
-                                       CAR["kt"])["susp_defl"]
+        return (
+            LIMIT
+            - quarter_car_rms(CAR["ms"], CAR["mu"], v[0] * 1e4, v[1] * 1e3, CAR["kt"])["susp_defl"]
+        )
 
     ref = scipy.optimize.minimize(
-        f, [2.0, 2.0], method="SLSQP", bounds=[(1.0, 4.0), (0.3, 6.0)],
-        constraints=[{"type": "ineq", "fun": g}], options={"ftol": 1e-12, "maxiter": 200},
+        f,
+        [2.0, 2.0],
+        method="SLSQP",
+        bounds=[(1.0, 4.0), (0.3, 6.0)],
+        constraints=[{"type": "ineq", "fun": g}],
+        options={"ftol": 1e-12, "maxiter": 200},
     )
     assert ref.success
     assert res.objective == pytest.approx(ref.fun, rel=1e-6)
@@ -123,10 +130,11 @@ def test_gradient_matches_central_differences_and_kkt_holds():
         h = 1e-4 * x[k]
         kw = {"ks": x["ks"], "cs": x["cs"]}
 
-        def fw(v, k=k):
+        def fw(v, k=k, kw=kw):
             kk = {**kw, k: v}
-            return quarter_car_rms(CAR["ms"], CAR["mu"], kk["ks"], kk["cs"], CAR["kt"],
-                                   weighted=True)["body_acc"]
+            return quarter_car_rms(
+                CAR["ms"], CAR["mu"], kk["ks"], kk["cs"], CAR["kt"], weighted=True
+            )["body_acc"]
 
         fd = (fw(x[k] + h) - fw(x[k] - h)) / (2 * h)
         assert grad[k] == pytest.approx(fd, rel=1e-6), k
@@ -161,7 +169,9 @@ def test_comfort_optimal_damping_is_below_road_holding_optimal_damping():
             lambda c, key=key, weighted=weighted: quarter_car_rms(
                 CAR["ms"], CAR["mu"], CAR["ks"], c, CAR["kt"], weighted=weighted
             )[key],
-            bounds=box["cs"], method="bounded", options={"xatol": 1e-6},
+            bounds=box["cs"],
+            method="bounded",
+            options={"xatol": 1e-6},
         )
         assert res.params["cs"] == pytest.approx(ref.x, rel=1e-3)
         assert res.gradient["cs"] == pytest.approx(0.0, abs=1e-8 * res.objective)
@@ -180,17 +190,16 @@ def test_static_quantities_closed_forms():
             math.sqrt(K / CAR["ms"]) / (2 * math.pi), rel=1e-12
         )
     # a ride frequency bound is a smooth lower limit: ks is as soft as 1.1 Hz allows
-    res = design.optimize(
-        car(), BOX, "body_acc_w", {"ride_frequency_hz": (">=", 1.1)}
-    )
+    res = design.optimize(car(), BOX, "body_acc_w", {"ride_frequency_hz": (">=", 1.1)})
     (con,) = res.constraints
     assert con.active and con.multiplier < 0 and con.value == pytest.approx(1.1, rel=1e-6)
 
 
 def test_infeasible_constraint_is_named_with_its_best_achievable_value():
     with pytest.raises(design.InfeasibleDesign, match="susp_defl <= 0.002") as info:
-        design.optimize(car(), BOX, "body_acc_w", {"susp_defl": 0.002},
-                        config=design.DesignConfig(n_starts=2))
+        design.optimize(
+            car(), BOX, "body_acc_w", {"susp_defl": 0.002}, config=design.DesignConfig(n_starts=2)
+        )
     err = info.value
     assert isinstance(err, SolverError)
     ks, cs = np.meshgrid(np.linspace(*BOX["ks"], 60), np.linspace(*BOX["cs"], 60))
@@ -206,8 +215,13 @@ def test_a_failed_solve_raises_solver_error_with_ipopt_status():
 
 
 def test_multistart_reports_every_start_and_the_best():
-    res = design.optimize(car(), BOX, "body_acc_w", {"susp_defl": LIMIT},
-                          config=design.DesignConfig(n_starts=4, seed=3))
+    res = design.optimize(
+        car(),
+        BOX,
+        "body_acc_w",
+        {"susp_defl": LIMIT},
+        config=design.DesignConfig(n_starts=4, seed=3),
+    )
     assert len(res.starts) == 4
     assert len({tuple(s.x0.values()) for s in res.starts}) == 4
     assert res.objective <= min(s.objective for s in res.starts if s.success) * (1 + 1e-9)

@@ -25,18 +25,25 @@ def test_damping_front_between_comfort_and_road_holding():
     """Over cs alone the front is the damping range between the comfort optimum and the
     road-holding optimum (the classic result: the first lies below the second); each point
     is the damping whose DLC equals ε (root of the independent formula)."""
-    front = design.pareto(car(), {"cs": (100.0, 1e4)}, ("body_acc_w", "tyre_force/static"),
-                          n_points=7)
+    front = design.pareto(
+        car(), {"cs": (100.0, 1e4)}, ("body_acc_w", "tyre_force/static"), n_points=7
+    )
     cs = front.params["cs"]
     assert np.all(np.diff(cs) > 0)  # more damping along the front...
     assert np.all(np.diff(front.values[:, 0]) > 0)  # ...worse comfort
     assert np.all(np.diff(front.values[:, 1]) < 0)  # ...better road holding
     c_comfort = scipy.optimize.minimize_scalar(
-        lambda c: indep(c, weighted=True)["body_acc"], bounds=(100, 1e4), method="bounded",
-        options={"xatol": 1e-6}).x
+        lambda c: indep(c, weighted=True)["body_acc"],
+        bounds=(100, 1e4),
+        method="bounded",
+        options={"xatol": 1e-6},
+    ).x
     c_hold = scipy.optimize.minimize_scalar(
-        lambda c: indep(c)["tyre_force"], bounds=(100, 1e4), method="bounded",
-        options={"xatol": 1e-6}).x
+        lambda c: indep(c)["tyre_force"],
+        bounds=(100, 1e4),
+        method="bounded",
+        options={"xatol": 1e-6},
+    ).x
     assert c_comfort < c_hold
     assert cs[0] == pytest.approx(c_comfort, rel=1e-3)
     assert cs[-1] == pytest.approx(c_hold, rel=1e-3)

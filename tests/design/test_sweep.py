@@ -35,8 +35,10 @@ def test_batch_by_casadi_map_equals_the_independent_formula():
     acc, defl = batch_unweighted(CAR["ms"], CAR["mu"], ks, cs, CAR["kt"])
     np.testing.assert_allclose(tab["body_acc"], acc, rtol=1e-8)
     np.testing.assert_allclose(tab["susp_defl"], defl, rtol=1e-8)
-    w = [quarter_car_rms(CAR["ms"], CAR["mu"], k, c, CAR["kt"], weighted=True)["body_acc"]
-         for k, c in zip(ks, cs, strict=True)]
+    w = [
+        quarter_car_rms(CAR["ms"], CAR["mu"], k, c, CAR["kt"], weighted=True)["body_acc"]
+        for k, c in zip(ks, cs, strict=True)
+    ]
     np.testing.assert_allclose(tab["body_acc_w"], w, rtol=1e-8)
     # an undamped (unstable-in-covariance) design is NaN, never a finite number
     assert np.isnan(ev.batch([{"cs": 0.0}])["susp_defl"][0])
@@ -61,7 +63,8 @@ def test_function_sweep_in_threads_records_errors():
     with ThreadPoolExecutor(2) as ex:
         res = design.sweep(travel, designs, ex, progress=False)
     assert res["travel"][0] == pytest.approx(
-        quarter_car_rms(250.0, 35.0, 16e3, 1500.0, 160e3)["susp_defl"], rel=1e-12)
+        quarter_car_rms(250.0, 35.0, 16e3, 1500.0, 160e3)["susp_defl"], rel=1e-12
+    )
     assert np.isnan(res["travel"][1]) and "cs must be > 0" in res["error"][1]
     assert res["error"][0] == ""
 
@@ -78,12 +81,15 @@ def test_scatter_is_reproducible_and_scatters_only_what_is_asked():
 @pytest.mark.slow
 def test_dask_local_cluster_executor():
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
         with distributed.Client(cluster) as client:
             ev = design.Evaluation(car(), ["susp_defl"])
             res = design.sweep(ev, GRID, client.get_executor(), progress=False)
-    np.testing.assert_array_equal(res["susp_defl"], ev.batch(design.grid_designs(GRID))["susp_defl"])
+    np.testing.assert_array_equal(
+        res["susp_defl"], ev.batch(design.grid_designs(GRID))["susp_defl"]
+    )
 
 
 def test_sweep_bad_input():

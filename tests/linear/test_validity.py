@@ -76,8 +76,9 @@ def test_a_smooth_sign_is_nonlinear_at_1_mm_per_s_unless_very_wide(v_eps, linear
 
 
 def test_a_quadratic_damper_departs_although_its_slope_at_rest_is_zero():
-    car = quarter_car(**CAR, damper=dampers.Custom(lambda x, v, c2: -c2 * v * ca.fabs(v),
-                                                   params={"c2": 1e3}))
+    car = quarter_car(
+        **CAR, damper=dampers.Custom(lambda x, v, c2: -c2 * v * ca.fabs(v), params={"c2": 1e3})
+    )
     assert _at_rest(car) == []  # d(v |v|)/dv = 2 |v| = 0 at rest: a derivative exists
     assert "damper_force" in _departure(car)
 
@@ -101,9 +102,7 @@ def test_a_bouc_wen_power_above_one_has_a_derivative_at_z_zero(n):
     x = np.array([0.01, -0.4, -0.003, 0.05, 0.0])
     assert kinks(car, x, np.zeros(0), np.zeros(2), car.param_values()) == []
     bent = quarter_car(**CAR, damper=dampers.BoucWen(gamma=0.9, nu=0.3, A=2e4, n=1.0))
-    assert kinks(bent, x, np.zeros(0), np.zeros(2), bent.param_values()) == [
-        "d/dt z_bw along z_bw"
-    ]
+    assert kinks(bent, x, np.zeros(0), np.zeros(2), bent.param_values()) == ["d/dt z_bw along z_bw"]
 
 
 def test_road_response_of_a_friction_damper_is_refused_unless_asked_for():

@@ -78,9 +78,9 @@ def seed_full_car_matrices(p, rear, c01=0.0, c02=0.0):
 
     K = suspension(k1, k2, k01, k02)
     C = suspension(c1, c2, c01, c02)
-    for kb, d, (l, r) in ((p["k_arb1"], d1, (0, 1)), (p["k_arb2"], d2, (2, 3))):
+    for kb, d, (left, r) in ((p["k_arb1"], d1, (0, 1)), (p["k_arb2"], d2, (2, 3))):
         v = np.zeros(8)
-        v[[l, r, l + 4, r + 4]] = [1, -1, -1, 1]
+        v[[left, r, left + 4, r + 4]] = [1, -1, -1, 1]
         K += kb / (2 * d) ** 2 * np.outer(v, v)
     return M, P.T @ K @ P, P.T @ C @ P
 
@@ -166,9 +166,21 @@ def test_half_car_equals_eq_2_9_with_iso_pitch_sign():
 
 def symmetric_half_car(J, a, **kw):
     """A half car with equal corners: 1000 kg body, a = b, 40 kg wheels, 25 and 200 kN/m."""
-    return half_car(m=1000.0, J=J, m1=40.0, m2=40.0, a=a, b=a, k1=25e3, k2=25e3, k01=200e3,
-                    k02=200e3, damper_front=dampers.Linear(c=2000.0),
-                    damper_rear=dampers.Linear(c=2000.0), **kw)
+    return half_car(
+        m=1000.0,
+        J=J,
+        m1=40.0,
+        m2=40.0,
+        a=a,
+        b=a,
+        k1=25e3,
+        k2=25e3,
+        k01=200e3,
+        k02=200e3,
+        damper_front=dampers.Linear(c=2000.0),
+        damper_rear=dampers.Linear(c=2000.0),
+        **kw,
+    )
 
 
 def test_symmetric_half_car_heave_equals_quarter_car():

@@ -155,7 +155,7 @@ def test_fallback_uses_the_previous_plan_shifted():
     W = np.zeros((2, 21))
     pol(0.0, y, X_MOVING, W)
     plan = pol.F_plan.copy()
-    pol.backend.solve = lambda q, l, u, z: (None, False, "forced failure", 0.0)
+    pol.backend.solve = lambda q, lo, u, z: (None, False, "forced failure", 0.0)
     F = pol(0.005, y, X_MOVING, W)
     lo, hi = band(y[iv], C_MIN, C_MAX)
     assert F[0] == pytest.approx(np.clip(plan[1], lo, hi))

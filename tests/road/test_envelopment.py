@@ -154,8 +154,10 @@ def test_narrow_pothole_is_bridged():
 # static geometry
 
 
-@pytest.mark.parametrize(("radius", "d0", "n"), [(0.3, 0.015, 360), (0.35, 0.02, 360),
-                                                  (0.5, 0.01, 360), (0.3, 0.015, 100)])
+@pytest.mark.parametrize(
+    ("radius", "d0", "n"),
+    [(0.3, 0.015, 360), (0.35, 0.02, 360), (0.5, 0.01, 360), (0.3, 0.015, 100)],
+)
 def test_flat_road_static_contact(radius, d0, n):
     theta, d = spring_deflections(flat(2.0), 1.0, radius - d0, radius_m=radius, n_springs=n)
     alpha = math.acos((radius - d0) / radius)
@@ -199,8 +201,12 @@ def _brute_force(x, z, xc, radius, d0, n_springs, n_r=4001):
 
 def test_against_brute_force():
     rng = np.random.default_rng(7)
-    p = (flat(2.0, dx_m=0.01).with_event(0.6, step(0.015)).with_event(1.1, bump(0.2, 0.03))
-         .with_event(1.6, pothole(0.06, 0.02)))
+    p = (
+        flat(2.0, dx_m=0.01)
+        .with_event(0.6, step(0.015))
+        .with_event(1.1, bump(0.2, 0.03))
+        .with_event(1.6, pothole(0.06, 0.02))
+    )
     z = p.z + 0.002 * rng.standard_normal(p.z.size)
     p = RoadProfile(p.x, z, "rough events")
     out = radial_spring(p, n_springs=120)
@@ -233,7 +239,7 @@ def test_radial_spring_invariants(seed, shift, extra):
     mirrored = radial_spring(RoadProfile(p.x, p.z[::-1]))
     assert np.max(np.abs(mirrored.z[::-1] - out.z)) <= 1e-11
     # a higher road never gives a lower effective road
-    higher = radial_spring(RoadProfile(p.x, p.z + extra * np.exp(-((p.x - 1.0) / 0.05) ** 2)))
+    higher = radial_spring(RoadProfile(p.x, p.z + extra * np.exp(-(((p.x - 1.0) / 0.05) ** 2))))
     assert np.all(higher.z >= out.z - 1e-12)
     # the effective road lies within the road's range under the tyre
     w = int(math.ceil(R / p.dx_m))
@@ -270,10 +276,14 @@ def test_tracks_and_labels():
     [
         ({"radius_m": 0.0}, r"radial_spring: radius_m must be finite and > 0 \[m\]; got 0\.0"),
         ({"radius_m": -0.3}, r"radius_m must be finite and > 0 \[m\]; got -0\.3"),
-        ({"static_deflection_m": 0.0},
-         r"0 < static_deflection_m < radius_m/2 = 0\.15 \[m\]; got 0\.0"),
-        ({"static_deflection_m": 0.16},
-         r"static_deflection_m < radius_m/2 = 0\.15 \[m\]; got 0\.16"),
+        (
+            {"static_deflection_m": 0.0},
+            r"0 < static_deflection_m < radius_m/2 = 0\.15 \[m\]; got 0\.0",
+        ),
+        (
+            {"static_deflection_m": 0.16},
+            r"static_deflection_m < radius_m/2 = 0\.15 \[m\]; got 0\.16",
+        ),
         ({"n_springs": 7}, r"n_springs must be an integer >= 8; got 7"),
         ({"n_springs": 360.0}, r"n_springs must be an integer >= 8; got 360\.0"),
         ({"n_springs": True}, r"n_springs must be an integer >= 8; got True"),
@@ -287,8 +297,11 @@ def test_radial_spring_bad_input(kwargs, match):
 
 def test_radial_spring_rejects_a_coarse_grid():
     limit = LC / 3  # 0.06245 m for the default tyre
-    with pytest.raises(ValueError, match=r"dx_m must be <= contact_length/3 = 0\.06245 m.*"
-                                         r"got dx_m=0\.07 m"):
+    with pytest.raises(
+        ValueError,
+        match=r"dx_m must be <= contact_length/3 = 0\.06245 m.*"
+        r"got dx_m=0\.07 m",
+    ):
         radial_spring(flat(10.0, dx_m=0.07))
     assert radial_spring(flat(10.0, dx_m=0.05)).z.max() == 0.0  # below the limit: fine
     assert limit > 0.05
