@@ -68,7 +68,20 @@ class ParamInfo:
         return f"finite{bound} [{self.unit}]"
 
     def admits(self, value: float) -> bool:
-        """Whether ``value`` lies in the admissible range."""
+        """Whether ``value`` lies in the admissible range.
+
+        Parameters
+        ----------
+        value : float
+            A candidate value of the parameter, in its unit (``unit``). NaN and
+            infinities are never admissible.
+
+        Returns
+        -------
+        bool
+            ``True`` when ``value`` is finite and above ``lower`` (or equal to it when
+            ``strict`` is False).
+        """
         if not math.isfinite(value):
             return False
         return value > self.lower if self.strict else value >= self.lower
@@ -79,7 +92,17 @@ class Constraint:
     """An admissible set ``lower <= expr <= upper`` on the model's inputs.
 
     Semi-active dampers use it to state that the force can only dissipate; passive
-    models have none. ``expr`` is a CasADi expression of the model's ``x, u, w, p``.
+    models have none.
+
+    Parameters
+    ----------
+    name : str
+        Name of the constraint, e.g. ``"semi_active[u].c.lower"``.
+    expr : casadi.SX
+        The constrained quantity, an expression of the model's ``x, u, w, p``.
+    lower, upper : float
+        Bounds on ``expr``, in its unit; ``-inf`` / ``inf`` (the defaults) leave that
+        side free.
     """
 
     name: str
@@ -327,8 +350,26 @@ class Model:
     def vector(self, kind: str, values, *, where: str = "") -> np.ndarray:
         """A numeric state/input/disturbance vector from ``None``, an array or a dict by name.
 
-        ``kind`` is ``"x"``, ``"u"`` or ``"w"``; missing entries of a dict are zero;
-        ``where`` names the caller in error messages.
+        Parameters
+        ----------
+        kind : {"x", "u", "w"}
+            Which vector: states, control inputs or disturbances (road inputs).
+        values : None, array_like or dict
+            ``None`` for zeros; an array of all entries in the order of
+            ``state_names`` / ``input_names`` / ``disturbance_names``; or a dict by
+            name, whose missing entries are zero [SI units].
+        where : str
+            Who is asking, for error messages (default: the model's name).
+
+        Returns
+        -------
+        ndarray
+            Shape (n,), with n the number of states, inputs or disturbances.
+
+        Raises
+        ------
+        ValueError
+            An unknown name, a wrong length or a value that is not finite.
         """
         names = {"x": self.state_names, "u": self.input_names, "w": self.disturbance_names}[kind]
         where = where or self.name
@@ -499,10 +540,32 @@ class Attachment:
 class ComponentContext:
     """Hands a component its symbols: parameters, states and inputs, named for the model.
 
-    A builder creates one context per component position; ``rename`` maps the
-    component's local names (``"c"``) to model names (``"cs"``, ``"c[FL]"``).
-    ``preload`` is the force the element carries at static equilibrium (an expression of
-    the parameters, N, positive when it pushes its upper body up: a tyre's static load).
+    A builder creates one context per component position (:meth:`ModelBuilder.attach`).
+
+    Parameters
+    ----------
+    builder : ModelBuilder
+        The builder that receives the declared parameters and inputs.
+    rename : callable
+        Maps the component's local parameter names (``"c"``) to model names (``"cs"``,
+        ``"c[FL]"``).
+    preload : casadi.SX or float
+        The force the element carries at static equilibrium [N], positive when it pushes
+        its upper body up (a tyre's static load); an expression of the parameters.
+        Default 0.
+    state_rename : callable, optional
+        Maps local state and input names to model names; default ``rename``. States and
+        inputs are never shared by the corners of an axle, parameters may be.
+    vel : casadi.SX, optional
+        The relative velocity across the component, needed only by a law that asks for
+        its rate (:meth:`relative_acceleration`).
+
+    Attributes
+    ----------
+    preload : casadi.SX or float
+        As given.
+    states : list of casadi.SX
+        The states the component declared, in order.
     """
 
     def __init__(
@@ -521,15 +584,54 @@ class ComponentContext:
         self.states: list[ca.SX] = []
 
     def name(self, local: str) -> str:
-        """The model-level name of a local name."""
+        """The model-level name of a local name.
+
+        Parameters
+        ----------
+        local : str
+            The component's own name for a parameter (``"c"``).
+
+        Returns
+        -------
+        str
+            The name in the model (``"cs"``, ``"c[FL]"``).
+        """
         return self._rename(local)
 
     def param(self, local: str, value: float, info: ParamInfo) -> ca.SX:
-        """Declare a parameter and return its symbol."""
+        """Declare a parameter and return its symbol.
+
+        Parameters
+        ----------
+        local : str
+            The component's name for it (``"c"``); the model name is ``rename(local)``.
+        value : float
+            Its default value, in ``info.unit``; checked against ``info``.
+        info : ParamInfo
+            Unit, meaning and admissible range.
+
+        Returns
+        -------
+        casadi.SX
+            The parameter's symbol (shared with a corner that declared the same name,
+            value and meaning).
+        """
         return self._builder.param(self._rename(local), value, info)
 
     def state(self, local: str) -> ca.SX:
-        """Declare an internal state; its derivative goes in ``Attachment.state_rhs``."""
+        """Declare an internal state; its derivative goes in ``Attachment.state_rhs``.
+
+        Parameters
+        ----------
+        local : str
+            The component's name for it (``"z_bw"``); the model name is
+            ``state_rename(local)`` (``"z_bw[FL]"``).
+
+        Returns
+        -------
+        casadi.SX
+            The state's symbol.
+        """
         s = ca.SX.sym(self._state_rename(local))
         self.states.append(s)
         return s
@@ -539,6 +641,16 @@ class ComponentContext:
 
         Named like a state, per corner (``u[FL]``): a command is never shared by the two
         corners of an axle, even where their parameters are.
+
+        Parameters
+        ----------
+        local : str
+            The component's name for it (``"u"``).
+
+        Returns
+        -------
+        casadi.SX
+            The input's symbol.
         """
         return self._builder.input(self._state_rename(local))
 
@@ -574,11 +686,34 @@ class Component(abc.ABC):
 
     @abc.abstractmethod
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Build the force expression."""
+        """Build the force expression.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m].
+        vel : casadi.SX
+            Its rate, ``d(defl)/dt`` [m/s].
+        ctx : ComponentContext
+            Declares the component's parameters, states and inputs under their model
+            names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body and what else the component contributes.
+        """
 
 
 class ModelBuilder:
-    """Collects the pieces of a :class:`Model` (used by the vehicle builders)."""
+    """Collects the pieces of a :class:`Model` (used by the vehicle builders).
+
+    Parameters
+    ----------
+    name : str
+        The model's name (``Model.name``), also used in error messages.
+    """
 
     def __init__(self, name: str) -> None:
         self.name = name
@@ -598,6 +733,26 @@ class ModelBuilder:
 
         Declaring a name again with the same value and meaning returns the same symbol:
         that is how the two corners of an axle share ``c1``.
+
+        Parameters
+        ----------
+        name : str
+            The parameter's model name (``"ks"``, ``"c[FL]"``).
+        value : float
+            Its default value, in ``info.unit``.
+        info : ParamInfo
+            Unit, meaning and admissible range; ``value`` must lie in it.
+
+        Returns
+        -------
+        casadi.SX
+            The parameter's symbol.
+
+        Raises
+        ------
+        ValueError
+            ``value`` is outside the admissible range, or ``name`` was declared before
+            with another value or meaning.
         """
         if name in self._params:
             sym, v0, info0 = self._params[name]
@@ -614,25 +769,68 @@ class ModelBuilder:
         return s
 
     def state(self, name: str) -> ca.SX:
-        """Declare a mechanical state."""
+        """Declare a mechanical state.
+
+        Parameters
+        ----------
+        name : str
+            The state's name (``"zs"``, ``"zs_dot"``); the builder's ``dynamics`` returns
+            its derivative in declaration order.
+
+        Returns
+        -------
+        casadi.SX
+            The state's symbol.
+        """
         s = ca.SX.sym(name)
         self._states.append((name, s))
         return s
 
     def input(self, name: str) -> ca.SX:
-        """Declare a control input."""
+        """Declare a control input.
+
+        Parameters
+        ----------
+        name : str
+            The input's name (``"u"``, ``"u[FL]"``).
+
+        Returns
+        -------
+        casadi.SX
+            The input's symbol.
+        """
         s = ca.SX.sym(name)
         self._inputs.append((name, s))
         return s
 
     def disturbance(self, name: str) -> ca.SX:
-        """Declare a disturbance (road input)."""
+        """Declare a disturbance (road input).
+
+        Parameters
+        ----------
+        name : str
+            The disturbance's name (``"zr"``, ``"zr_dot[FL]"``).
+
+        Returns
+        -------
+        casadi.SX
+            The disturbance's symbol.
+        """
         s = ca.SX.sym(name)
         self._dist.append((name, s))
         return s
 
     def static(self, name: str, expr: ca.SX) -> None:
-        """Declare a static quantity, an expression of the parameters (a tyre's load)."""
+        """Declare a static quantity, an expression of the parameters (a tyre's load).
+
+        Parameters
+        ----------
+        name : str
+            Its key in ``Model.static``; a tyre's load is keyed by its ``tyre_force``
+            output name.
+        expr : casadi.SX
+            The quantity as an expression of the parameters only [SI units].
+        """
         self._static[name] = expr
 
     def attach(
@@ -648,9 +846,41 @@ class ModelBuilder:
     ) -> Attachment:
         """Attach a component between two points and record its states and constraints.
 
-        ``rename`` names its parameters (and its states unless ``state_rename`` is given:
-        parameters may be shared by the corners of an axle, states never are); its extra
-        outputs are named ``<local>[<corner>]`` (plain ``<local>`` without a corner).
+        Parameters
+        ----------
+        component : Component
+            The damper, tyre or other force element.
+        defl : casadi.SX
+            Relative displacement across it, upper point minus lower point, positive in
+            extension [m].
+        vel : casadi.SX
+            Its rate [m/s].
+        rename : callable
+            Maps the component's local parameter names to model names (``"c"`` to
+            ``"cs"`` or ``"c[FL]"``), and its states and inputs too unless
+            ``state_rename`` is given: parameters may be shared by the corners of an
+            axle, states never are.
+        corner : str, optional
+            The corner label; the component's extra outputs are named
+            ``<local>[<corner>]`` (plain ``<local>`` without a corner).
+        preload : casadi.SX or float
+            Force the component carries at static equilibrium [N], positive when it
+            pushes its upper body up (a tyre's static load). Default 0.
+        state_rename : callable, optional
+            Maps local state and input names to model names; default ``rename``.
+
+        Returns
+        -------
+        Attachment
+            What the component returned (its force is used by the builder's dynamics).
+
+        Raises
+        ------
+        TypeError
+            ``component`` is not a :class:`Component`.
+        ValueError
+            The component returned a different number of state derivatives than it
+            declared states.
         """
         if not isinstance(component, Component):
             raise TypeError(
@@ -683,9 +913,21 @@ class ModelBuilder:
     ) -> Model:
         """Assemble the model.
 
-        ``dynamics(smooth)`` returns the derivatives of the mechanical states (in
-        declaration order) and the outputs by name, using the exact component forces when
-        ``smooth`` is False and the regularised ones when True.
+        Parameters
+        ----------
+        dynamics : callable
+            ``dynamics(smooth) -> (rhs, outputs)``: the derivatives of the mechanical
+            states (a list in declaration order) and the outputs (a dict by name), using
+            the exact component forces when ``smooth`` is False and the regularised ones
+            when True. Called with True only when a component is non-smooth.
+        corners : tuple of str
+            The model's corner labels (``Model.corners``); empty for a single corner.
+
+        Returns
+        -------
+        Model
+            The assembled model; relative accelerations a component asked for are
+            resolved from the model's own equations.
         """
         rhs, outs = dynamics(False)
         outs = {**outs, **self._comp_outputs}

@@ -63,7 +63,24 @@ class Linear(Component):
         object.__setattr__(self, "c", nonnegative("dampers.Linear", "c", self.c, unit=_C))
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Build ``F = -c v``."""
+        """Build ``F = -c v``.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m]. Unused: the force depends on the velocity only.
+        vel : casadi.SX
+            Its rate [m/s].
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         c = ctx.param("c", self.c, ParamInfo(_C, "damping coefficient", 0.0, strict=False))
         return Attachment(force=-c * vel)
 
@@ -106,7 +123,24 @@ class Coulomb(Component):
         object.__setattr__(self, "v_smooth", positive(w, "v_smooth", self.v_smooth, unit="m/s"))
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Build ``F = -F0 tanh(v / v_eps)`` (or ``-F0 sign(v)`` for ``v_eps = 0``)."""
+        """Build ``F = -F0 tanh(v / v_eps)`` (or ``-F0 sign(v)`` for ``v_eps = 0``).
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m]. Unused: the force depends on the velocity only.
+        vel : casadi.SX
+            Its rate [m/s].
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         F0 = ctx.param("F0", self.F0, ParamInfo("N", "Coulomb friction force", 0.0, strict=False))
         if self.v_eps > 0.0:
             v_eps = ctx.param(
@@ -159,7 +193,25 @@ class Asymmetric(Component):
         object.__setattr__(self, "v_smooth", positive(w, "v_smooth", self.v_smooth, unit="m/s"))
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Build the bilinear law and its smooth blend."""
+        """Build the bilinear law and its smooth blend.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m]. Unused: the force depends on the velocity only.
+        vel : casadi.SX
+            Its rate [m/s]. Its sign selects the coefficient: negative in bump
+            (compression), positive in rebound.
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         cb = ctx.param(
             "c_bump", self.c_bump, ParamInfo(_C, "damping in bump (compression)", 0.0, False)
         )
@@ -208,7 +260,26 @@ class Maxwell(Component):
         object.__setattr__(self, "k", positive("dampers.Maxwell", "k", self.k, unit="N/m"))
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Declare the dashpot stroke ``s`` as a state and build ``F = -k (x - s)``."""
+        """Declare the dashpot stroke ``s`` as a state and build ``F = -k (x - s)``.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m]. ``x`` of the law: the spring in series with the
+            dashpot is stretched by ``defl - s``.
+        vel : casadi.SX
+            Its rate [m/s]. Unused: the dashpot velocity is the state derivative ``k (x - s)
+            / c``.
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         c = ctx.param("c", self.c, ParamInfo(_C, "dashpot damping coefficient"))
         k = ctx.param("k_series", self.k, ParamInfo("N/m", "series (mount) stiffness"))
         s = ctx.state("s_damper")
@@ -328,7 +399,24 @@ class BoucWen(Component):
         return (self.A / s) ** (1.0 / self.n) if s > 0 else math.inf
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Declare the hysteretic state ``z_bw`` and build eq. 2.6b and its force."""
+        """Declare the hysteretic state ``z_bw`` and build eq. 2.6b and its force.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m]: ``x`` of eq. 2.6 (the stiffness term ``k0 x``).
+        vel : casadi.SX
+            Its rate [m/s]. ``v`` of eq. 2.6, driving the hysteretic state.
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         shape = "N^(1-n)/m"
         free = -math.inf
         gamma = ctx.param("gamma", self.gamma, ParamInfo(shape, "Bouc-Wen gamma", free, False))
@@ -481,7 +569,24 @@ class Custom(Component):
         return expr
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Build ``F = law(x, v[, a])`` with its parameters as model parameters."""
+        """Build ``F = law(x, v[, a])`` with its parameters as model parameters.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m]. ``x``, the law's first argument.
+        vel : casadi.SX
+            Its rate [m/s]. ``v``, the law's second argument.
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         syms = {
             k: ctx.param(k, v, ParamInfo("", "parameter of a Custom damper law", -math.inf, False))
             for k, v in self.params.items()

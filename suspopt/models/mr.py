@@ -236,7 +236,25 @@ class MRDamper(Component):
             raise TypeError(f"{w}: accumulator must be True or False; got {self.accumulator!r}.")
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Declare the voltage input and the states ``z_mr, y_mr, uf_mr``; build the law."""
+        """Declare the voltage input and the states ``z_mr, y_mr, uf_mr``; build the law.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m]. ``x`` of Spencer's model
+            (in ``k1 x`` and ``k0 (x - y)``).
+        vel : casadi.SX
+            Its rate [m/s]. ``x'`` of Spencer's model.
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         p = {
             name: ctx.param(name, getattr(self, name), ParamInfo(*info))
             for name, info in _PARAMS.items()

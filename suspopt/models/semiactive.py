@@ -185,7 +185,24 @@ class SemiActive(Component):
         object.__setattr__(self, "v_eps", positive(w, "v_eps", self.v_eps, unit="m/s"))
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Declare the command input (and the lag state) and build the projected force."""
+        """Declare the command input (and the lag state) and build the projected force.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m]. Unused: the force depends on the velocity only.
+        vel : casadi.SX
+            Its rate [m/s]. The force band is the coefficient band times this velocity.
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         c_min = ctx.param("c_min", self.c_min, ParamInfo(_C, "soft damping coefficient", 0, False))
         c_max = ctx.param("c_max", self.c_max, ParamInfo(_C, "hard damping coefficient"))
         u = ctx.input("u")
@@ -543,7 +560,24 @@ class SemiActiveCurves(Component):
         return np.minimum(Fs, Fh), np.maximum(Fs, Fh)
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Declare the command input (and the level state) and build the force."""
+        """Declare the command input (and the level state) and build the force.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m].
+        vel : casadi.SX
+            Its rate [m/s]. The measured force-velocity curves are read at this velocity.
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         fs, fh = _ramps(self.soft, vel), _ramps(self.hard, vel)
         d = fh - fs
         Fs, Fh = -fs, -fh

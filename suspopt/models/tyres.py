@@ -52,7 +52,24 @@ class PointContact(Component):
         )
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Build ``F = -kt defl - ct vel`` (force on the wheel), clipped when lifting off."""
+        """Build ``F = -kt defl - ct vel`` (force on the wheel), clipped when lifting off.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Wheel minus road displacement [m] (the tyre is attached with the wheel as its
+            upper point).
+        vel : casadi.SX
+            Its rate, wheel minus road velocity [m/s].
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the wheel, positive upwards [N], and with ``lift_off`` the
+            ``airborne`` output.
+        """
         if not isinstance(self.lift_off, bool):
             raise TypeError(
                 f"tyres.PointContact: lift_off must be True or False; got {self.lift_off!r}."
