@@ -29,7 +29,22 @@ def _physical_bytes() -> float:
 
 
 def memory_limit() -> float:
-    """The largest request, in bytes, that :func:`check_memory` accepts."""
+    """The largest request, in bytes, that :func:`check_memory` accepts.
+
+    ``set_memory_limit`` when called, else ``SUSPOPT_MAX_MEMORY_GB`` [GiB] when set, else
+    half of this machine's physical memory.
+
+    Returns
+    -------
+    float
+        The limit [bytes].
+
+    Examples
+    --------
+    >>> set_memory_limit(0.5); memory_limit() == 0.5 * 1024**3
+    True
+    >>> set_memory_limit(None)
+    """
     return _limit()[0]
 
 
@@ -54,6 +69,18 @@ def _limit() -> tuple[float, str]:
 
 def set_memory_limit(gib: float | None) -> None:
     """Set the memory limit for this process [GiB] (``None``: back to the default).
+
+    Parameters
+    ----------
+    gib : float or None
+        The largest allocation suspopt may plan for [GiB], finite and > 0. ``None``
+        restores the default: ``SUSPOPT_MAX_MEMORY_GB`` when set, otherwise half the
+        machine's memory.
+
+    Raises
+    ------
+    ValueError
+        ``gib`` is not finite and > 0.
 
     Examples
     --------

@@ -387,7 +387,20 @@ class VehicleSpec:
     source: str
 
     def scaled_damping(self, factor: float) -> dict[str, float]:
-        """Parameter overrides that multiply the damping level by ``factor`` (>= 0)."""
+        """Parameter overrides that multiply the damping level by ``factor``.
+
+        Parameters
+        ----------
+        factor : float
+            Multiplier of the default value of every parameter in ``damping_params``
+            [-], >= 0 (1 keeps the vehicle as read).
+
+        Returns
+        -------
+        dict of str to float
+            ``{name: factor * default}`` for each damping parameter, in its unit (SI),
+            ready for ``Model.param_values`` or ``Model.with_params``.
+        """
         return {k: factor * self.model.params[k] for k in self.damping_params}
 
 
@@ -491,6 +504,12 @@ def load_vehicle(path: str | Path | None) -> VehicleSpec:
     CLIError
         The file is missing, not UTF-8 text or not valid TOML, or :func:`vehicle_spec`
         rejects it.
+
+    Examples
+    --------
+    >>> spec = load_vehicle(None)
+    >>> spec.damper_type, spec.damping_params
+    ('linear', ('cs',))
     """
     if path is None:
         return vehicle_spec(None)

@@ -9,8 +9,9 @@ the public methods and properties of those classes.
 A parameter is documented when its name appears in ``Parameters`` or ``Other Parameters``
 (``*args`` / ``**kwargs`` are only checked when documented, then as such; a parameter whose
 name starts with an underscore is private and not checked); a documented name must be in
-the signature. The parser is ``numpydoc.docscrape``, so an entry counts
-only where numpydoc reads one: a name in prose does not.
+the signature. Every public function also carries a runnable example. The parser is
+``numpydoc.docscrape``, so an entry counts only where numpydoc reads one: a name in prose
+does not.
 """
 
 from __future__ import annotations
@@ -31,16 +32,8 @@ import suspopt
 # the rule does not apply.
 EXEMPT: dict[str, str] = {}
 
-# Functions whose docstrings must carry a runnable example (``Examples`` with ``>>>``): the
-# entry points a user starts from. ``--doctest-modules`` runs them.
-NEED_EXAMPLES = (
-    "suspopt.simulate.simulate",
-    "suspopt.models.quarter_car.quarter_car",
-    "suspopt.models.quarter_car.single_dof",
-    "suspopt.models.half_car.half_car",
-    "suspopt.models.full_car.full_car",
-    "suspopt.models.half_truck.half_truck",
-)
+# Methods that must carry a runnable example besides every public function (below).
+NEED_EXAMPLES = ("suspopt.mpc.nonlinear.NonlinearMPC.plan",)
 
 
 def _public_modules():
@@ -199,7 +192,7 @@ def test_docstring_documents_the_signature(qualname, obj, kind):
     # A dataclass's constructor parameters are its fields: documented as either section.
     _check_parameters(
         qualname,
-        inspect.signature(obj),
+        _constructor_signature(obj),
         documented,
         extra=[name for name in attributes if name in field_names],
     )
@@ -216,18 +209,38 @@ def test_docstring_documents_the_signature(qualname, obj, kind):
         )
 
 
+def _constructor_signature(cls) -> inspect.Signature:
+    """The signature of ``cls(...)``; a builtin constructor (an exception's) takes ``*args``."""
+    try:
+        return inspect.signature(cls)
+    except ValueError:
+        own = [base for base in cls.__mro__ if _own(base)]
+        assert not any("__init__" in vars(b) or "__new__" in vars(b) for b in own), cls
+        args = inspect.Parameter("args", inspect.Parameter.VAR_POSITIONAL)
+        return inspect.Signature([args])
+
+
 def _assigned(cls, name: str) -> bool:
     """Whether the class (or a base of the package) sets ``name`` on its instances."""
     pattern = re.compile(
         rf"\bself\.{name}\s*(:[^=\n]+)?=[^=]|object\.__setattr__\(self, \"{name}\""
     )
-    return any(
-        pattern.search(inspect.getsource(base)) for base in cls.__mro__ if _own(base)
-    )
+    return any(pattern.search(inspect.getsource(base)) for base in cls.__mro__ if _own(base))
 
 
-@pytest.mark.parametrize("qualname", NEED_EXAMPLES)
-def test_entry_points_have_runnable_examples(qualname):
-    module, _, name = qualname.rpartition(".")
-    doc = _parse(getattr(importlib.import_module(module), name))
+EXAMPLES = [(qual, obj) for qual, obj, kind in CALLABLES if kind == "function"] + [
+    (qual, obj) for qual, obj, _ in CALLABLES if qual in NEED_EXAMPLES
+]
+
+
+@pytest.mark.parametrize(("qualname", "obj"), EXAMPLES, ids=[qual for qual, _ in EXAMPLES])
+def test_public_functions_have_runnable_examples(qualname, obj):
+    """An ``Examples`` section with a ``>>>`` line (``--doctest-modules`` runs it)."""
+    doc = _parse(obj)
     assert re.search(r"^>>> ", "\n".join(doc["Examples"]), re.M), f"{qualname}: no example"
+
+
+def test_examples_cover_the_entry_points():
+    names = {qual for qual, _ in EXAMPLES}
+    assert set(NEED_EXAMPLES) <= names, set(NEED_EXAMPLES) - names
+    assert "suspopt.simulate.simulate" in names and "suspopt.road.iri.iri" in names

@@ -57,7 +57,24 @@ class Weights:
     def vector(self, output_names, *, where: str = "Weights") -> np.ndarray:
         """The weight of each of ``output_names`` (0 for those not weighted).
 
-        Raises ``ValueError`` when a weighted name matches no output.
+        Parameters
+        ----------
+        output_names : sequence of str
+            The outputs to weight, in order (a model's ``output_names``). A weight given
+            by a name without the corner applies to every corner of that output; a weight
+            given by the full name overrides it.
+        where : str
+            Who is asking, for error messages (default ``"Weights"``).
+
+        Returns
+        -------
+        ndarray
+            Shape (len(output_names),) [1/unit²].
+
+        Raises
+        ------
+        ValueError
+            A weighted name matches no output.
         """
         names = tuple(output_names)
         w = np.zeros(len(names))
@@ -74,7 +91,22 @@ class Weights:
         return w
 
     def stage_cost(self, y: np.ndarray, forces: np.ndarray, output_names) -> np.ndarray:
-        """Stage cost of each sample [-], from outputs (n_out, n_t) and forces (n_ch, n_t)."""
+        """Stage cost of each sample, ``l = Σ_o w_o y_o² + force Σ_k F_k²`` [-].
+
+        Parameters
+        ----------
+        y : array_like
+            Outputs, shape (n_out, n_t), in the order of ``output_names`` [SI units].
+        forces : array_like
+            Damper forces, shape (n_ch, n_t) [N].
+        output_names : sequence of str
+            The names of the rows of ``y`` (see :meth:`vector`).
+
+        Returns
+        -------
+        ndarray
+            Shape (n_t,): the cost of each sample.
+        """
         w = self.vector(output_names)
         y = np.asarray(y, dtype=float)
         F = np.asarray(forces, dtype=float)

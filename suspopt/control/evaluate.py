@@ -157,7 +157,27 @@ class Evaluation:
     table: tuple[Mapping[str, float | str], ...]
 
     def run(self, controller: str, road: int = 0) -> ClosedLoopRun:
-        """The run of the controller labelled ``controller`` on road number ``road``."""
+        """The run of the controller labelled ``controller`` on road number ``road``.
+
+        Parameters
+        ----------
+        controller : str
+            The controller's label, as in the ``controller`` column of :attr:`table`.
+        road : int
+            Position of the road in the sequence given to :func:`evaluate` (default 0,
+            the first).
+
+        Returns
+        -------
+        ClosedLoopRun
+
+        Raises
+        ------
+        KeyError
+            No controller has that label.
+        IndexError
+            There is no road at that position.
+        """
         mine = [r for r in self.runs if r.controller == controller]
         if not mine:
             raise KeyError(
@@ -218,6 +238,31 @@ def interval_function(plant: Plant, m: int, substeps: int) -> ca.Function:
     ``m`` grid points (n_x, m), (n_y, m) with the command ``u``, and ``meas`` the
     measurement vector at the end of the interval, still with ``u``. Built once per
     (plant, m, substeps) and cached on the plant.
+
+    Parameters
+    ----------
+    plant : Plant
+        The vehicle and its sensors; the function integrates ``plant.model``.
+    m : int
+        Grid steps per controller interval (the command is held for ``m`` steps), >= 1.
+    substeps : int
+        RK4 substeps per grid step, >= 1 (the road is interpolated linearly between
+        grid points).
+
+    Returns
+    -------
+    casadi.Function
+        ``f(x, u, W, h, p) -> (x_end, X, Y, meas)``.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> f = interval_function(Plant(car), m=5, substeps=2)
+    >>> f.size_out(0), f.size_out(1)  # x_end, X: 4 states at the 5 grid points
+    ((4, 1), (4, 5))
     """
     cache = plant.__dict__.setdefault("_interval_cache", {})
     key = (m, substeps)

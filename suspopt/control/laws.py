@@ -82,6 +82,16 @@ DT_CLASSIC = 1e-3
 class Policy:
     """A controller bound to a plant: called every ``dt`` seconds for one command per channel.
 
+    Parameters
+    ----------
+    kind : {"coefficient", "force", "level", "input"}
+        What the commands are (see Attributes).
+    dt : float
+        Sample time [s], > 0.
+    fn : callable, optional
+        The law, ``fn(t, y, x, w) -> commands`` with the arguments of :meth:`__call__`;
+        subclasses that override :meth:`__call__` leave it None.
+
     Attributes
     ----------
     kind : {"coefficient", "force", "level", "input"}
@@ -142,7 +152,18 @@ class Controller(abc.ABC):
 
     @abc.abstractmethod
     def bind(self, plant: Plant) -> Policy:
-        """A policy for ``plant``."""
+        """A policy for ``plant``.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle whose semi-active dampers the policy commands.
+
+        Returns
+        -------
+        Policy
+            Commands of the kind :attr:`kind`, one per channel, every ``dt`` seconds.
+        """
 
     def _check_dt(self) -> None:
         object.__setattr__(self, "dt", positive(type(self).__name__, "dt", self.dt, unit="s"))
@@ -184,6 +205,16 @@ class Passive(Controller):
 
     def bind(self, plant: Plant) -> Policy:
         """A policy returning ``c`` for every channel.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle whose semi-active dampers the policy commands.
+
+        Returns
+        -------
+        Policy
+            Coefficient commands [N s/m], ``c`` for every channel.
 
         Raises
         ------
@@ -248,7 +279,25 @@ class Skyhook(Controller):
         return "Skyhook on-off" if self.mode == "on_off" else f"Skyhook(c_sky={self.c_sky:g})"
 
     def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``damper_vel`` and ``sprung_vel``."""
+        """A policy reading ``damper_vel`` and ``sprung_vel``.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle whose semi-active dampers the policy commands; it must measure
+            ``sprung_vel`` at every damper (:attr:`Plant.measurement_names`).
+
+        Returns
+        -------
+        Policy
+            Levels (0 soft, 1 hard) for ``"on_off"``, force requests [N] for
+            ``"continuous"``.
+
+        Raises
+        ------
+        ValueError
+            The plant does not measure a signal the law reads.
+        """
         iv, isv = _velocity_law("Skyhook", plant, "sprung_vel")
         c = self.c_sky
         if self.mode == "on_off":
@@ -307,7 +356,25 @@ class Groundhook(Controller):
         return f"Groundhook(c_ground={self.c_ground:g})"
 
     def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``damper_vel`` and ``unsprung_vel``."""
+        """A policy reading ``damper_vel`` and ``unsprung_vel``.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle whose semi-active dampers the policy commands; it must measure
+            ``unsprung_vel`` at every damper (:attr:`Plant.measurement_names`).
+
+        Returns
+        -------
+        Policy
+            Levels (0 soft, 1 hard) for ``"on_off"``, force requests [N] for
+            ``"continuous"``.
+
+        Raises
+        ------
+        ValueError
+            The plant does not measure a signal the law reads.
+        """
         iv, iuv = _velocity_law("Groundhook", plant, "unsprung_vel")
         c = self.c_ground
         if self.mode == "on_off":
@@ -364,7 +431,24 @@ class Hybrid(Controller):
         return f"Hybrid(alpha={self.alpha:g})"
 
     def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``damper_vel``, ``sprung_vel`` and ``unsprung_vel``."""
+        """A policy reading ``damper_vel``, ``sprung_vel`` and ``unsprung_vel``.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle whose semi-active dampers the policy commands; it must measure
+            ``sprung_vel`` and ``unsprung_vel`` at every damper.
+
+        Returns
+        -------
+        Policy
+            Force requests [N].
+
+        Raises
+        ------
+        ValueError
+            The plant does not measure a signal the law reads.
+        """
         iv, isv, iuv = _velocity_law("Hybrid", plant, "sprung_vel", "unsprung_vel")
         a, cs, cg = self.alpha, self.c_sky, self.c_ground
 
@@ -404,7 +488,24 @@ class ADD(Controller):
         self._check_dt()
 
     def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``damper_vel`` and ``sprung_acc``."""
+        """A policy reading ``damper_vel`` and ``sprung_acc``.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle whose semi-active dampers the policy commands; it must measure
+            ``sprung_acc`` at every damper (:attr:`Plant.measurement_names`).
+
+        Returns
+        -------
+        Policy
+            Levels: 1 (hard) when a_s v > 0, else 0 (soft).
+
+        Raises
+        ------
+        ValueError
+            The plant does not measure a signal the law reads.
+        """
         iv, ia = _velocity_law("ADD", plant, "sprung_acc")
 
         def law(t, y, x, w):
@@ -475,7 +576,25 @@ class PowerDriven(Controller):
         return "Power-driven damper"
 
     def stiffness(self, plant: Plant) -> np.ndarray:
-        """The spring stiffness beside each damper [N/m], shape (n_channels,)."""
+        """The spring stiffness beside each damper [N/m], shape (n_channels,).
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle; without ``k`` the stiffness is read from its parameter values
+            (:data:`SPRING_PARAMS` by corner).
+
+        Returns
+        -------
+        ndarray
+            Shape (n_channels,) [N/m].
+
+        Raises
+        ------
+        ValueError
+            ``k`` has neither one value nor one per damper, or the model has no spring
+            parameter at a damper's corner.
+        """
         n = plant.n_channels
         if self.k is not None:
             if len(self.k) not in (1, n):
@@ -500,7 +619,26 @@ class PowerDriven(Controller):
         return out
 
     def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``susp_defl`` and requesting the spring-cancelling force."""
+        """A policy reading ``susp_defl`` and requesting the spring-cancelling force.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle whose semi-active dampers the policy commands; it must measure
+            ``susp_defl`` at every damper.
+
+        Returns
+        -------
+        Policy
+            Force requests F = k x [N].
+
+        Raises
+        ------
+        ValueError
+            The plant does not measure a signal the law reads.
+        ValueError
+            No stiffness for a damper (see :meth:`stiffness`).
+        """
         k = self.stiffness(plant)
         idx = plant.signal("susp_defl", where="PowerDriven")
         return Policy("force", self.dt, lambda t, y, x, w: k * y[idx])
@@ -597,7 +735,19 @@ class ClippedLQR(Controller):
         return "Clipped LQR"
 
     def bind(self, plant: Plant) -> Policy:
-        """A policy with the gain of :func:`lqr_design`."""
+        """A policy with the gain of :func:`lqr_design`.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle whose semi-active dampers the policy commands; the law reads its mechanical
+            state and the road level under each wheel (full information).
+
+        Returns
+        -------
+        Policy
+            Force requests F = -K (x - S zr) [N].
+        """
         K, _ = lqr_design(plant, self.weights, self.dt)
         S = plant.road_static_gain()
         keep = np.array([plant.model.state_names.index(s) for s in plant.mechanical_states])

@@ -304,7 +304,19 @@ class ObserverDesign:
         return self.S.shape[0]
 
     def filter(self, *, time_varying: bool = False) -> KalmanFilter:
-        """A runtime filter at the rest state on road level 0 (see :class:`KalmanFilter`)."""
+        """A runtime filter at the rest state on road level 0 (see :class:`KalmanFilter`).
+
+        Parameters
+        ----------
+        time_varying : bool
+            False (default): the steady-state gain of this design. True: the Kalman
+            filter of the time-varying model, rebuilt for each interval's damper
+            coefficients, propagating the error covariance from ``P_prior``.
+
+        Returns
+        -------
+        KalmanFilter
+        """
         return KalmanFilter(self, time_varying=time_varying)
 
 
@@ -363,9 +375,18 @@ class KalmanFilter:
         self.reset()
 
     def reset(self, state=None) -> None:
-        """Start from ``state`` (filter state, shape (n_s,)), default 0 (rest on level 0).
+        """Start again from ``state``; the covariance restarts from the design's ``P_prior``.
 
-        The covariance restarts from the design's ``P_prior``.
+        Parameters
+        ----------
+        state : array_like, optional
+            The filter state s [SI], shape (n_s,), in the order of the design's
+            ``state_names``; default 0 (rest on road level 0).
+
+        Raises
+        ------
+        ValueError
+            ``state`` has the wrong shape or is not finite.
         """
         d = self.design
         self.P = d.P_prior.copy()
@@ -495,7 +516,25 @@ class KalmanFilter:
         return d.road_basis @ self.state[d.n_mech :]
 
     def mechanical_state(self, road=None) -> np.ndarray:
-        """The mechanical state e + S zr on road levels ``road`` [m] (default :attr:`road`)."""
+        """The mechanical state e + S zr on road levels ``road``.
+
+        Parameters
+        ----------
+        road : array_like, optional
+            Road level under each wheel [m], shape (n_wheels,); default the filter's
+            estimate :attr:`road`.
+
+        Returns
+        -------
+        ndarray
+            The plant's mechanical states [SI], shape (n_mech,)
+            (:attr:`Plant.mechanical_states`).
+
+        Raises
+        ------
+        ValueError
+            ``road`` has the wrong shape or is not finite.
+        """
         nwh = self.design.S.shape[1]
         zr = self.road if road is None else self._vec("mechanical_state", "road", road, nwh, "m")
         return self.relative_state + self.design.S @ zr
@@ -953,7 +992,26 @@ class Observed(Controller):
         return f"{self.controller.label} + KF"
 
     def bind(self, plant: Plant) -> Policy:
-        """A policy running the filter in front of the inner policy."""
+        """A policy running the filter in front of the inner policy.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle; every damper must be a :class:`~suspopt.models.semiactive.SemiActive`
+            with a coefficient band (command ``"coefficient"`` or ``"force"``).
+
+        Returns
+        -------
+        Policy
+            Of kind ``"coefficient"`` when every damper takes a coefficient and the inner
+            law requests forces, otherwise of the inner policy's kind.
+
+        Raises
+        ------
+        ValueError
+            A damper has no coefficient band, or the inner policy's commands are of a
+            kind the filter cannot model.
+        """
         bad = [
             c.input
             for k, c in enumerate(plant.channels)

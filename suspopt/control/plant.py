@@ -66,6 +66,15 @@ def command_bounds(
     -------
     lower, upper : ndarray
         Shape (n_inputs,); ±inf where unbounded.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> command_bounds(car, car.param_values())
+    (array([300.]), array([4000.]))
     """
     lb = np.full(model.nu, -np.inf)
     ub = np.full(model.nu, np.inf)
@@ -227,7 +236,25 @@ class Plant:
         return ca.Function("measure", [m.x, m.u, m.w, m.p], [ca.densify(expr)])
 
     def index(self, names, *, where: str = "Plant") -> np.ndarray:
-        """Positions of ``names`` in the measurement vector (``ValueError`` if unknown)."""
+        """Positions of ``names`` in the measurement vector.
+
+        Parameters
+        ----------
+        names : str or sequence of str
+            Entries of :attr:`measurement_names`.
+        where : str
+            Who is asking, for error messages (default ``"Plant"``).
+
+        Returns
+        -------
+        ndarray of int
+            One position per name (shape (1,) for a single name).
+
+        Raises
+        ------
+        ValueError
+            A name is not measured; the message lists those that are.
+        """
         single = isinstance(names, str)
         items = [names] if single else list(names)
         idx = []
@@ -241,7 +268,25 @@ class Plant:
         return np.array(idx, dtype=int)
 
     def signal(self, base: str, *, where: str = "Plant") -> np.ndarray:
-        """Positions of ``<base>[<corner>]`` for every channel (``<base>`` without corner)."""
+        """Positions of ``<base>[<corner>]`` for every channel (``<base>`` without corner).
+
+        Parameters
+        ----------
+        base : str
+            A signal's name without the corner (``"sprung_vel"``, ``"susp_defl"``).
+        where : str
+            Who is asking, for error messages (default ``"Plant"``).
+
+        Returns
+        -------
+        ndarray of int
+            Shape (n_channels,), in channel order.
+
+        Raises
+        ------
+        ValueError
+            The signal is not measured at some channel.
+        """
         return self.index([f"{base}{_suffix(c)}" for c in self.channels], where=where)
 
     @property
@@ -259,6 +304,21 @@ class Plant:
 
         The band is [c_min, c_max]: a setting outside it is one the damper cannot take.
         Dampers without a coefficient band (measured curves, MR) accept any ``c``.
+
+        Parameters
+        ----------
+        where : str
+            Who is asking (``"Passive"``), named in the message.
+        name : str
+            The setting's name (``"c"``), named in the message.
+        c : float
+            The coefficient [N s/m].
+
+        Raises
+        ------
+        ValueError
+            ``c`` lies outside [c_min, c_max] of some channel; the message names the
+            first such damper and its band.
         """
         outside = np.flatnonzero((c < self.c_min) | (c > self.c_max))
         if outside.size:
@@ -448,10 +508,19 @@ class Plant:
     def road_static_gain(self, model: StateSpace | None = None) -> np.ndarray:
         """S with x_rest = S zr: the rest state of the force model for constant road levels.
 
-        Shape (n_states, n_wheels); the columns follow :meth:`road_pairs`. States
-        measured from this rest state, x - S zr, no longer depend on the absolute road
-        level. ``model`` is the force model to use (default :meth:`force_model`; also
-        :meth:`lagged_force_model`).
+        States measured from this rest state, x - S zr, no longer depend on the absolute
+        road level.
+
+        Parameters
+        ----------
+        model : StateSpace, optional
+            The force model to use: default :meth:`force_model`; also
+            :meth:`lagged_force_model`.
+
+        Returns
+        -------
+        ndarray
+            Shape (n_states, n_wheels) [-]; the columns follow :meth:`road_pairs`.
         """
         ss = self.force_model() if model is None else model
         nd = ss.n_control

@@ -154,7 +154,28 @@ class Road:
 
     @classmethod
     def of(cls, road: Road | tuple | None, where: str) -> Road:
-        """A Road from a Road, a ``(class, speed_mps)`` tuple or None (class C, 20 m/s)."""
+        """A Road from a Road, a ``(class, speed_mps)`` tuple or None (class C, 20 m/s).
+
+        Parameters
+        ----------
+        road : Road, tuple or None
+            A :class:`Road` (returned as it is), a ``(road_class, speed_mps)`` pair
+            (``("D", 25.0)``: ISO 8608 class, forward speed [m/s]) or None for the
+            default road.
+        where : str
+            Who is asking, for error messages.
+
+        Returns
+        -------
+        Road
+
+        Raises
+        ------
+        TypeError
+            ``road`` is none of these.
+        ValueError
+            The pair's class or speed is not admissible (see :class:`Road`).
+        """
         if road is None:
             return cls()
         if isinstance(road, Road):

@@ -78,6 +78,16 @@ _IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-10, "max_iter": 300}
 class InfeasibleDesign(SolverError):
     """No design in the box meets the constraints.
 
+    Parameters
+    ----------
+    message : str
+        Which constraints cannot be met and why.
+    status : str
+        The solver's status string (see :class:`~suspopt.errors.SolverError`).
+    best_achievable : Mapping[str, float]
+        Constraint name -> the best value of its quantity over the box on its own (SI
+        units).
+
     Attributes
     ----------
     best_achievable : dict
@@ -310,7 +320,18 @@ class DesignResult:
     road: Road
 
     def apply(self, model: Model) -> Model:
-        """The model with the optimal parameters (``model.with_params(**params)``)."""
+        """The model with the optimal parameters (``model.with_params(**params)``).
+
+        Parameters
+        ----------
+        model : Model
+            The model that was designed (or any model with the same parameter names).
+
+        Returns
+        -------
+        Model
+            A copy whose defaults are the optimal :attr:`params`.
+        """
         return model.with_params(**self.params)
 
     def as_dict(self) -> dict:
@@ -811,7 +832,19 @@ class DesignProblem:
         return dict(zip(self.names, row.tolist(), strict=True))
 
     def objective_value(self, q: Mapping[str, float]) -> float:
-        """The objective from quantity values."""
+        """The objective from quantity values: the weighted sum Σ_k w_k q_k.
+
+        Parameters
+        ----------
+        q : Mapping[str, float]
+            Quantity name -> value [SI units], with at least the quantities of the
+            objective (:attr:`objective`, name -> weight).
+
+        Returns
+        -------
+        float
+            The objective's value, in the quantities' units times their weights.
+        """
         return float(sum(w * q[k] for k, w in self.objective.items()))
 
     def reference_quantities(self, params: Mapping[str, float] | None = None) -> dict:

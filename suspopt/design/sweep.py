@@ -167,7 +167,18 @@ class SweepResult:
         return [{c: self.data[c][i] for c in self.columns} for i in range(len(self))]
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the table as CSV (header = column names, SI units); returns the path."""
+        """Write the table as CSV (header = column names, SI units).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write (overwritten if it exists).
+
+        Returns
+        -------
+        Path
+            ``path``.
+        """
         path = Path(path)
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)

@@ -105,7 +105,18 @@ class TimeDomainResult:
     smoothing: str = field(default="")
 
     def apply(self, model: Model) -> Model:
-        """The model with the optimal parameters (``model.with_params(**params)``)."""
+        """The model with the optimal parameters (``model.with_params(**params)``).
+
+        Parameters
+        ----------
+        model : Model
+            The model that was designed (or any model with the same parameter names).
+
+        Returns
+        -------
+        Model
+            A copy whose defaults are the optimal :attr:`params`.
+        """
         return model.with_params(**self.params)
 
 

@@ -221,8 +221,21 @@ class StateSpace:
     ) -> np.ndarray:
         """Static gain -C A^-1 B + D, the response at 0 Hz (real).
 
-        ``input`` and ``output`` select channels by name as in :meth:`freqresp`; the result
-        has shape (n_out, n_in), or is a scalar for single names.
+        Parameters
+        ----------
+        input, output : str or sequence of str, optional
+            Input and output names, as in :meth:`freqresp` (default all).
+
+        Returns
+        -------
+        ndarray
+            Shape (n_out, n_in), or a 0-d array for single names. Units: output unit per
+            input unit.
+
+        Raises
+        ------
+        ValueError
+            An unknown input or output name.
         """
         return self.freqresp([0.0], input, output).real[..., 0]
 
@@ -390,7 +403,24 @@ class StateSpace:
     def subsystem(
         self, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
     ) -> StateSpace:
-        """The system restricted to the named inputs and outputs (states kept)."""
+        """The system restricted to the named inputs and outputs (states kept).
+
+        Parameters
+        ----------
+        inputs, outputs : sequence of str, optional
+            Input and output names to keep, in the order given (default all). The first
+            ``n`` kept inputs count as control inputs, ``n`` the number of control inputs
+            among them: list the control inputs before the disturbances.
+
+        Returns
+        -------
+        StateSpace
+
+        Raises
+        ------
+        ValueError
+            An unknown input or output name.
+        """
         iin, _ = self._index("input", inputs, "subsystem")
         iout, _ = self._index("output", outputs, "subsystem")
         n_ctrl = sum(1 for i in iin if i < self.n_control)

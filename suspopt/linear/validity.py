@@ -72,8 +72,6 @@ def kinks(
 ) -> list[str]:
     """The (equation, co-ordinate) pairs that have no derivative at ``(x, u, w)``.
 
-    ``jacobians``: the six blocks ``model.jacobians(x, u, w, p)`` if the caller has them.
-
     For each co-ordinate z_i of (x, u, w), the one-sided quotients
     (f(z + h e_i) - f(z)) / h and (f(z) - f(z - h e_i)) / h are compared with the Jacobian
     column at h = 1e-6 and 1e-8 times max(1, |z_i|). A pair has no derivative when, at the
@@ -83,11 +81,34 @@ def kinks(
     jump's grows as 1/h, while a smooth law's (and a Hölder law's such as z |z|^0.2)
     shrinks with h.
 
+    Parameters
+    ----------
+    model : Model
+        The model whose ``xdot`` and ``y`` are examined.
+    x, u, w : ndarray
+        The point: states, control inputs and disturbances, shapes (n_x,), (n_u,),
+        (n_w,) [SI units].
+    p : ndarray
+        Parameter vector, shape (n_params,) (:meth:`Model.param_values`).
+    jacobians : sequence of array_like, optional
+        The six blocks ``model.jacobians(x, u, w, p)`` at this point, if the caller has
+        them already; computed otherwise.
+
     Returns
     -------
     list of str
         ``"d/dt zs_dot along zu_dot"``-style descriptions, empty when the model is
         differentiable there.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=dampers.Coulomb(F0=100.0, v_eps=0.0))
+    >>> rest = [np.zeros(n) for n in (car.nx, car.nu, car.nw)]
+    >>> kinks(car, *rest, car.param_values())[:2]
+    ['d/dt zs_dot along zs_dot', 'd/dt zs_dot along zu_dot']
     """
     z0 = np.concatenate([x, u, w]).astype(float)
     nz = z0.size
@@ -144,11 +165,31 @@ def departure(model: Model, p: np.ndarray, x0: np.ndarray | None = None) -> str 
     control inputs at zero. A model counts as linear when each equation matches its
     first-order expansion to 1e-6 of the size of the linear term.
 
+    Parameters
+    ----------
+    model : Model
+        The model whose ``xdot`` and ``y`` are examined.
+    p : ndarray
+        Parameter vector, shape (n_params,) (:meth:`Model.param_values`).
+    x0 : ndarray, optional
+        The rest state about which to move [SI units], shape (n_x,); default the origin
+        (static equilibrium on a level road).
+
     Returns
     -------
     str or None
         The equation that departs most and by how much, in words; ``None`` for a model
         that is linear there.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> departure(car, car.param_values()) is None
+    True
+    >>> dry = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Coulomb(F0=100.0))
+    >>> departure(dry, dry.param_values()).split(" departs")[0]
+    'damper_force'
     """
     nx, nu, nw = model.nx, model.nu, model.nw
     x0 = np.zeros(nx) if x0 is None else np.asarray(x0, dtype=float)

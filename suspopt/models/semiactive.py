@@ -666,7 +666,24 @@ class SemiActiveChannel:
     hard: str = ""
 
     def bounds(self, params) -> tuple[float, float]:
-        """``(c_min, c_max)`` [N s/m] from a mapping of parameter values (band kind only)."""
+        """``(c_min, c_max)`` [N s/m] from a mapping of parameter values (band kind only).
+
+        Parameters
+        ----------
+        params : Mapping[str, float]
+            Parameter values by model name (``Model.params``, ``Plant.values``); must
+            hold the channel's ``c_min`` and ``c_max`` parameters.
+
+        Returns
+        -------
+        tuple of float
+            The soft and hard coefficient [N s/m].
+
+        Raises
+        ------
+        ValueError
+            The channel has no coefficient band (measured curves, MR damper).
+        """
         if self.c_min is None or self.c_max is None:
             raise ValueError(
                 f"SemiActiveChannel.bounds: the {self.kind!r} damper commanded by "

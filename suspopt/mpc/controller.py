@@ -369,7 +369,28 @@ class _Predictive(Controller):
         """The policy class this controller binds (defined by each MPC)."""
 
     def bind(self, plant: Plant):
-        """A real-time policy for ``plant`` (states, inputs and roads matched by name)."""
+        """A real-time policy for ``plant`` (states, inputs and roads matched by name).
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle the policy runs on (the one simulated). It must have the
+            prediction model's states (the mechanical states for the QP form) and road
+            inputs, matched by name, and the same semi-active dampers; it may have more
+            states (a more detailed model than the one the controller plans with).
+
+        Returns
+        -------
+        Policy
+            Commands every ``config.dt`` seconds; with ``config.preview`` it asks for
+            the road over the horizon (``preview_steps = config.horizon``).
+
+        Raises
+        ------
+        ValueError
+            The plant lacks a state or road input of the prediction model, or its
+            semi-active dampers differ.
+        """
         return self._policy_class()(self, plant)
 
     def policy(self):

@@ -11,7 +11,8 @@ z = [F (N n_d), e (N n_d), s (N n_t)]: forces [N], band slacks [N] and travel sl
 
 Cost: Σ_k z_kᵀ W z_k + r |F_k|² over k = 0 ... N-1 with the weighted outputs
 z_k = C x_k + D F_k + D_w w_k, plus the LQR cost-to-go (x_N - S zr_N)ᵀ P (x_N - S zr_N),
-plus ρ_e (Σ e + Σ e²) and ρ_s (Σ s + Σ s²/s_ref).
+plus ρ_e (Σ e + Σ e²/e_ref) with e_ref = 1000 N and ρ_s (Σ s + Σ s²/s_ref) with
+s_ref = travel_max.
 
 Admissible set, sign-aware along the predicted relative velocity v_k = C_v x_k +
 D_v w_k (affine in F): with σ = sign of the velocity predicted from the previous plan,
@@ -92,6 +93,61 @@ class CondensedQP:
     nominal forces (simple bounds; always feasible). ``band="affine"``: the four
     sign-aware rows of the module docstring with the velocity affine in the forces and
     slacks at stages 1 ... N-1 (tighter model, harder QP).
+
+    The decision vector z (length :attr:`n_z`) is [F (N nd), e (:attr:`n_e`), s (N nt)],
+    stage-major within each block; ``theta = [x0; w_0 .. w_N]``, length
+    nx + (N + 1) nw.
+
+    Attributes
+    ----------
+    N : int
+        Horizon [steps].
+    nd : int
+        Number of semi-active dampers (force inputs per stage).
+    nt : int
+        Number of suspension-travel outputs (``susp_defl`` rows) with a soft limit.
+    nx, nw : int
+        Number of states of the prediction model and of road inputs.
+    band : {"box", "affine"}
+        How the damper band is imposed (see above).
+    P : scipy.sparse.csc_matrix
+        Hessian of the scaled QP, (n_z, n_z), positive definite.
+    A : scipy.sparse.csc_matrix
+        Constraint matrix of the scaled QP (band rows, travel rows, slack bounds); it
+        never changes, only the bounds do.
+    G : ndarray
+        ``[q_F; v_c; d_c] = G @ theta`` (unscaled): the force part of the linear cost
+        [1/N], the force-free velocities at stages 0 ... N-1 [m/s] and the force-free
+        travel at stages 1 ... N [m].
+    Vu : ndarray
+        ``v = v_c + Vu F``: the velocities' dependence on the forces [m/s per N],
+        (N nd, N nd).
+    Xn : ndarray
+        Predicted states ``[x_1 .. x_N] = Xn @ [theta; F]`` [SI units].
+    q_const : ndarray
+        The scaled linear cost that does not depend on ``theta``: the slacks' linear
+        penalties, (n_z,).
+    c_min, c_max : ndarray
+        Soft and hard coefficient of each damper at each stage [N s/m], (N nd,); 0 for a
+        measured-curve damper, whose band is read from ``curve_lo`` / ``curve_hi``.
+    travel_max : float
+        Soft limit on |susp_defl| [m].
+    F_scale : float
+        Force unit of the scaled QP [N]: the mean hard-setting force at 0.25 m/s.
+    S_scale : float
+        Travel-slack unit of the scaled QP [m].
+    z_scale : ndarray
+        Unit of each decision variable (``F_scale`` or ``S_scale``), (n_z,).
+    n_band_rows : int
+        Number of band rows at the top of ``A`` (nd N for ``"box"``, 4 nd N for
+        ``"affine"``).
+    l_bounds, u_bounds : ndarray
+        Scaled bounds of the slack rows (slacks >= 0; e_0 = 0 for ``"affine"``).
+    curve_rows : ndarray of int
+        (n_curved, N): positions in F of each measured-curve damper's forces.
+    curve_lo, curve_hi : ndarray
+        (n_curved, n_grid): lower and upper end of each measured-curve damper's band on
+        the velocity grid (-5 ... 5 m/s), in units of ``F_scale``.
     """
 
     N: int
@@ -146,9 +202,44 @@ class CondensedQP:
     ) -> CondensedQP:
         """Form the QP for ``plant`` (see the module docstring for the formulation).
 
-        With ``lag`` the prediction is :meth:`Plant.lagged_force_model`: the decision
-        variables are the requested forces and each lagged damper's realised force is a
-        state (first in theta after the mechanical states).
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle; its dampers must have a coefficient band (and, for
+            ``band="box"``, may be measured curves).
+        dt : float
+            Step of the prediction [s], > 0 (the MPC's sample time).
+        horizon : int
+            Number of steps N, >= 1.
+        weights : Weights
+            Stage cost of outputs and forces.
+        travel_max : float
+            Soft limit on |susp_defl| [m], > 0.
+        travel_weight : float
+            ρ_s, penalty on the travel slacks s [per m] (linear plus quadratic
+            s²/travel_max), >= 0.
+        band_weight : float
+            ρ_e, penalty on the band slacks e of ``band="affine"`` [per N] (linear plus
+            quadratic e²/1000 N), >= 0.
+        terminal : bool
+            Add the LQR cost-to-go of the final state (default True).
+        band : {"box", "affine"}
+            How the damper band is imposed (default ``"box"``; see the class).
+        lag : bool
+            Predict with :meth:`Plant.lagged_force_model` (default False): the decision
+            variables are the requested forces and each lagged damper's realised force
+            is a state (first in theta after the mechanical states).
+
+        Returns
+        -------
+        CondensedQP
+
+        Raises
+        ------
+        ValueError
+            A damper of a kind the QP cannot take (an MR damper; measured curves with
+            ``band="affine"``), or a stacked prediction that would not fit in the
+            memory budget (:func:`suspopt.memory_limit`).
         """
         allowed = ("band", "curves") if band == "box" else ("band",)
         other = [c for c in plant.channels if c.kind not in allowed]
@@ -316,6 +407,21 @@ class CondensedQP:
         prediction with ``F_nom`` (the previous plan shifted); the velocity at stage 0
         does not depend on the forces, so stage 0 is exact. Infinite bounds are
         returned as ±1e30 (OSQP's infinity).
+
+        Parameters
+        ----------
+        theta : ndarray
+            The current state of the prediction model and the road samples over the
+            horizon, stacked: (nx + (N + 1) nw,) [SI units].
+        F_nom : ndarray
+            Nominal forces F_0 ... F_{N-1} [N], stage-major, (N nd,).
+
+        Returns
+        -------
+        q : ndarray
+            Linear cost, (n_z,).
+        l, u : ndarray
+            Lower and upper bounds of the rows of ``A``.
         """
         nf = self.N * self.nd
         g = self.G @ theta
@@ -370,12 +476,35 @@ class CondensedQP:
         object.__setattr__(self, "_ncmax", -self.c_max / self.F_scale)
 
     def forces(self, z: np.ndarray) -> np.ndarray:
-        """The forces F_0 ... F_{N-1} [N] of a (scaled) solution, stage-major."""
+        """The forces F_0 ... F_{N-1} [N] of a (scaled) solution, stage-major.
+
+        Parameters
+        ----------
+        z : ndarray
+            A solution of the scaled QP, (n_z,).
+
+        Returns
+        -------
+        ndarray
+            (N nd,) [N].
+        """
         nf = self.N * self.nd
         return z[:nf] * self.F_scale
 
     def shift(self, z: np.ndarray) -> np.ndarray:
-        """A solution shifted by one stage (the last stage repeated): a warm start."""
+        """A solution shifted by one stage (the last stage repeated): a warm start.
+
+        Parameters
+        ----------
+        z : ndarray
+            A solution of the scaled QP, (n_z,); each block (forces, band slacks,
+            travel slacks) is shifted on its own.
+
+        Returns
+        -------
+        ndarray
+            A new array, (n_z,).
+        """
         out = z.copy()
         nf, ne, nd, nt = self.N * self.nd, self.n_e, self.nd, self.nt
         for a, b, s in ((0, nf, nd), (nf, nf + ne, nd), (nf + ne, z.size, nt)):

@@ -39,7 +39,19 @@ class Event:
     shape: Callable[[np.ndarray], np.ndarray]
 
     def elevation(self, s: np.ndarray) -> np.ndarray:
-        """Elevation [m] at local distances ``s`` [m]."""
+        """Elevation [m] at local distances ``s`` [m].
+
+        Parameters
+        ----------
+        s : array_like
+            Distance from the start of the event [m]; the elevation is 0 before it
+            (s < 0).
+
+        Returns
+        -------
+        ndarray
+            Elevation [m], the shape of ``s``.
+        """
         s = np.asarray(s, dtype=float)
         return np.where(s < 0, 0.0, self.shape(s))
 

@@ -88,7 +88,23 @@ class RoadProfile:
         return 1 if self.z.ndim == 1 else self.z.shape[0]
 
     def track(self, i: int = 0) -> np.ndarray:
-        """Elevation of track ``i`` [m], shape (n,)."""
+        """Elevation of track ``i`` [m], shape (n,).
+
+        Parameters
+        ----------
+        i : int
+            Which track, in [0, n_tracks - 1] (default 0; a one-track profile has only 0).
+
+        Returns
+        -------
+        ndarray
+            Elevation [m] at the profile's distances, shape (n,).
+
+        Raises
+        ------
+        ValueError
+            ``i`` is not an integer in [0, n_tracks - 1].
+        """
         if not (isinstance(i, (int, np.integer)) and 0 <= i < self.n_tracks):
             raise ValueError(
                 "RoadProfile.track: track must be an integer in "
@@ -281,7 +297,20 @@ class RoadInput(Mapping):
         return len(self.signals)
 
     def renamed(self, mapping: Mapping[str, str]) -> RoadInput:
-        """The same signals with wheel labels renamed (``{"0": "FL", ...}``)."""
+        """The same signals with wheel labels renamed (``{"0": "FL", ...}``).
+
+        Parameters
+        ----------
+        mapping : Mapping[str, str]
+            Old wheel label -> new label; the label is what stands in brackets
+            (``zr[0]`` becomes ``zr[FL]``). Labels not in it, and signals without a
+            label, are kept.
+
+        Returns
+        -------
+        RoadInput
+            The same time grid and speed with the renamed signals.
+        """
         out = {}
         for k, v in self.signals.items():
             base, _, rest = k.partition("[")
