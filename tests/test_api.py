@@ -1,6 +1,8 @@
-"""Public API hygiene: documented parameters, unknown keywords refused, a light import."""
+"""Public API hygiene: unknown keywords refused, immutable models, a light import.
 
-import inspect
+Documented parameters, fields and examples: tests/test_docstrings.py.
+"""
+
 import subprocess
 import sys
 
@@ -9,60 +11,7 @@ import pytest
 
 import suspopt as so
 from suspopt import linear, models
-from suspopt.models import dampers, tyres
-
-PUBLIC_FUNCTIONS = [
-    so.simulate,
-    models.quarter_car,
-    models.single_dof,
-    models.half_car,
-    models.full_car,
-    models.half_truck,
-    linear.StateSpace.modes,
-    linear.linearize,
-    linear.invariant_points,
-    linear.StateSpace.freqresp,
-    linear.StateSpace.dcgain,
-    linear.StateSpace.subsystem,
-    models.Model.linearize,
-    models.Model.equilibrium,
-    models.Model.param_values,
-]
-PUBLIC_CLASSES = [
-    dampers.Linear,
-    dampers.Coulomb,
-    dampers.Asymmetric,
-    dampers.Maxwell,
-    tyres.PointContact,
-    linear.InvariantPoint,
-    so.Trajectory,
-    linear.StateSpace,
-]
-
-
-PUBLIC_FUNCTIONS += [
-    getattr(pkg, name)
-    for pkg in (so.road, linear)
-    for name in pkg.__all__
-    if inspect.isfunction(getattr(pkg, name)) and getattr(pkg, name) not in PUBLIC_FUNCTIONS
-]
-
-
-@pytest.mark.parametrize("fn", PUBLIC_FUNCTIONS, ids=lambda f: f.__qualname__)
-def test_docstring_lists_every_parameter(fn):
-    doc = inspect.getdoc(fn) or ""
-    for name in inspect.signature(fn).parameters:
-        if name in ("self", "cls"):
-            continue
-        assert name in doc, f"{fn.__qualname__}: parameter {name!r} undocumented"
-    assert "Examples" in doc or fn.__qualname__.startswith(("Model.", "StateSpace.")), fn
-
-
-@pytest.mark.parametrize("cls", PUBLIC_CLASSES, ids=lambda c: c.__name__)
-def test_docstring_lists_every_field(cls):
-    doc = inspect.getdoc(cls) or ""
-    for name in cls.__dataclass_fields__:
-        assert name in doc, f"{cls.__name__}: field {name!r} undocumented"
+from suspopt.models import dampers
 
 
 def test_unknown_keywords_raise_type_error():

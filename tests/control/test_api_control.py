@@ -1,7 +1,6 @@
-"""API hygiene of the semi-active modules: documented parameters and fields, examples,
-unknown keywords refused, no matplotlib on import."""
+"""API hygiene of the semi-active modules: unknown keywords refused, immutable settings,
+no matplotlib on import (docstrings: tests/test_docstrings.py)."""
 
-import inspect
 import subprocess
 import sys
 
@@ -9,55 +8,6 @@ import pytest
 
 from suspopt import control, mpc
 from suspopt.models import semiactive
-
-FUNCTIONS = [
-    control.evaluate,
-    control.format_table,
-    control.lqr_design,
-    semiactive.semi_active_channels,
-    semiactive.admissibility_violation,
-    semiactive.band,
-    semiactive.band_distance,
-    mpc.SemiActiveMPC.plan,
-    mpc.NonlinearMPC.plan,
-]
-CLASSES = [
-    semiactive.SemiActive,
-    semiactive.SemiActiveChannel,
-    control.Plant,
-    control.Weights,
-    control.Passive,
-    control.Skyhook,
-    control.Groundhook,
-    control.Hybrid,
-    control.ADD,
-    control.PowerDriven,
-    control.ClippedLQR,
-    control.ClosedLoopRun,
-    control.Evaluation,
-    mpc.MPCConfig,
-    mpc.MPCPlan,
-    mpc.SemiActiveMPC,
-    mpc.NMPCConfig,
-    mpc.NMPCPlan,
-    mpc.NonlinearMPC,
-]
-
-
-@pytest.mark.parametrize("fn", FUNCTIONS, ids=lambda f: f.__qualname__)
-def test_functions_document_every_parameter(fn):
-    doc = inspect.getdoc(fn) or ""
-    for name in inspect.signature(fn).parameters:
-        if name not in ("self", "cls"):
-            assert name in doc, f"{fn.__qualname__}: {name!r} undocumented"
-    assert "Examples" in doc or fn.__qualname__.startswith("SemiActiveMPC.")
-
-
-@pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
-def test_classes_document_every_field(cls):
-    doc = inspect.getdoc(cls) or ""
-    for name in cls.__dataclass_fields__:
-        assert name in doc, f"{cls.__name__}: field {name!r} undocumented"
 
 
 def test_unknown_keywords_raise_type_error():

@@ -1,54 +1,9 @@
-"""API hygiene of suspopt.design: documented parameters and fields, unknown keywords refused."""
-
-import inspect
+"""API hygiene of suspopt.design: unknown keywords refused (docstrings: test_docstrings.py)."""
 
 import pytest
 
 from suspopt import design
 from suspopt.models import dampers, quarter_car
-from suspopt.plotting import plot_pareto
-
-FUNCTIONS = [
-    design.optimize,
-    design.pareto,
-    design.sweep,
-    design.grid_designs,
-    design.scatter,
-    design.quantity_unit,
-    design.DesignProblem,
-    design.Evaluation,
-    plot_pareto,
-    design.DesignProblem.evaluate,
-    design.DesignProblem.gradient,
-    design.DesignProblem.reference_quantities,
-    design.DesignProblem.best_achievable,
-    design.Evaluation.batch,
-]
-CLASSES = [
-    design.DesignConfig,
-    design.DesignResult,
-    design.ConstraintValue,
-    design.StartRecord,
-    design.ParetoFront,
-    design.SweepResult,
-    design.Road,
-]
-
-
-@pytest.mark.parametrize("fn", FUNCTIONS, ids=lambda f: f.__qualname__)
-def test_docstrings_list_every_parameter(fn):
-    doc = inspect.getdoc(fn) or ""
-    for name in inspect.signature(fn).parameters:
-        if name in ("self", "cls") or name.startswith("_"):
-            continue
-        assert name in doc, f"{fn.__qualname__}: {name!r} undocumented"
-
-
-@pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
-def test_docstrings_list_every_field(cls):
-    doc = inspect.getdoc(cls) or ""
-    for name in cls.__dataclass_fields__:
-        assert name in doc, f"{cls.__name__}: {name!r} undocumented"
 
 
 def test_unknown_keywords_raise_type_error():

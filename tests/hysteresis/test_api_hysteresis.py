@@ -1,45 +1,13 @@
-"""API hygiene of the hysteresis package and the new damper components (as test_api.py)."""
+"""API hygiene of the hysteresis package and the new damper components (as test_api.py).
 
-import inspect
+Documented parameters, fields and examples: tests/test_docstrings.py.
+"""
 
 import numpy as np
 import pytest
 
-from suspopt import hysteresis, plotting
+from suspopt import hysteresis
 from suspopt.models import dampers
-
-FUNCTIONS = [
-    hysteresis.loop,
-    hysteresis.energy_per_cycle,
-    hysteresis.loss_function,
-    hysteresis.nrmse,
-    hysteresis.identify_bouc_wen,
-    hysteresis.identify_model,
-    plotting.plot_loop,
-]
-CLASSES = [
-    dampers.BoucWen,
-    dampers.Custom,
-    hysteresis.HysteresisLoop,
-    hysteresis.BoucWenFit,
-    hysteresis.ModelFit,
-]
-
-
-@pytest.mark.parametrize("fn", FUNCTIONS, ids=lambda f: f.__name__)
-def test_docstring_lists_every_parameter_and_has_examples(fn):
-    doc = inspect.getdoc(fn) or ""
-    for name in inspect.signature(fn).parameters:
-        if name != "line_kwargs":
-            assert name in doc, f"{fn.__name__}: parameter {name!r} undocumented"
-    assert "Examples" in doc and ">>>" in doc
-
-
-@pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
-def test_docstring_lists_every_field(cls):
-    doc = inspect.getdoc(cls) or ""
-    for name in cls.__dataclass_fields__:
-        assert name in doc, f"{cls.__name__}: field {name!r} undocumented"
 
 
 def test_unknown_keywords_raise_type_error():

@@ -1,8 +1,6 @@
 """IRI against the standard's published coefficients, closed-form sinusoid responses built
 here with numpy, a literal per-sample transcription of Sayers' loop, and invariants."""
 
-import inspect
-
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -192,10 +190,7 @@ def test_bad_input():
 
 
 @pytest.mark.parametrize("fn", [iri, iri_response])
-def test_api_hygiene(fn):
-    doc = inspect.getdoc(fn)
-    for name in inspect.signature(fn).parameters:
-        assert name in doc
-    assert "Examples" in doc
+def test_unknown_keywords_raise_type_error(fn):
+    # documented parameters and examples: tests/test_docstrings.py
     with pytest.raises(TypeError):
         fn(flat(20.0) if fn is iri else 0.1, speed_kmh=80.0)
