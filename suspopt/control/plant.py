@@ -365,9 +365,11 @@ class Plant:
         StateSpace
             ``n_control`` = number of channels.
         """
-        cached = self.__dict__.get("_force_model")
-        if cached is not None:
-            return cached
+        return self._force_model
+
+    @cached_property
+    def _force_model(self) -> StateSpace:
+        """The model of :meth:`force_model`, built once per plant."""
         m = self.model
         n = m.nx
         keep = self._candidate_states()
@@ -437,7 +439,6 @@ class Plant:
             m.output_names,
             len(self.channels),
         )
-        object.__setattr__(self, "_force_model", ss)
         return ss
 
     def lagged_force_model(self) -> StateSpace:

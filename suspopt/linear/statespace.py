@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -209,12 +210,13 @@ class StateSpace:
 
     def _eig(self):
         """Eigen-decomposition of A, cached; (None, None) when V is ill-conditioned."""
-        cached = self.__dict__.get("_eig_cache")
-        if cached is None:
-            lam, V = np.linalg.eig(self.A)
-            cached = (lam, V) if np.linalg.cond(V) < 1e8 else (None, None)
-            object.__setattr__(self, "_eig_cache", cached)
-        return cached
+        return self._eig_cache
+
+    @cached_property
+    def _eig_cache(self):
+        """``(lam, V)`` of A, or (None, None); a copy with the same A may be given it."""
+        lam, V = np.linalg.eig(self.A)
+        return (lam, V) if np.linalg.cond(V) < 1e8 else (None, None)
 
     def dcgain(
         self, input: str | Sequence[str] | None = None, output: str | Sequence[str] | None = None
