@@ -185,7 +185,24 @@ class SemiActive(Component):
         object.__setattr__(self, "v_eps", positive(w, "v_eps", self.v_eps, unit="m/s"))
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Declare the command input (and the lag state) and build the projected force."""
+        """Declare the command input (and the lag state) and build the projected force.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m]. Unused: the force depends on the velocity only.
+        vel : casadi.SX
+            Its rate [m/s]. The force band is the coefficient band times this velocity.
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         c_min = ctx.param("c_min", self.c_min, ParamInfo(_C, "soft damping coefficient", 0, False))
         c_max = ctx.param("c_max", self.c_max, ParamInfo(_C, "hard damping coefficient"))
         u = ctx.input("u")
@@ -543,7 +560,24 @@ class SemiActiveCurves(Component):
         return np.minimum(Fs, Fh), np.maximum(Fs, Fh)
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Declare the command input (and the level state) and build the force."""
+        """Declare the command input (and the level state) and build the force.
+
+        Parameters
+        ----------
+        defl : casadi.SX
+            Relative displacement across the component, upper point minus lower point,
+            positive in extension [m].
+        vel : casadi.SX
+            Its rate [m/s]. The measured force-velocity curves are read at this velocity.
+        ctx : ComponentContext
+            Declares the parameters, states and inputs under their model names.
+
+        Returns
+        -------
+        Attachment
+            The force on the upper body, positive upwards [N], and what else the component
+            contributes.
+        """
         fs, fh = _ramps(self.soft, vel), _ramps(self.hard, vel)
         d = fh - fs
         Fs, Fh = -fs, -fh
@@ -632,7 +666,24 @@ class SemiActiveChannel:
     hard: str = ""
 
     def bounds(self, params) -> tuple[float, float]:
-        """``(c_min, c_max)`` [N s/m] from a mapping of parameter values (band kind only)."""
+        """``(c_min, c_max)`` [N s/m] from a mapping of parameter values (band kind only).
+
+        Parameters
+        ----------
+        params : Mapping[str, float]
+            Parameter values by model name (``Model.params``, ``Plant.values``); must
+            hold the channel's ``c_min`` and ``c_max`` parameters.
+
+        Returns
+        -------
+        tuple of float
+            The soft and hard coefficient [N s/m].
+
+        Raises
+        ------
+        ValueError
+            The channel has no coefficient band (measured curves, MR damper).
+        """
         if self.c_min is None or self.c_max is None:
             raise ValueError(
                 f"SemiActiveChannel.bounds: the {self.kind!r} damper commanded by "
