@@ -410,9 +410,9 @@ class StateSpace:
         Parameters
         ----------
         inputs, outputs : sequence of str, optional
-            Input and output names to keep, in the order given (default all). The first
-            ``n`` kept inputs count as control inputs, ``n`` the number of control inputs
-            among them: list the control inputs before the disturbances.
+            Input and output names to keep (default all). Outputs keep the order given;
+            inputs too, except that the kept control inputs come before the kept
+            disturbances (the convention of every ``StateSpace``).
 
         Returns
         -------
@@ -425,6 +425,7 @@ class StateSpace:
         """
         iin, _ = self._index("input", inputs, "subsystem")
         iout, _ = self._index("output", outputs, "subsystem")
+        iin = [i for i in iin if i < self.n_control] + [i for i in iin if i >= self.n_control]
         n_ctrl = sum(1 for i in iin if i < self.n_control)
         return StateSpace(
             self.A,

@@ -152,3 +152,22 @@ def test_to_control_where_python_control_is_installed():
     np.testing.assert_allclose(
         np.asarray(resp.magnitude)[0, 0], np.abs(ss.freqresp(F)[0, 0]), rtol=1e-9
     )
+
+
+def test_subsystem_keeps_control_inputs_first():
+    # a semi-active quarter car: one control input (the damper's), then the road
+    from suspopt.models import semiactive
+
+    car = quarter_car(
+        ms=250.0,
+        mu=35.0,
+        ks=16e3,
+        kt=160e3,
+        damper=semiactive.SemiActive(c_min=300.0, c_max=4000.0),
+    )
+    full = car.linearize()
+    u = full.input_names[0]
+    sub = full.subsystem(inputs=["zr", u], outputs=["body_acc"])
+    assert sub.input_names == (u, "zr") and sub.n_control == 1
+    # the same columns of B and D as the full system, by name
+    np.testing.assert_array_equal(sub.B, full.B[:, [0, full.input_names.index("zr")]])
