@@ -16,17 +16,12 @@ Examples
 True
 """
 
-from ._analysis import DEFAULT_WEIGHTING, Road, quantity_unit
+from ._analysis import DEFAULT_WEIGHTING, Road
+from .config import DesignConfig
 from .pareto import ParetoFront, pareto
-from .problem import (
-    ConstraintValue,
-    DesignConfig,
-    DesignProblem,
-    DesignResult,
-    InfeasibleDesign,
-    StartRecord,
-    optimize,
-)
+from .problem import DesignProblem, optimize
+from .quantities import quantity_unit
+from .results import ConstraintValue, DesignResult, InfeasibleDesign, StartRecord
 from .sweep import Evaluation, SweepResult, grid_designs, scatter, sweep
 from .timedomain import TimeDomainResult, optimize_time_domain
 

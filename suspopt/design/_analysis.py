@@ -40,7 +40,7 @@ from ..linear.weighting import weighting as weighting_filter
 from ..models.core import Model
 from ..road.spectral import DEFAULT_BAND, N0, iso8608_psd, isotropic_coherence
 
-__all__ = ["Road", "DEFAULT_WEIGHTING", "quantity_unit"]
+__all__ = ["Channel", "Road", "DEFAULT_WEIGHTING"]
 
 #: ISO 2631-1 weightings used for ``<output>_w`` unless ``weighting=`` says otherwise:
 #: Wk for vertical acceleration, We for rotational (Table A.2, §8.2).
@@ -51,55 +51,6 @@ DEFAULT_WEIGHTING: Mapping[str, str] = {
     "roll_acc": "We",
     "trailer_pitch_acc": "We",
 }
-
-_BASE_UNITS = {
-    "body_acc": "m/s²",
-    "trailer_acc": "m/s²",
-    "wheel_acc": "m/s²",
-    "pitch_acc": "rad/s²",
-    "roll_acc": "rad/s²",
-    "trailer_pitch_acc": "rad/s²",
-    "susp_defl": "m",
-    "body_pos": "m",
-    "wheel_pos": "m",
-    "trailer_pos": "m",
-    "body_vel": "m/s",
-    "damper_vel": "m/s",
-    "tyre_force": "N",
-    "damper_force": "N",
-    "fifth_wheel_force": "N",
-    "pitch": "rad",
-    "roll": "rad",
-    "trailer_pitch": "rad",
-    "static_deflection": "m",
-    "ride_frequency_hz": "Hz",
-}
-
-
-def quantity_unit(name: str) -> str:
-    """The SI unit of a design quantity (``"body_acc_w"`` -> ``"m/s²"``, ``"…/static"`` -> ``"-"``).
-
-    Parameters
-    ----------
-    name : str
-        A quantity name as accepted by :func:`suspopt.design.optimize`.
-
-    Returns
-    -------
-    str
-        The unit, ``""`` when unknown.
-
-    Examples
-    --------
-    >>> quantity_unit("tyre_force[FL]/static"), quantity_unit("body_acc_w")
-    ('-', 'm/s²')
-    """
-    if name.endswith("/static") or name == "road_damage":
-        return "-"
-    base = name.partition("[")[0]
-    if base.endswith("_w") and base[:-2] in _BASE_UNITS:
-        base = base[:-2]
-    return _BASE_UNITS.get(base, "")
 
 
 @dataclass(frozen=True)
@@ -201,7 +152,7 @@ def linear_matrices(model: Model) -> ca.Function:
 
 
 @dataclass(frozen=True)
-class _Channel:
+class Channel:
     """One RMS channel: an output, optionally ISO-weighted."""
 
     name: str  # "body_acc" or "body_acc_w"
@@ -220,7 +171,7 @@ def _dup_indices(m: int):
 
 
 def covariance_variances(
-    model: Model, channels: Sequence[_Channel], road: Road
+    model: Model, channels: Sequence[Channel], road: Road
 ) -> tuple[ca.Function, ca.Function]:
     """Variances of the channels and their white-noise feedthroughs, as functions of p.
 
@@ -308,7 +259,7 @@ def covariance_variances(
 
 def psd_variances(
     model: Model,
-    channels: Sequence[_Channel],
+    channels: Sequence[Channel],
     road: Road,
     n_freq: int,
     layout: WheelLayout | None = None,

@@ -21,7 +21,9 @@ from .._validation import real_scalar
 from ..errors import SolverError
 from ..models.core import Model
 from ._analysis import Road
-from .problem import DesignConfig, DesignProblem, DesignResult, _frozen_map
+from .config import DesignConfig
+from .problem import DesignProblem
+from .results import DesignResult, frozen_map
 
 __all__ = ["ParetoFront", "pareto"]
 
@@ -233,7 +235,7 @@ def pareto(
         objectives=(f1, f2),
         units=(prob.units[f1], prob.units[f2]),
         values=values,
-        params=_frozen_map(params),
+        params=frozen_map(params),
         slope=slope,
         iterations=np.array(iters),
         warm=np.array(warm_flags),

@@ -1,31 +1,12 @@
-"""Passive-suspension design as a smooth NLP: quantities, configuration, multi-start IPOPT.
+"""Passive-suspension design as a smooth NLP, built once and solved by multi-start IPOPT.
 
 A :class:`DesignProblem` turns a :class:`~suspopt.models.Model`, a box of decision
-parameters, an objective and constraints on random-road RMS quantities into one CasADi
-NLP with exact first and second derivatives (see :mod:`suspopt.design._analysis`), built
-once and solved from several starts; :func:`optimize` is the one-call front end.
-
-Quantities
-----------
-Objectives and constraints name *quantities* of the model on the road:
-
-``<output>``
-    RMS of an output (``body_acc``, ``susp_defl[FL]``, ``tyre_force``...) [its unit].
-``<output>_w``
-    RMS of the output through its ISO 2631-1 weighting (``weighting=``, default Wk for
-    heave accelerations and We for pitch and roll).
-``<tyre_force...>/static``
-    RMS dynamic tyre load over the static load: the dynamic load coefficient (DLC) [-].
-``road_damage``
-    Fourth-power road-damage factor of the vehicle, Σ P_i⁴ (1 + 6 DLC_i² + 3 DLC_i⁴) /
-    Σ P_i⁴ over its tyres with static loads P_i (Cebon 1999; 1 for a vehicle without
-    dynamic load) [-].
-``static_deflection[<corner>]``, ``ride_frequency_hz[<corner>]``
-    Static suspension deflection [m] and ride frequency [Hz] of a corner, closed forms in
-    the parameters (:mod:`suspopt.design._statics`).
-
-In ``subject_to`` a name without its corner (``susp_defl``, ``tyre_force/static``)
-applies to every corner of a multi-corner model, one constraint each.
+parameters, an objective and constraints on random-road RMS quantities (the grammar of
+:mod:`suspopt.design.quantities`, read by its :func:`~suspopt.design.quantities.parse_spec`)
+into one CasADi NLP with exact first and second derivatives (see
+:mod:`suspopt.design._analysis`), built once and solved from several starts;
+:func:`optimize` is the one-call front end; its settings are :mod:`suspopt.design.config`,
+its results :mod:`suspopt.design.results`.
 """
 
 from __future__ import annotations
@@ -33,27 +14,20 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import casadi as ca
 import numpy as np
 
-from .._validation import one_of, real_scalar
-from .._validation import seed as checked_seed
+from .._validation import real_scalar
 from ..errors import SolverError
 from ..linear.spectra import rms as numeric_rms
 from ..linear.spectra import wheel_layout
 from ..models.core import Model
-from ._analysis import (
-    DEFAULT_WEIGHTING,
-    Road,
-    _Channel,
-    covariance_variances,
-    psd_variances,
-    quantity_unit,
-)
+from ._analysis import Channel, Road, covariance_variances, psd_variances
 from ._statics import corner_table, static_expressions
+from .config import DesignConfig
+from .quantities import RmsQuantities, parse_spec, quantity_names
+from .results import ConstraintValue, DesignResult, InfeasibleDesign, StartRecord, frozen_map
 
 __all__ = [
     "ConstraintValue",
@@ -63,6 +37,7 @@ __all__ = [
     "InfeasibleDesign",
     "StartRecord",
     "optimize",
+    "quantity_names",
 ]
 
 # Parameters that set where the wheels run (wheelbase delays, track): fixed on the PSD path.
@@ -71,385 +46,6 @@ _LAYOUT_PARAMS = {
     "full_car": ("a", "b", "d1"),
     "half_truck": ("l1", "l2", "l4", "l5", "l6"),
 }
-# IPOPT defaults of suspopt (overridden by DesignConfig.solver_options).
-_IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-10, "max_iter": 300}
-
-
-class InfeasibleDesign(SolverError):
-    """No design in the box meets the constraints.
-
-    Attributes
-    ----------
-    best_achievable : dict
-        Constraint name -> the best value of its quantity over the box on its own (SI
-        units); a constraint whose limit is beyond it cannot be met by any design.
-    """
-
-    def __init__(self, message: str, status: str, best_achievable: Mapping[str, float]):
-        super().__init__(message, status)
-        self.best_achievable = dict(best_achievable)
-
-
-def _frozen_map(d: Mapping) -> Mapping:
-    return MappingProxyType(dict(d))
-
-
-@dataclass(frozen=True, kw_only=True)
-class DesignConfig:
-    """Settings of the design NLP.
-
-    Parameters
-    ----------
-    n_starts : int
-        Starting points, >= 1 (default 4): the model's values clipped into the box (or
-        ``x0``), then a Latin hypercube of the box drawn with ``seed``. The best
-        converged solution is reported.
-    seed : int
-        Seed of the Latin hypercube (default 0), for reproducible starts.
-    method : {"auto", "covariance", "psd"}
-        RMS transcription: ``"covariance"`` (one road input; Lyapunov equation in the
-        NLP), ``"psd"`` (PSD integral on ``n_freq`` frequencies; any vehicle) or
-        ``"auto"`` (covariance where it applies).
-    n_freq : int
-        Frequencies of the PSD objective, >= 100 (default 400; log-spaced over the road
-        band at the speed).
-    verify : bool
-        Re-evaluate the optimum with :func:`suspopt.linear.rms` (scipy) and the model's
-        static loads and raise :class:`~suspopt.SolverError` if any quantity differs by
-        more than 1e-6 relative or the vehicle is not stable (default True).
-    solver_options : dict
-        IPOPT options by IPOPT's own names (``{"tol": 1e-8, "max_iter": 100}``); unknown
-        names raise ``ValueError``. Defaults: print_level 0, tol 1e-10, max_iter 300.
-        IPOPT gets the exact Hessian; on the PSD objective of a whole vehicle
-        ``{"hessian_approximation": "limited-memory"}`` (exact gradients, quasi-Newton
-        Hessian) is about 3 times faster per solve (full car, 4 variables: 0.9 s vs 2.6 s).
-
-    Examples
-    --------
-    >>> DesignConfig(n_starts=2, solver_options={"max_iter": 50}).n_starts
-    2
-    """
-
-    n_starts: int = 4
-    seed: int = 0
-    method: str = "auto"
-    n_freq: int = 400
-    verify: bool = True
-    solver_options: Mapping[str, object] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        w = "DesignConfig"
-        for name, lo in (("n_starts", 1), ("n_freq", 100)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-                raise ValueError(f"{w}: {name} must be an integer >= {lo}; got {v!r}.")
-            object.__setattr__(self, name, int(v))
-        object.__setattr__(self, "seed", checked_seed(w, self.seed, allow_none=False))
-        one_of(w, "method", self.method, ("auto", "covariance", "psd"))
-        if not isinstance(self.verify, bool):
-            raise TypeError(f"{w}: verify must be True or False; got {self.verify!r}.")
-        if not isinstance(self.solver_options, Mapping):
-            raise TypeError(
-                f"{w}: solver_options must be a dict of IPOPT options; got "
-                f"{type(self.solver_options).__name__}."
-            )
-        opts = dict(self.solver_options)
-        for k in opts:
-            if not isinstance(k, str):
-                raise TypeError(f"{w}: solver_options keys must be IPOPT option names; got {k!r}.")
-        _check_ipopt_options(w, opts)
-        object.__setattr__(self, "solver_options", _frozen_map(opts))
-
-    def ipopt_options(self, **extra) -> dict:
-        """The ``nlpsol`` options: suspopt's IPOPT defaults, ``solver_options``, ``extra``."""
-        merged = {**_IPOPT_DEFAULTS, **dict(self.solver_options), **extra}
-        return {"print_time": False, **{f"ipopt.{k}": v for k, v in merged.items()}}
-
-
-def _check_ipopt_options(where: str, opts: Mapping[str, object]) -> None:
-    """Let IPOPT itself judge the option names (CasADi refuses unknown ones at build)."""
-    if not opts:
-        return
-    x = ca.MX.sym("x")
-    try:
-        ca.nlpsol("check", "ipopt", {"x": x, "f": x**2}, {f"ipopt.{k}": v for k, v in opts.items()})
-    except RuntimeError as exc:
-        text = str(exc)
-        bad = [k for k in opts if f"option: {k}" in text or f"option {k}" in text]
-        which = f" {', '.join(map(repr, bad))}" if bad else ""
-        raise ValueError(
-            f"{where}: solver_options has an unknown or ill-typed IPOPT option{which} "
-            f"(names as in the IPOPT documentation, e.g. 'tol', 'max_iter'); got "
-            f"{dict(opts)!r}. IPOPT says: {text.splitlines()[-1][:160]}"
-        ) from None
-
-
-@dataclass(frozen=True)
-class ConstraintValue:
-    """One constraint at the optimum.
-
-    Attributes
-    ----------
-    name : str
-        The constrained quantity (``"susp_defl"``, ``"tyre_force[FL]/static"``).
-    op : {"<=", ">="}
-        Upper or lower limit.
-    limit : float
-        The limit [the quantity's unit].
-    value : float
-        The quantity at the optimum [same unit].
-    multiplier : float
-        Lagrange multiplier λ in objective units per quantity unit:
-        ∂(optimal objective)/∂(limit) = -λ; λ > 0 for an active upper limit, < 0 for an
-        active lower limit, 0 when inactive.
-    active : bool
-        Whether the constraint binds (|value - limit| <= 1e-6 |limit| and λ != 0).
-    unit : str
-        SI unit of the quantity.
-    """
-
-    name: str
-    op: str
-    limit: float
-    value: float
-    multiplier: float
-    active: bool
-    unit: str
-
-    @property
-    def satisfied(self) -> bool:
-        """Whether the value meets the limit (to 1e-6 relative)."""
-        tol = 1e-6 * max(abs(self.limit), 1e-300)
-        return self.value <= self.limit + tol if self.op == "<=" else self.value >= self.limit - tol
-
-
-@dataclass(frozen=True)
-class StartRecord:
-    """One start of the multi-start solve.
-
-    Attributes
-    ----------
-    x0 : dict
-        Starting values of the decision parameters [SI units].
-    x : dict
-        Where IPOPT stopped [SI units].
-    objective : float
-        Objective there.
-    status : str
-        IPOPT's return status.
-    success : bool
-        Whether IPOPT reported success.
-    iterations : int
-        IPOPT iterations.
-    time_s : float
-        Wall time of this solve [s].
-    """
-
-    x0: Mapping[str, float]
-    x: Mapping[str, float]
-    objective: float
-    status: str
-    success: bool
-    iterations: int
-    time_s: float
-
-
-@dataclass(frozen=True)
-class DesignResult:
-    """An optimal passive design.
-
-    Attributes
-    ----------
-    params : dict
-        Optimal decision parameters by name [SI units].
-    objective : float
-        Objective at the optimum [its unit].
-    objective_name : str
-        What was minimised (``"body_acc_w"``, or a weighted sum written out).
-    quantities : dict
-        Every quantity of the problem at the optimum [SI units].
-    constraints : tuple of ConstraintValue
-        Each constraint's limit, value and multiplier.
-    gradient : dict
-        ∂objective/∂parameter at the optimum [objective unit per parameter unit].
-    bound_multipliers : dict
-        Multiplier of each decision parameter's bound (> 0 at an upper bound, < 0 at a
-        lower bound, 0 inside) [objective unit per parameter unit].
-    converged : bool
-        True: IPOPT converged from at least one start (otherwise a SolverError is raised).
-    status : str
-        IPOPT's status of the best start.
-    iterations : int
-        IPOPT iterations of the best start.
-    starts : tuple of StartRecord
-        Every start.
-    solve_time_s : float
-        Wall time of all starts, without building the NLP [s].
-    build_time_s : float
-        Wall time of building the NLP and the solver [s].
-    method : str
-        ``"covariance"`` or ``"psd"``.
-    road : Road
-        The road.
-    """
-
-    params: Mapping[str, float]
-    objective: float
-    objective_name: str
-    quantities: Mapping[str, float]
-    constraints: tuple[ConstraintValue, ...]
-    gradient: Mapping[str, float]
-    bound_multipliers: Mapping[str, float]
-    converged: bool
-    status: str
-    iterations: int
-    starts: tuple[StartRecord, ...]
-    solve_time_s: float
-    build_time_s: float
-    method: str
-    road: Road
-
-    def apply(self, model: Model) -> Model:
-        """The model with the optimal parameters (``model.with_params(**params)``)."""
-        return model.with_params(**self.params)
-
-    def as_dict(self) -> dict:
-        """Plain values (for JSON)."""
-        return {
-            "params": dict(self.params),
-            "objective": self.objective,
-            "objective_name": self.objective_name,
-            "quantities": dict(self.quantities),
-            "constraints": [
-                {
-                    "name": c.name,
-                    "op": c.op,
-                    "limit": c.limit,
-                    "value": c.value,
-                    "multiplier": c.multiplier,
-                    "active": c.active,
-                    "unit": c.unit,
-                }
-                for c in self.constraints
-            ],
-            "gradient": dict(self.gradient),
-            "bound_multipliers": dict(self.bound_multipliers),
-            "converged": self.converged,
-            "status": self.status,
-            "iterations": self.iterations,
-            "starts": [
-                {
-                    "x0": dict(s.x0),
-                    "x": dict(s.x),
-                    "objective": s.objective,
-                    "status": s.status,
-                    "iterations": s.iterations,
-                    "time_s": s.time_s,
-                }
-                for s in self.starts
-            ],
-            "solve_time_s": self.solve_time_s,
-            "build_time_s": self.build_time_s,
-            "method": self.method,
-            "road": self.road.as_dict(),
-        }
-
-
-# ---------------------------------------------------------------------- parsing
-def _resolvable(model: Model, name: str, weighting: Mapping[str, str]) -> bool:
-    try:
-        _kind(model, name, weighting)
-    except ValueError:
-        return False
-    return True
-
-
-def _kind(model: Model, name: str, weighting: Mapping[str, str]):
-    """What a quantity name means: ('rms', channel) | ('rel', channel, key) | ..."""
-    if not isinstance(name, str):
-        raise TypeError(f"design: quantity names must be str; got {name!r}.")
-    outs = model.output_names
-    if name == "road_damage":
-        keys = [k for k in model.static if k in outs]
-        if not keys:
-            raise ValueError(f"design: model {model.name!r} has no tyre loads for road_damage.")
-        return ("damage", keys)
-    if name.endswith("/static"):
-        base = name[: -len("/static")]
-        if base in outs and base in model.static:
-            return ("rel", _Channel(base, base, None), base)
-        raise ValueError(
-            f"design: {name!r}: '/static' needs an output with a static load "
-            f"({', '.join(model.static) or 'none in this model'})."
-        )
-    statics = static_expressions(model) if corner_table(model) else {}
-    if name in statics:
-        return ("static", name)
-    if name in outs:
-        return ("rms", _Channel(name, name, None))
-    if name.endswith("_w") and name[:-2] in outs:
-        base = name[:-2]
-        if base not in weighting:
-            raise ValueError(
-                f"design: {name!r} needs a weighting for {base!r}: pass weighting="
-                f"{{{base!r}: 'Wk'}} (ISO 2631-1 names Wk, Wd, Wc, We, Wj, Wf)."
-            )
-        return ("rms", _Channel(name, base, weighting[base]))
-    kinds = "an output, <output>_w, <tyre_force>/static, road_damage"
-    if statics:
-        kinds += ", " + ", ".join(sorted(statics))
-    raise ValueError(f"design: unknown quantity {name!r}; use {kinds}. Outputs: {', '.join(outs)}.")
-
-
-def quantity_names(model: Model, weighting: Mapping[str, str]) -> tuple[str, ...]:
-    """Every quantity name ``optimize`` takes for ``model`` (module docstring), in order.
-
-    ``weighting``: the ISO 2631-1 weighting per output that makes ``<output>_w`` known.
-    """
-    outs = model.output_names
-    statics = list(static_expressions(model)) if corner_table(model) else []
-    cands = [
-        *outs,
-        *(o + "_w" for o in outs),
-        *(o + "/static" for o in outs),
-        "road_damage",
-        *statics,
-    ]
-    return tuple(dict.fromkeys(n for n in cands if _resolvable(model, n, weighting)))
-
-
-def _expand(model: Model, name: str, weighting) -> list[str]:
-    """A name without its corner -> one name per corner (``susp_defl`` -> ``susp_defl[FL]``...)."""
-    if _resolvable(model, name, weighting) or not model.corners:
-        return [name]
-    tail = ""
-    base = name
-    if base.endswith("/static"):
-        base, tail = base[: -len("/static")], "/static"
-    if base.endswith("_w"):
-        base, tail = base[:-2], "_w" + tail
-    names = [f"{base}[{c}]{tail}" for c in model.corners]
-    names = [n for n in names if _resolvable(model, n, weighting)]
-    return names or [name]
-
-
-def _parse_limit(where: str, name: str, spec) -> tuple[str, float]:
-    if isinstance(spec, tuple) and len(spec) == 2 and isinstance(spec[0], str):
-        op, value = spec
-        if op not in ("<=", ">="):
-            raise ValueError(
-                f"{where}: constraint {name!r}: operator must be '<=' or '>='; got {op!r}."
-            )
-    else:
-        op, value = "<=", spec
-    v = real_scalar(where, f"subject_to[{name!r}]", value, unit=quantity_unit(name))
-    if op == "<=" and v < 0:
-        raise ValueError(
-            f"{where}: subject_to[{name!r}] = {v!r}: an upper limit below 0 cannot be met "
-            "(every design quantity, an RMS, a load ratio, a static deflection or a ride "
-            "frequency, is >= 0)."
-        )
-    return op, v
 
 
 # ---------------------------------------------------------------------- problem
@@ -469,8 +65,9 @@ class DesignProblem:
         The objective: a quantity name (module docstring), or a dict quantity -> weight
         for a weighted sum (default ``"body_acc_w"``).
     subject_to : dict, optional
-        Constraints: quantity -> limit (an upper limit), or -> ("<=", limit) /
-        (">=", limit) [the quantity's unit].
+        Constraints: quantity -> limit (an upper limit, > 0), or -> ("<=", limit) /
+        (">=", limit) [the quantity's unit]. ``over``, ``minimize`` and ``subject_to``
+        follow the rules of :func:`suspopt.design.quantities.parse_spec`.
     road : Road or (str, float), optional
         The road and speed (default ``Road("C", 20.0)``).
     weighting : dict, optional
@@ -518,92 +115,29 @@ class DesignProblem:
                 "damper law); the RMS objectives need a linear model: replace the damper by "
                 "its statistical linearisation (suspopt.linear.equivalent_linearisation)."
             )
-        wt = dict(DEFAULT_WEIGHTING if weighting is None else weighting)
-        self.weighting = {k: v for k, v in wt.items() if k in model.output_names}
-        if weighting is not None:
-            bad = [k for k in weighting if k not in model.output_names]
-            if bad:
-                raise ValueError(
-                    f"{where}: weighting names unknown output(s) {', '.join(map(repr, bad))}; "
-                    f"available: {', '.join(model.output_names)}."
-                )
-        # --- decision box
-        if not isinstance(over, Mapping) or (not over and not _evaluation_only):
-            raise ValueError(f"{where}: over must be a non-empty dict name -> (lower, upper).")
-        names, lo, hi = [], [], []
-        for k, bounds in over.items():
-            if k not in model.param_names:
-                raise ValueError(
-                    f"{where}: unknown parameter {k!r} in over; available: "
-                    f"{', '.join(model.param_names)}."
-                )
-            info = model.param_info[k]
-            try:
-                a, b = bounds
-            except (TypeError, ValueError):
-                raise ValueError(
-                    f"{where}: over[{k!r}] must be (lower, upper) [{info.unit}]; got {bounds!r}."
-                ) from None
-            a = real_scalar(where, f"over[{k!r}][0]", a, unit=info.unit)
-            b = real_scalar(where, f"over[{k!r}][1]", b, unit=info.unit)
-            if not (a < b):
-                raise ValueError(
-                    f"{where}: over[{k!r}] must have lower < upper [{info.unit}]; got {bounds!r}."
-                )
-            for v in (a, b):
-                if not info.admits(v):
-                    raise ValueError(
-                        f"{where}: over[{k!r}] bounds must be {info.rule()}; got {bounds!r}."
-                    )
-            names.append(k)
-            lo.append(a)
-            hi.append(b)
-        self.names = tuple(names)
-        self.lower = np.array(lo)
-        self.upper = np.array(hi)
-        # --- objective
-        if isinstance(minimize, str):
-            obj = {minimize: 1.0}
-            self.objective_name = minimize
-        elif isinstance(minimize, Mapping) and minimize:
-            obj = {k: real_scalar(where, f"minimize[{k!r}]", v) for k, v in minimize.items()}
-            if not any(obj.values()):
-                raise ValueError(f"{where}: minimize weights must not all be zero; got {obj!r}.")
-            neg = {k: v for k, v in obj.items() if v < 0}
-            if neg:
-                raise ValueError(
-                    f"{where}: minimize weights must be >= 0 (a negative weight would "
-                    f"maximise that quantity); got {neg!r}."
-                )
-            self.objective_name = " + ".join(f"{v:g}*{k}" for k, v in obj.items())
+        self._vocabulary = RmsQuantities.of(where, model, weighting)
+        self.weighting = self._vocabulary.weighting
+        spec = parse_spec(
+            where, self._vocabulary, over, minimize, subject_to, allow_empty_over=_evaluation_only
+        )
+        self.names = spec.names
+        self.lower = spec.lower
+        self.upper = spec.upper
+        if spec.objective is not None:
+            self.objective_name = spec.objective
         else:
-            raise TypeError(
-                f"{where}: minimize must be a quantity name or a dict quantity -> weight; "
-                f"got {minimize!r}."
-            )
-        for k in obj:
-            _kind(model, k, self.weighting)
-        self.objective = _frozen_map(obj)
-        # --- constraints
-        cons = []
-        if subject_to is not None:
-            if not isinstance(subject_to, Mapping):
-                raise TypeError(f"{where}: subject_to must be a dict quantity -> limit.")
-            for key, spec in subject_to.items():
-                op, v = _parse_limit(where, key, spec)
-                for name in _expand(model, key, self.weighting):
-                    _kind(model, name, self.weighting)
-                    cons.append((name, op, v))
-        self.constraints = tuple(cons)
+            self.objective_name = " + ".join(f"{v:g}*{k}" for k, v in spec.weights.items())
+        self.objective = frozen_map(spec.weights)
+        self.constraints = spec.constraints
         # --- quantities: objective terms, constraints, then every RMS channel they need
-        extra = []
-        for key in report:
-            extra += _expand(model, key, self.weighting)
-        for name in extra:
-            _kind(model, name, self.weighting)
-        qnames = list(dict.fromkeys([*obj, *(c[0] for c in cons), *extra]))
+        if isinstance(report, str):
+            raise TypeError(
+                f"{where}: report must be a sequence of quantity names; got {report!r}."
+            )
+        extra = [n for key in report for n in self._vocabulary.resolve(where, "report", key)]
+        qnames = list(dict.fromkeys([*spec.weights, *(c[0] for c in spec.constraints), *extra]))
         self.quantities = tuple(qnames)
-        self.units = {q: quantity_unit(q) for q in qnames}
+        self.units = {q: self._vocabulary.unit(q) for q in qnames}
         # --- transcription
         known = model.name in _LAYOUT_PARAMS or "zr" in model.disturbance_names
         lay = wheel_layout(model) if known else None
@@ -632,14 +166,14 @@ class DesignProblem:
 
     # ------------------------------------------------------------------ build
     def _build(self, model: Model) -> None:
-        kinds = {q: _kind(model, q, self.weighting) for q in self.quantities}
-        channels: dict[str, _Channel] = {}
+        kinds = {q: self._vocabulary.kind(q) for q in self.quantities}
+        channels: dict[str, Channel] = {}
         for k in kinds.values():
             if k[0] in ("rms", "rel"):
                 channels[k[1].name] = k[1]
             elif k[0] == "damage":
                 for key in k[1]:
-                    channels[key] = _Channel(key, key, None)
+                    channels[key] = Channel(key, key, None)
         chans = list(channels.values())
         p = ca.MX.sym("p", model.p.numel())
         if chans:
@@ -844,7 +378,7 @@ class DesignProblem:
         loads = model.static_loads(full)
         out = {}
         for q in self.quantities:
-            k = _kind(model, q, self.weighting)
+            k = self._vocabulary.kind(q)
             if k[0] == "rms":
                 out[q] = R[k[1].name]
             elif k[0] == "rel":
@@ -1055,8 +589,8 @@ class DesignProblem:
             )
         records = tuple(
             StartRecord(
-                x0=_frozen_map(zip(self.names, r["x0"].tolist(), strict=True)),
-                x=_frozen_map(zip(self.names, r["x"].tolist(), strict=True)),
+                x0=frozen_map(zip(self.names, r["x0"].tolist(), strict=True)),
+                x=frozen_map(zip(self.names, r["x"].tolist(), strict=True)),
                 objective=float(r["f"]),
                 status=r["status"],
                 success=r["success"],
@@ -1070,13 +604,13 @@ class DesignProblem:
         at_bound = (x - self.lower <= 1e-7 * span) | (self.upper - x <= 1e-7 * span)
         lam_x = np.where(at_bound, best["lam_x"], 0.0)
         return DesignResult(
-            params=_frozen_map(params),
+            params=frozen_map(params),
             objective=self.objective_value(q),
             objective_name=self.objective_name,
-            quantities=_frozen_map(q),
+            quantities=frozen_map(q),
             constraints=tuple(cvals),
-            gradient=_frozen_map(self.gradient(params)),
-            bound_multipliers=_frozen_map(zip(self.names, lam_x.tolist(), strict=True)),
+            gradient=frozen_map(self.gradient(params)),
+            bound_multipliers=frozen_map(zip(self.names, lam_x.tolist(), strict=True)),
             converged=True,
             status=best["status"],
             iterations=best["iterations"],
@@ -1210,9 +744,10 @@ def optimize(
         ``{"ks": (10e3, 40e3), "cs": (300.0, 6000.0)}``.
     minimize : str or dict
         A quantity (``"body_acc_w"``, ``"tyre_force/static"``, ``"road_damage"``...,
-        see :mod:`suspopt.design.problem`) or a dict quantity -> weight (weighted sum).
+        see :mod:`suspopt.design.quantities`) or a dict quantity -> weight >= 0 (weighted
+        sum).
     subject_to : dict, optional
-        quantity -> upper limit, or -> ("<=", limit) / (">=", limit) [its unit], e.g.
+        quantity -> upper limit > 0, or -> ("<=", limit) / (">=", limit) [its unit], e.g.
         ``{"susp_defl": 0.02, "tyre_force/static": 1/3, "static_deflection": ("<=", 0.2)}``.
     road : Road or (str, float), optional
         Road class and speed [m/s] (default ``Road("C", 20.0)``).

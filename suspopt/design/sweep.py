@@ -27,7 +27,9 @@ from .._validation import real_scalar
 from ..errors import SolverError
 from ..models.core import Model
 from ._analysis import Road, linear_matrices
-from .problem import DesignConfig, DesignProblem, _frozen_map
+from .config import DesignConfig
+from .problem import DesignProblem
+from .results import frozen_map
 
 __all__ = ["Evaluation", "SweepResult", "grid_designs", "scatter", "sweep"]
 
@@ -364,4 +366,4 @@ def sweep(
     for k in rnames:
         data[k] = np.array([r.get(k, np.nan) for r, _ in flat], dtype=float)
     data["error"] = np.array([e for _, e in flat], dtype=object)
-    return SweepResult(tuple(data), _frozen_map(data))
+    return SweepResult(tuple(data), frozen_map(data))

@@ -13,7 +13,8 @@ NLP from the simulated outputs, with exact (CasADi AD) first and second derivati
   ``casadi.Function.mapaccum`` over its samples, and the intervals are evaluated by one
   ``casadi.Function.map``; continuity constraints x_{k+1}^start = F(x_k^start) join them;
 * the objective is Σ_i w_i mean_n y_i(t_n)² over the samples (t_n - t_0 >= ``settle_s``),
-  the constraints mean_n y_j(t_n)² <= limit_j² (RMS limits), both from ``model.out``.
+  the constraints mean_n y_j(t_n)² <= limit_j² (RMS upper limits) or >= limit_j² (lower),
+  both from ``model.out``.
 
 Decision parameters are normalised to [0, 1] on their box, states by their RMS on the
 starting design, the objective by its starting value and each constraint by its limit,
@@ -39,8 +40,9 @@ import numpy as np
 from ..errors import SolverError
 from ..models.core import Model, _replace
 from ..simulate import _rk4_step, _signals, _time_grid
-from ._analysis import quantity_unit
-from .problem import _IPOPT_DEFAULTS, ConstraintValue, _check_ipopt_options
+from .config import IPOPT_DEFAULTS, check_ipopt_options
+from .quantities import OutputStatistics, parse_spec
+from .results import ConstraintValue
 
 __all__ = ["TimeDomainResult", "optimize_time_domain"]
 
@@ -110,87 +112,6 @@ class TimeDomainResult:
 
 
 # ---------------------------------------------------------------------- checks
-def _box(model: Model, over) -> dict[str, tuple[float, float]]:
-    if not isinstance(over, Mapping) or not over:
-        raise ValueError(
-            f"{_WHERE}: over must be a non-empty dict parameter -> (lower, upper) [SI units]; "
-            f"got {over!r}."
-        )
-    box = {}
-    for name, b in over.items():
-        if name not in model.param_info:
-            raise ValueError(
-                f"{_WHERE}: over: unknown parameter {name!r} of {model.name}; "
-                f"available: {', '.join(model.param_names)}; got {name!r}."
-            )
-        info = model.param_info[name]
-        try:
-            lo, hi = (float(v) for v in b)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"{_WHERE}: over[{name!r}] must be (lower, upper) [{info.unit}]; got {b!r}."
-            ) from None
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(
-                f"{_WHERE}: over[{name!r}] must be finite with lower < upper [{info.unit}]; "
-                f"got ({lo!r}, {hi!r})."
-            )
-        if not (info.admits(lo) and info.admits(hi)):
-            raise ValueError(
-                f"{_WHERE}: over[{name!r}]: bounds must be {info.rule()}; got ({lo!r}, {hi!r})."
-            )
-        box[name] = (lo, hi)
-    return box
-
-
-def _outputs(model: Model, minimize, subject_to):
-    outs = model.output_names
-    if isinstance(minimize, str):
-        weights = {minimize: 1.0}
-    elif isinstance(minimize, Mapping) and minimize:
-        weights = {}
-        for k, v in minimize.items():
-            try:
-                wv = float(v)
-            except (TypeError, ValueError):
-                wv = math.nan
-            if not (math.isfinite(wv) and wv > 0):
-                raise ValueError(
-                    f"{_WHERE}: minimize[{k!r}]: weight must be finite and > 0 [-]; got {v!r}."
-                )
-            weights[k] = wv
-    else:
-        raise ValueError(
-            f"{_WHERE}: minimize must be an output name or a non-empty dict output -> weight; "
-            f"got {minimize!r}."
-        )
-    limits = {}
-    for k, spec in dict(subject_to or {}).items():
-        op, val = spec if isinstance(spec, tuple) and len(spec) == 2 else ("<=", spec)
-        if op != "<=":
-            raise ValueError(
-                f"{_WHERE}: subject_to[{k!r}]: only RMS upper limits ('<=') are supported; "
-                f"got {op!r}."
-            )
-        try:
-            lv = float(val)
-        except (TypeError, ValueError):
-            lv = math.nan
-        if not (math.isfinite(lv) and lv > 0):
-            raise ValueError(
-                f"{_WHERE}: subject_to[{k!r}]: RMS limit must be finite and > 0 [SI unit of "
-                f"the output]; got {val!r}."
-            )
-        limits[k] = lv
-    for k in (*weights, *limits):
-        if k not in outs:
-            raise ValueError(
-                f"{_WHERE}: unknown output {k!r} of {model.name}; available: "
-                f"{', '.join(outs)}; got {k!r}."
-            )
-    return weights, limits
-
-
 def _int(name: str, v, lo: int) -> int:
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
         raise ValueError(f"{_WHERE}: {name} must be an integer >= {lo} [-]; got {v!r}.")
@@ -230,10 +151,13 @@ def optimize_time_domain(
     over : dict
         Decision parameters: name -> (lower, upper) [SI units], admissible, lower < upper.
     minimize : str or dict
-        An output (default ``"body_acc"``) or a dict output -> weight > 0: minimise
-        Σ w_i mean(y_i²) over the record.
+        An output (default ``"body_acc"``) or a dict output -> weight >= 0 (not all 0):
+        minimise Σ w_i mean(y_i²) over the record.
     subject_to : dict, optional
-        output -> RMS upper limit (or ``("<=", limit)``) [the output's unit].
+        output -> RMS upper limit > 0, or -> ``("<=", limit)`` / ``(">=", limit)`` [the
+        output's unit]; an output without its corner (``susp_defl``) applies to every
+        corner. ``over``, ``minimize`` and ``subject_to`` follow the rules of
+        :func:`suspopt.design.optimize` (:mod:`suspopt.design.quantities`).
     road : dict
         Disturbances on the grid ``t`` by name, as ``w`` of :func:`suspopt.simulate`
         (``iso8608(...).at_speed(V, t)``: ``zr`` [m], ``zr_dot`` [m/s]).
@@ -259,9 +183,13 @@ def optimize_time_domain(
 
     Raises
     ------
+    TypeError
+        A bound, weight or limit that is not a number; ``minimize`` neither a name nor a
+        dict; ``subject_to`` not a dict.
     ValueError
-        Unknown parameter or output, empty or inadmissible bounds, a non-uniform grid,
-        road signals of the wrong length, bad options.
+        Unknown parameter or output, empty or inadmissible bounds, negative weights, an
+        upper limit <= 0, a non-uniform grid, road signals of the wrong length, bad
+        options.
     SolverError
         IPOPT did not converge (its status attached), or the starting design diverges.
 
@@ -281,8 +209,9 @@ def optimize_time_domain(
     t_build = time.perf_counter()
     if not isinstance(model, Model):
         raise TypeError(f"{_WHERE}: model must be a suspopt Model; got {type(model).__name__}.")
-    box = _box(model, over)
-    weights, limits = _outputs(model, minimize, subject_to)
+    vocabulary = OutputStatistics(model)
+    spec = parse_spec(_WHERE, vocabulary, over, minimize, subject_to)
+    box, weights, limits = spec.box, spec.weights, spec.constraints
     substeps = _int("substeps", substeps, 1)
     M = _int("shooting_interval", shooting_interval, 1)
     if not isinstance(smooth, bool):
@@ -307,7 +236,7 @@ def optimize_time_domain(
             f"{settle!r} for a record of {tt[-1] - tt[0]:.6g} s."
         )
     opts = dict(solver_options or {})
-    _check_ipopt_options(_WHERE, opts)
+    check_ipopt_options(_WHERE, opts)
 
     nlp_model = model
     smoothing = ""
@@ -331,7 +260,8 @@ def optimize_time_domain(
     theta0 = np.clip((p_all[idx] - lo) / span, 0.0, 1.0)
 
     nx, nw = model.nx, model.nw
-    sel = [model.output_names.index(k) for k in dict.fromkeys([*weights, *limits])]
+    key = list(dict.fromkeys([*weights, *(c[0] for c in limits)]))
+    sel = [model.output_names.index(k) for k in key]
     N = tt.size - 1
     step = _rk4_step(nlp_model, substeps)
     out = nlp_model.out
@@ -352,7 +282,6 @@ def optimize_time_domain(
     S = np.sqrt(np.mean(X0**2, axis=1))
     S = np.where(S > 0, S, 1.0)  # a state the road does not excite keeps unit scale
 
-    key = list(dict.fromkeys([*weights, *limits]))
     nq = len(key)
     wv = np.array([weights.get(k, 0.0) for k in key])
     n_mean = float(mask.sum())
@@ -433,10 +362,18 @@ def optimize_time_domain(
         )
     else:
         g_cont = ca.MX(0, 1)
-    g_lim = ca.vertcat(*[ms[key.index(k)] / limits[k] ** 2 for k in limits])
+    # RMS <= L, >= L as mean squares: ms / s <= L² / s, ms / s >= sign(L) L² / s, scaled by
+    # s = L² (a lower limit L <= 0 holds for every design: scaled by the start's ms).
+    g_scale = [lim**2 if lim > 0 else (Y0m[key.index(k)] or 1.0) for k, _, lim in limits]
+    g_bound = [
+        math.copysign(lim**2, lim) / s for (_, _, lim), s in zip(limits, g_scale, strict=True)
+    ]
+    g_lim = ca.vertcat(
+        *[ms[key.index(k)] / s for (k, _, _), s in zip(limits, g_scale, strict=True)]
+    )
     z = ca.vertcat(theta, ca.vec(Zhat))
     nlp = {"x": z, "f": J / J0, "g": ca.vertcat(g_cont, g_lim)}
-    merged = {**_IPOPT_DEFAULTS, **opts}
+    merged = {**IPOPT_DEFAULTS, **opts}
     solver = ca.nlpsol(
         "td_design",
         "ipopt",
@@ -448,8 +385,10 @@ def optimize_time_domain(
         },
     )
     nc = g_cont.numel()
-    lbg = np.concatenate([np.zeros(nc), np.full(len(limits), -np.inf)])
-    ubg = np.concatenate([np.zeros(nc), np.ones(len(limits))])
+    lower = [b if op == ">=" else -np.inf for (_, op, _), b in zip(limits, g_bound, strict=True)]
+    upper = [b if op == "<=" else np.inf for (_, op, _), b in zip(limits, g_bound, strict=True)]
+    lbg = np.concatenate([np.zeros(nc), lower])
+    ubg = np.concatenate([np.zeros(nc), upper])
     Z0 = np.vstack([X0, Q0])[:, starts[1:]] / Sz[:, None]
     z0 = np.concatenate([theta0, Z0.ravel(order="F")])
     lbx = np.concatenate([np.zeros(len(names)), np.full(Z0.size, -np.inf)])
@@ -478,12 +417,13 @@ def optimize_time_domain(
     obj = math.sqrt(max(float(wv @ ms_opt), 0.0))
     lam = np.array(sol["lam_g"]).ravel()[nc:]
     cons = []
-    for j, (k, lim) in enumerate(limits.items()):
-        # d(f̂*)/d(bound) = -λ̂ with f̂ = J/J0, bound on (RMS/limit)² = 1 -> 1 + 2 dL/L.
-        mult = float(J0 * lam[j] / (lim * obj)) if obj > 0 else 0.0
+    for j, (k, op, lim) in enumerate(limits):
+        # d(f̂*)/d(bound) = -λ̂ with f̂ = J/J0 and the bound sign(L) L² / s on ms / s, whose
+        # derivative by L is 2 |L| / s; d objective / d J = 1 / (2 objective).
+        mult = float(J0 * lam[j] * abs(lim) / (g_scale[j] * obj)) if obj > 0 else 0.0
         val = rms_opt[k]
-        active = abs(val - lim) <= 1e-6 * lim and mult != 0.0
-        cons.append(ConstraintValue(k, "<=", lim, val, mult, active, quantity_unit(k)))
+        active = abs(val - lim) <= 1e-6 * abs(lim) and mult != 0.0
+        cons.append(ConstraintValue(k, op, lim, val, mult, active, vocabulary.unit(k)))
     name = (
         minimize
         if isinstance(minimize, str)

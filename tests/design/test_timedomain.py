@@ -173,7 +173,7 @@ def test_exact_law_and_solver_failure():
         ({"over": {"cs": (-1.0, 1000.0)}}, "bounds must be"),
         ({"t": np.r_[T[:-1], T[-1] + 1e-3]}, "t must be uniform"),
         ({"minimize": "body_jerk"}, "unknown output 'body_jerk'"),
-        ({"subject_to": {"susp_defl": -0.01}}, "RMS limit must be finite and > 0"),
+        ({"subject_to": {"susp_defl": -0.01}}, r"an upper limit must be > 0 \[m\]"),
         ({"shooting_interval": 0}, "shooting_interval must be an integer >= 1"),
         ({"settle_s": 1e3}, "settle_s must leave at least 2 samples"),
         ({"solver_options": {"no_such_option": 1}}, "unknown or ill-typed IPOPT option"),

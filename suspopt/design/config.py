@@ -1,0 +1,116 @@
+"""Settings of the design NLPs: :class:`DesignConfig` and suspopt's IPOPT options.
+
+:class:`DesignConfig` sets the starts, the transcription and IPOPT of
+:func:`suspopt.design.optimize` (and :class:`~suspopt.design.DesignProblem`,
+:func:`~suspopt.design.pareto`, :func:`~suspopt.design.sweep`);
+:func:`suspopt.design.optimize_time_domain` takes IPOPT options only, checked by the
+same :func:`check_ipopt_options` and merged over the same :data:`IPOPT_DEFAULTS`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .._validation import one_of
+from .._validation import seed as checked_seed
+from .results import frozen_map
+
+__all__ = ["IPOPT_DEFAULTS", "DesignConfig", "check_ipopt_options"]
+
+#: IPOPT defaults of suspopt (overridden by DesignConfig.solver_options and by the
+#: solver_options of optimize_time_domain).
+IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-10, "max_iter": 300}
+
+
+@dataclass(frozen=True, kw_only=True)
+class DesignConfig:
+    """Settings of the design NLP.
+
+    Parameters
+    ----------
+    n_starts : int
+        Starting points, >= 1 (default 4): the model's values clipped into the box (or
+        ``x0``), then a Latin hypercube of the box drawn with ``seed``. The best
+        converged solution is reported.
+    seed : int
+        Seed of the Latin hypercube (default 0), for reproducible starts.
+    method : {"auto", "covariance", "psd"}
+        RMS transcription: ``"covariance"`` (one road input; Lyapunov equation in the
+        NLP), ``"psd"`` (PSD integral on ``n_freq`` frequencies; any vehicle) or
+        ``"auto"`` (covariance where it applies).
+    n_freq : int
+        Frequencies of the PSD objective, >= 100 (default 400; log-spaced over the road
+        band at the speed).
+    verify : bool
+        Re-evaluate the optimum with :func:`suspopt.linear.rms` (scipy) and the model's
+        static loads and raise :class:`~suspopt.SolverError` if any quantity differs by
+        more than 1e-6 relative or the vehicle is not stable (default True).
+    solver_options : dict
+        IPOPT options by IPOPT's own names (``{"tol": 1e-8, "max_iter": 100}``); unknown
+        names raise ``ValueError``. Defaults: print_level 0, tol 1e-10, max_iter 300.
+        IPOPT gets the exact Hessian; on the PSD objective of a whole vehicle
+        ``{"hessian_approximation": "limited-memory"}`` (exact gradients, quasi-Newton
+        Hessian) is about 3 times faster per solve (full car, 4 variables: 0.9 s vs 2.6 s).
+
+    Examples
+    --------
+    >>> DesignConfig(n_starts=2, solver_options={"max_iter": 50}).n_starts
+    2
+    """
+
+    n_starts: int = 4
+    seed: int = 0
+    method: str = "auto"
+    n_freq: int = 400
+    verify: bool = True
+    solver_options: Mapping[str, object] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        w = "DesignConfig"
+        for name, lo in (("n_starts", 1), ("n_freq", 100)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+                raise ValueError(f"{w}: {name} must be an integer >= {lo}; got {v!r}.")
+            object.__setattr__(self, name, int(v))
+        object.__setattr__(self, "seed", checked_seed(w, self.seed, allow_none=False))
+        one_of(w, "method", self.method, ("auto", "covariance", "psd"))
+        if not isinstance(self.verify, bool):
+            raise TypeError(f"{w}: verify must be True or False; got {self.verify!r}.")
+        if not isinstance(self.solver_options, Mapping):
+            raise TypeError(
+                f"{w}: solver_options must be a dict of IPOPT options; got "
+                f"{type(self.solver_options).__name__}."
+            )
+        opts = dict(self.solver_options)
+        for k in opts:
+            if not isinstance(k, str):
+                raise TypeError(f"{w}: solver_options keys must be IPOPT option names; got {k!r}.")
+        check_ipopt_options(w, opts)
+        object.__setattr__(self, "solver_options", frozen_map(opts))
+
+    def ipopt_options(self, **extra) -> dict:
+        """The ``nlpsol`` options: suspopt's IPOPT defaults, ``solver_options``, ``extra``."""
+        merged = {**IPOPT_DEFAULTS, **dict(self.solver_options), **extra}
+        return {"print_time": False, **{f"ipopt.{k}": v for k, v in merged.items()}}
+
+
+def check_ipopt_options(where: str, opts: Mapping[str, object]) -> None:
+    """Let IPOPT itself judge the option names (CasADi refuses unknown ones at build)."""
+    if not opts:
+        return
+    x = ca.MX.sym("x")
+    try:
+        ca.nlpsol("check", "ipopt", {"x": x, "f": x**2}, {f"ipopt.{k}": v for k, v in opts.items()})
+    except RuntimeError as exc:
+        text = str(exc)
+        bad = [k for k in opts if f"option: {k}" in text or f"option {k}" in text]
+        which = f" {', '.join(map(repr, bad))}" if bad else ""
+        raise ValueError(
+            f"{where}: solver_options has an unknown or ill-typed IPOPT option{which} "
+            f"(names as in the IPOPT documentation, e.g. 'tol', 'max_iter'); got "
+            f"{dict(opts)!r}. IPOPT says: {text.splitlines()[-1][:160]}"
+        ) from None

@@ -1,0 +1,211 @@
+"""The outcomes of a design: the optimum with its constraints and starts, or infeasibility.
+
+:class:`DesignResult` (with :class:`ConstraintValue` and :class:`StartRecord`) is what
+:func:`suspopt.design.optimize` and :func:`suspopt.design.pareto` return;
+:class:`ConstraintValue` is also a constraint of
+:class:`~suspopt.design.TimeDomainResult`. :class:`InfeasibleDesign` is raised instead
+when no design in the box meets the constraints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+from ..errors import SolverError
+from ..models.core import Model
+from ._analysis import Road
+
+__all__ = ["ConstraintValue", "DesignResult", "InfeasibleDesign", "StartRecord", "frozen_map"]
+
+
+def frozen_map(d) -> Mapping:
+    """A read-only dict of ``d`` (a mapping or pairs): the dict fields of the results."""
+    return MappingProxyType(dict(d))
+
+
+class InfeasibleDesign(SolverError):
+    """No design in the box meets the constraints.
+
+    Attributes
+    ----------
+    best_achievable : dict
+        Constraint name -> the best value of its quantity over the box on its own (SI
+        units); a constraint whose limit is beyond it cannot be met by any design.
+    """
+
+    def __init__(self, message: str, status: str, best_achievable: Mapping[str, float]):
+        super().__init__(message, status)
+        self.best_achievable = dict(best_achievable)
+
+
+@dataclass(frozen=True)
+class ConstraintValue:
+    """One constraint at the optimum.
+
+    Attributes
+    ----------
+    name : str
+        The constrained quantity (``"susp_defl"``, ``"tyre_force[FL]/static"``).
+    op : {"<=", ">="}
+        Upper or lower limit.
+    limit : float
+        The limit [the quantity's unit].
+    value : float
+        The quantity at the optimum [same unit].
+    multiplier : float
+        Lagrange multiplier λ in objective units per quantity unit:
+        ∂(optimal objective)/∂(limit) = -λ; λ > 0 for an active upper limit, < 0 for an
+        active lower limit, 0 when inactive.
+    active : bool
+        Whether the constraint binds (|value - limit| <= 1e-6 |limit| and λ != 0).
+    unit : str
+        SI unit of the quantity.
+    """
+
+    name: str
+    op: str
+    limit: float
+    value: float
+    multiplier: float
+    active: bool
+    unit: str
+
+    @property
+    def satisfied(self) -> bool:
+        """Whether the value meets the limit (to 1e-6 relative)."""
+        tol = 1e-6 * max(abs(self.limit), 1e-300)
+        return self.value <= self.limit + tol if self.op == "<=" else self.value >= self.limit - tol
+
+
+@dataclass(frozen=True)
+class StartRecord:
+    """One start of the multi-start solve.
+
+    Attributes
+    ----------
+    x0 : dict
+        Starting values of the decision parameters [SI units].
+    x : dict
+        Where IPOPT stopped [SI units].
+    objective : float
+        Objective there.
+    status : str
+        IPOPT's return status.
+    success : bool
+        Whether IPOPT reported success.
+    iterations : int
+        IPOPT iterations.
+    time_s : float
+        Wall time of this solve [s].
+    """
+
+    x0: Mapping[str, float]
+    x: Mapping[str, float]
+    objective: float
+    status: str
+    success: bool
+    iterations: int
+    time_s: float
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """An optimal passive design.
+
+    Attributes
+    ----------
+    params : dict
+        Optimal decision parameters by name [SI units].
+    objective : float
+        Objective at the optimum [its unit].
+    objective_name : str
+        What was minimised (``"body_acc_w"``, or a weighted sum written out).
+    quantities : dict
+        Every quantity of the problem at the optimum [SI units].
+    constraints : tuple of ConstraintValue
+        Each constraint's limit, value and multiplier.
+    gradient : dict
+        ∂objective/∂parameter at the optimum [objective unit per parameter unit].
+    bound_multipliers : dict
+        Multiplier of each decision parameter's bound (> 0 at an upper bound, < 0 at a
+        lower bound, 0 inside) [objective unit per parameter unit].
+    converged : bool
+        True: IPOPT converged from at least one start (otherwise a SolverError is raised).
+    status : str
+        IPOPT's status of the best start.
+    iterations : int
+        IPOPT iterations of the best start.
+    starts : tuple of StartRecord
+        Every start.
+    solve_time_s : float
+        Wall time of all starts, without building the NLP [s].
+    build_time_s : float
+        Wall time of building the NLP and the solver [s].
+    method : str
+        ``"covariance"`` or ``"psd"``.
+    road : Road
+        The road.
+    """
+
+    params: Mapping[str, float]
+    objective: float
+    objective_name: str
+    quantities: Mapping[str, float]
+    constraints: tuple[ConstraintValue, ...]
+    gradient: Mapping[str, float]
+    bound_multipliers: Mapping[str, float]
+    converged: bool
+    status: str
+    iterations: int
+    starts: tuple[StartRecord, ...]
+    solve_time_s: float
+    build_time_s: float
+    method: str
+    road: Road
+
+    def apply(self, model: Model) -> Model:
+        """The model with the optimal parameters (``model.with_params(**params)``)."""
+        return model.with_params(**self.params)
+
+    def as_dict(self) -> dict:
+        """Plain values (for JSON)."""
+        return {
+            "params": dict(self.params),
+            "objective": self.objective,
+            "objective_name": self.objective_name,
+            "quantities": dict(self.quantities),
+            "constraints": [
+                {
+                    "name": c.name,
+                    "op": c.op,
+                    "limit": c.limit,
+                    "value": c.value,
+                    "multiplier": c.multiplier,
+                    "active": c.active,
+                    "unit": c.unit,
+                }
+                for c in self.constraints
+            ],
+            "gradient": dict(self.gradient),
+            "bound_multipliers": dict(self.bound_multipliers),
+            "converged": self.converged,
+            "status": self.status,
+            "iterations": self.iterations,
+            "starts": [
+                {
+                    "x0": dict(s.x0),
+                    "x": dict(s.x),
+                    "objective": s.objective,
+                    "status": s.status,
+                    "iterations": s.iterations,
+                    "time_s": s.time_s,
+                }
+                for s in self.starts
+            ],
+            "solve_time_s": self.solve_time_s,
+            "build_time_s": self.build_time_s,
+            "method": self.method,
+            "road": self.road.as_dict(),
+        }
