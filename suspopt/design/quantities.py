@@ -133,9 +133,6 @@ class Vocabulary(abc.ABC):
         The model whose quantities are named.
     """
 
-    #: What a name of this vocabulary is called in messages.
-    noun = "quantity"
-
     def __init__(self, model: Model) -> None:
         self.model = model
 
@@ -146,7 +143,7 @@ class Vocabulary(abc.ABC):
     def check(self, where: str, argument: str, name: object) -> str:
         """``name`` if it is known, else the error naming ``where`` and ``argument``."""
         if not isinstance(name, str):
-            raise TypeError(f"{where}: {argument}: {self.noun} names must be str; got {name!r}.")
+            raise TypeError(f"{where}: {argument}: names must be str; got {name!r}.")
         why = self.problem(name)
         if why is not None:
             raise ValueError(f"{where}: {argument}: {why}")
@@ -171,7 +168,7 @@ class Vocabulary(abc.ABC):
     def resolve(self, where: str, argument: str, name: object) -> list[str]:
         """The names ``name`` stands for (:meth:`expand`), each checked (:meth:`check`)."""
         if not isinstance(name, str):
-            raise TypeError(f"{where}: {argument}: {self.noun} names must be str; got {name!r}.")
+            raise TypeError(f"{where}: {argument}: names must be str; got {name!r}.")
         return [self.check(where, argument, n) for n in self.expand(name)]
 
     def unit(self, name: str) -> str:
@@ -278,8 +275,6 @@ class OutputStatistics(Vocabulary):
     model : Model
         Any model.
     """
-
-    noun = "output"
 
     def problem(self, name: str) -> str | None:
         """Why ``name`` is not an output of the model, or None."""
@@ -425,26 +420,24 @@ def _parse_box(where: str, model: Model, over: object, allow_empty: bool) -> dic
 
 
 def _parse_objective(where: str, vocabulary: Vocabulary, minimize: object):
-    noun = vocabulary.noun
     if isinstance(minimize, str):
         vocabulary.check(where, "minimize", minimize)
         return {minimize: 1.0}, minimize
     if not isinstance(minimize, Mapping):
         raise TypeError(
-            f"{where}: minimize must be a{'n' if noun[0] in 'aeiou' else ''} {noun} name or a "
-            f"dict {noun} -> weight [-]; got {minimize!r}."
+            f"{where}: minimize must be a name or a dict name -> weight [-]; got {minimize!r}."
         )
     if not minimize:
         raise ValueError(
-            f"{where}: minimize must name at least one {noun}: a name or a non-empty dict "
-            f"{noun} -> weight [-]; got {minimize!r}."
+            f"{where}: minimize must be a name or a non-empty dict name -> weight [-]; got "
+            f"{minimize!r}."
         )
     weights = {k: real_scalar(where, f"minimize[{k!r}]", v, unit="-") for k, v in minimize.items()}
     neg = {k: v for k, v in weights.items() if v < 0}
     if neg:
         raise ValueError(
             f"{where}: minimize weights must be >= 0 [-] (a negative weight would maximise "
-            f"that {noun}); got {neg!r}."
+            f"that quantity); got {neg!r}."
         )
     if not any(weights.values()):
         raise ValueError(f"{where}: minimize weights must not all be zero [-]; got {weights!r}.")
@@ -456,16 +449,15 @@ def _parse_objective(where: str, vocabulary: Vocabulary, minimize: object):
 def _parse_constraints(where: str, vocabulary: Vocabulary, subject_to: object):
     if subject_to is None:
         return ()
-    noun = vocabulary.noun
     if not isinstance(subject_to, Mapping):
         raise TypeError(
-            f"{where}: subject_to must be None or a dict {noun} -> limit (or -> ('<=', limit) "
-            f"/ ('>=', limit)); got {subject_to!r}."
+            f"{where}: subject_to must be None or a dict name -> limit (or -> ('<=', limit) / "
+            f"('>=', limit)); got {subject_to!r}."
         )
     cons = []
     for key, spec in subject_to.items():
         if not isinstance(key, str):
-            raise TypeError(f"{where}: subject_to: {noun} names must be str; got {key!r}.")
+            raise TypeError(f"{where}: subject_to: names must be str; got {key!r}.")
         op, v = _parse_limit(where, key, spec, vocabulary.unit(key))
         cons += [(name, op, v) for name in vocabulary.resolve(where, "subject_to", key)]
     return tuple(cons)
