@@ -99,7 +99,20 @@ class DesignConfig:
 
 
 def check_ipopt_options(where: str, opts: Mapping[str, object]) -> None:
-    """Let IPOPT itself judge the option names (CasADi refuses unknown ones at build)."""
+    """Let IPOPT itself judge the option names (CasADi refuses unknown ones at build).
+
+    Parameters
+    ----------
+    where : str
+        The entry point, first word of the message.
+    opts : dict
+        IPOPT options by IPOPT's names.
+
+    Raises
+    ------
+    ValueError
+        An option IPOPT does not know or whose value has the wrong type.
+    """
     if not opts:
         return
     x = ca.MX.sym("x")

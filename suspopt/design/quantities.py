@@ -55,6 +55,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
@@ -138,10 +139,41 @@ class Vocabulary(abc.ABC):
 
     @abc.abstractmethod
     def problem(self, name: str) -> str | None:
-        """Why ``name`` (a str) is not a name of this vocabulary (a sentence), or None."""
+        """Why ``name`` is not a name of this vocabulary (a sentence), or None.
+
+        Parameters
+        ----------
+        name : str
+            A name as given.
+
+        Returns
+        -------
+        str or None
+        """
 
     def check(self, where: str, argument: str, name: object) -> str:
-        """``name`` if it is known, else the error naming ``where`` and ``argument``."""
+        """``name`` if it is known, else the error naming ``where`` and ``argument``.
+
+        Parameters
+        ----------
+        where : str
+            The front door, first word of the message.
+        argument : str
+            The argument the name came in (``"minimize"``).
+        name : object
+            The name as given.
+
+        Returns
+        -------
+        str
+
+        Raises
+        ------
+        TypeError
+            ``name`` is not a str.
+        ValueError
+            ``name`` is not known (the vocabulary says why).
+        """
         if not isinstance(name, str):
             raise TypeError(f"{where}: {argument}: names must be str; got {name!r}.")
         why = self.problem(name)
@@ -153,6 +185,15 @@ class Vocabulary(abc.ABC):
         """A name without its corner -> one name per corner (``susp_defl`` -> ``susp_defl[FL]``...).
 
         A known name, or one no corner makes known, is returned alone.
+
+        Parameters
+        ----------
+        name : str
+            A name as given.
+
+        Returns
+        -------
+        list of str
         """
         if self.problem(name) is None or not self.model.corners:
             return [name]
@@ -166,13 +207,37 @@ class Vocabulary(abc.ABC):
         return names or [name]
 
     def resolve(self, where: str, argument: str, name: object) -> list[str]:
-        """The names ``name`` stands for (:meth:`expand`), each checked (:meth:`check`)."""
+        """The names ``name`` stands for (:meth:`expand`), each checked (:meth:`check`).
+
+        Parameters
+        ----------
+        where : str
+            The front door, first word of a message.
+        argument : str
+            The argument the name came in (``"subject_to"``).
+        name : object
+            The name as given.
+
+        Returns
+        -------
+        list of str
+        """
         if not isinstance(name, str):
             raise TypeError(f"{where}: {argument}: names must be str; got {name!r}.")
         return [self.check(where, argument, n) for n in self.expand(name)]
 
     def unit(self, name: str) -> str:
-        """The SI unit of a name (:func:`quantity_unit`)."""
+        """The SI unit of a name (:func:`quantity_unit`).
+
+        Parameters
+        ----------
+        name : str
+            A name of the vocabulary.
+
+        Returns
+        -------
+        str
+        """
         return quantity_unit(name)
 
 
@@ -198,6 +263,19 @@ class RmsQuantities(Vocabulary):
 
         The defaults are :data:`suspopt.design.DEFAULT_WEIGHTING` for the outputs the
         model has; a given weighting must name outputs of the model.
+
+        Parameters
+        ----------
+        where : str
+            The front door, first word of a message.
+        model : Model
+            The vehicle.
+        weighting : dict or None
+            ISO 2631-1 weighting per output, as given.
+
+        Returns
+        -------
+        RmsQuantities
         """
         wt = dict(DEFAULT_WEIGHTING if weighting is None else weighting)
         if weighting is not None:
@@ -212,8 +290,16 @@ class RmsQuantities(Vocabulary):
     def kind(self, name: str) -> tuple:
         """What a known name means, or ``ValueError`` saying why it is not known.
 
-        Returns one of ``("rms", Channel)``, ``("rel", Channel, static key)``,
-        ``("damage", [static keys])``, ``("static", name)``.
+        Parameters
+        ----------
+        name : str
+            A quantity name.
+
+        Returns
+        -------
+        tuple
+            ``("rms", Channel)``, ``("rel", Channel, static key)``,
+            ``("damage", [static keys])`` or ``("static", name)``.
         """
         model, outs = self.model, self.model.output_names
         if name == "road_damage":
@@ -247,7 +333,17 @@ class RmsQuantities(Vocabulary):
         raise ValueError(f"unknown quantity {name!r}; use {kinds}. Outputs: {', '.join(outs)}.")
 
     def problem(self, name: str) -> str | None:
-        """Why ``name`` is not a quantity of the model, or None."""
+        """Why ``name`` is not a quantity of the model, or None.
+
+        Parameters
+        ----------
+        name : str
+            A name as given.
+
+        Returns
+        -------
+        str or None
+        """
         try:
             self.kind(name)
         except ValueError as exc:
@@ -277,7 +373,17 @@ class OutputStatistics(Vocabulary):
     """
 
     def problem(self, name: str) -> str | None:
-        """Why ``name`` is not an output of the model, or None."""
+        """Why ``name`` is not an output of the model, or None.
+
+        Parameters
+        ----------
+        name : str
+            A name as given.
+
+        Returns
+        -------
+        str or None
+        """
         outs = self.model.output_names
         if name in outs:
             return None
@@ -383,7 +489,12 @@ def parse_spec(
     box = _parse_box(where, vocabulary.model, over, allow_empty_over)
     weights, objective = _parse_objective(where, vocabulary, minimize)
     constraints = _parse_constraints(where, vocabulary, subject_to)
-    return DesignSpec(box=box, weights=weights, objective=objective, constraints=constraints)
+    return DesignSpec(
+        box=MappingProxyType(box),
+        weights=MappingProxyType(weights),
+        objective=objective,
+        constraints=constraints,
+    )
 
 
 def _parse_box(where: str, model: Model, over: object, allow_empty: bool) -> dict:

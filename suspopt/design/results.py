@@ -21,7 +21,17 @@ __all__ = ["ConstraintValue", "DesignResult", "InfeasibleDesign", "StartRecord",
 
 
 def frozen_map(d) -> Mapping:
-    """A read-only dict of ``d`` (a mapping or pairs): the dict fields of the results."""
+    """A read-only dict of ``d``: the dict fields of the results.
+
+    Parameters
+    ----------
+    d : mapping or iterable of pairs
+        The entries.
+
+    Returns
+    -------
+    Mapping
+    """
     return MappingProxyType(dict(d))
 
 
