@@ -13,9 +13,18 @@ memory.
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 
-__all__ = ["check_memory", "memory_limit", "set_memory_limit"]
+__all__ = [
+    "check_memory",
+    "format_bytes",
+    "limit_source",
+    "memory_limit",
+    "memory_limit_kept",
+    "set_memory_limit",
+]
 
 _GIB = 1024.0**3
 _override: float | None = None
@@ -31,6 +40,45 @@ def _physical_bytes() -> float:
 def memory_limit() -> float:
     """The largest request, in bytes, that :func:`check_memory` accepts."""
     return _limit()[0]
+
+
+def limit_source() -> str:
+    """Where :func:`memory_limit` comes from.
+
+    Returns
+    -------
+    str
+        ``"set_memory_limit"``, ``"SUSPOPT_MAX_MEMORY_GB"`` or ``"machine"`` (half of
+        the physical memory).
+
+    Examples
+    --------
+    >>> set_memory_limit(2.0); limit_source()
+    'set_memory_limit'
+    >>> set_memory_limit(None)
+    """
+    if _override is not None:
+        return "set_memory_limit"
+    return "SUSPOPT_MAX_MEMORY_GB" if os.environ.get("SUSPOPT_MAX_MEMORY_GB") else "machine"
+
+
+@contextlib.contextmanager
+def memory_limit_kept() -> Iterator[None]:
+    """Restore the limit :func:`set_memory_limit` set (or its absence) when the block ends.
+
+    Examples
+    --------
+    >>> with memory_limit_kept():
+    ...     set_memory_limit(0.5)
+    >>> limit_source() != "set_memory_limit"
+    True
+    """
+    global _override
+    saved = _override
+    try:
+        yield
+    finally:
+        _override = saved
 
 
 def _limit() -> tuple[float, str]:
@@ -71,7 +119,23 @@ def set_memory_limit(gib: float | None) -> None:
     _override = g * _GIB
 
 
-def _fmt(nbytes: float) -> str:
+def format_bytes(nbytes: float) -> str:
+    """A size in bytes as the messages write it (``"1.02 MiB"``, KiB to TiB).
+
+    Parameters
+    ----------
+    nbytes : float
+        The size [bytes].
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> format_bytes(1.5 * 2**30)
+    '1.5 GiB'
+    """
     for unit, size in (("TiB", _GIB * 1024.0), ("GiB", _GIB), ("MiB", 1024.0**2)):
         if nbytes >= size:
             return f"{nbytes / size:.3g} {unit}"
@@ -102,6 +166,6 @@ def check_memory(where: str, nbytes: float, cause: str) -> None:
     limit, source = _limit()
     if not nbytes <= limit:
         raise ValueError(
-            f"{where}: {cause} needs about {_fmt(nbytes)} of memory, more than the limit "
-            f"of {_fmt(limit)} ({source}); ask for less."
+            f"{where}: {cause} needs about {format_bytes(nbytes)} of memory, more than the limit "
+            f"of {format_bytes(limit)} ({source}); ask for less."
         )

@@ -27,8 +27,15 @@ import numpy as np
 import pytest
 
 import suspopt
-from suspopt import _cli_io, _resources, cli
+from suspopt import _resources, cli
+from suspopt.cli import demo as cli_demo
+from suspopt.cli import identify as cli_identify
+from suspopt.cli import io as cli_io
 from suspopt.cli import main
+from suspopt.cli import road as cli_road
+from suspopt.cli import simulate as cli_simulate
+from suspopt.cli.config import mpc as mpc_config
+from suspopt.cli.config import vehicle as vehicle_config
 from suspopt.errors import SolverError
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "quarter_car.toml"
@@ -92,7 +99,7 @@ def test_folder_the_probe_cannot_write_into(tmp_path, capsys, monkeypatch):
     def denied(*a, **k):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(_cli_io.tempfile, "mkstemp", denied)
+    monkeypatch.setattr(cli_io.tempfile, "mkstemp", denied)
     code, out, err = run(capsys, "road", "--length-m", "100", "--out", str(tmp_path / "r.csv"))
     assert code == 2
     assert (
@@ -448,14 +455,14 @@ def test_a_write_that_fails_midway_leaves_the_old_file(tmp_path, capsys, monkeyp
     """A write that fails midway leaves the old file."""
     out = tmp_path / "s.csv"
     out.write_text("the earlier run\n")
-    real = cli._step_chunks
+    real = cli_simulate.step_chunks
 
     def failing(*a, **k):
         it = real(*a, **k, chunk=100)
         yield next(it)  # the header and some rows are written ...
         raise failure  # ... then the disk is full, or Ctrl-C
 
-    monkeypatch.setattr(cli, "_step_chunks", failing)
+    monkeypatch.setattr(cli_simulate, "step_chunks", failing)
     code, o, err = run(capsys, *_simulate(tmp_path, out))
     if isinstance(failure, OSError):
         assert code == 1
@@ -470,8 +477,8 @@ def test_a_failure_after_some_files_leaves_the_earlier_run_whole(tmp_path, capsy
     """A failure after some files leaves the earlier run whole."""
     assert main(["demo", "--out", str(tmp_path)]) == 0
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    assert sorted(before) == sorted(cli.DEMO_FILES)
-    real = _cli_io.Outputs.figure
+    assert sorted(before) == sorted(cli_demo.DEMO_FILES)
+    real = cli_io.Outputs.figure
     calls = []
 
     def second_figure_fails(self, path, fig, dpi):
@@ -480,7 +487,7 @@ def test_a_failure_after_some_files_leaves_the_earlier_run_whole(tmp_path, capsy
             raise OSError(28, "No space left on device")
         return real(self, path, fig, dpi)
 
-    monkeypatch.setattr(_cli_io.Outputs, "figure", second_figure_fails)
+    monkeypatch.setattr(cli_io.Outputs, "figure", second_figure_fails)
     capsys.readouterr()
     code, out, err = run(capsys, "demo", "--out", str(tmp_path), "--vehicle", str(EXAMPLE))
     assert code == 1 and "No space left on device" in one_line(err, "demo")
@@ -505,7 +512,7 @@ def test_long_simulation_in_pieces_is_the_one_piece_result(tmp_path, capsys, mon
     """Long simulation in pieces is the one piece result."""
     argv = ["simulate", "--vehicle", str(EXAMPLE), "--duration-s", "2", "--step-at-s", "0.5"]
     assert main([*argv, "--out", str(tmp_path / "one.csv")]) == 0
-    monkeypatch.setattr(cli, "SIM_CHUNK", 333)
+    monkeypatch.setattr(cli_simulate, "SIM_CHUNK", 333)
     assert main([*argv, "--out", str(tmp_path / "pieces.csv")]) == 0
     a = list(csv.reader((tmp_path / "one.csv").open()))
     b = list(csv.reader((tmp_path / "pieces.csv").open()))
@@ -524,7 +531,7 @@ def test_unexpected_error_is_one_line_and_debug_shows_it(tmp_path, capsys, monke
     def boom(*a, **k):
         raise RuntimeError("boom\nsecond line")
 
-    monkeypatch.setattr(cli, "build_vehicle", boom)
+    monkeypatch.setattr(vehicle_config.VehicleConfig, "build", boom)
     code, out, err = run(capsys, "linearize", "--vehicle", str(EXAMPLE))
     assert code == 1
     assert "unexpected RuntimeError: boom second line" in one_line(err, "linearize")
@@ -543,7 +550,7 @@ def test_solver_failure_is_exit_1(tmp_path, capsys, monkeypatch):
     def fail(*a, **k):
         raise SolverError("the integration diverged", status="bad")
 
-    monkeypatch.setattr(cli, "_step_chunks", fail)
+    monkeypatch.setattr(cli_simulate, "step_chunks", fail)
     code, out, err = run(capsys, *_simulate(tmp_path, tmp_path / "s.csv"))
     assert code == 1 and "the integration diverged [status: bad]" in one_line(err, "simulate")
     assert not (tmp_path / "s.csv").exists()
@@ -555,20 +562,20 @@ def test_memory_error_is_one_line(tmp_path, capsys, monkeypatch):
     def oom(*a, **k):
         raise MemoryError
 
-    monkeypatch.setattr(cli, "_step_chunks", oom)
+    monkeypatch.setattr(cli_simulate, "step_chunks", oom)
     code, out, err = run(capsys, *_simulate(tmp_path, tmp_path / "s.csv"))
     assert code == 1 and "out of memory" in one_line(err, "simulate")
 
 
 def test_library_warnings_are_one_line(tmp_path, capsys, monkeypatch):
     """Library warnings are one line."""
-    real = cli._step_chunks
+    real = cli_simulate.step_chunks
 
     def warn(*a, **k):
         warnings.warn("simulate: the time step is long", suspopt.SuspoptWarning, stacklevel=1)
         yield from real(*a, **k)
 
-    monkeypatch.setattr(cli, "_step_chunks", warn)
+    monkeypatch.setattr(cli_simulate, "step_chunks", warn)
     code, out, err = run(capsys, *_simulate(tmp_path, tmp_path / "s.csv"))
     assert code == 0
     assert err == "suspopt simulate: warning: simulate: the time step is long\n"
@@ -577,7 +584,7 @@ def test_library_warnings_are_one_line(tmp_path, capsys, monkeypatch):
 # ---------------------------------------------------------------- progress bars
 def test_progress_bar_on_a_terminal_only(tmp_path, capsys, monkeypatch):
     """Progress bar on a terminal only."""
-    monkeypatch.setattr(_cli_io, "PROGRESS_DELAY_S", 0.0)
+    monkeypatch.setattr(cli_io, "PROGRESS_DELAY_S", 0.0)
     argv = ["road", "--length-m", "100", "--seed", "1", "--out", str(tmp_path / "r.csv")]
     code, out, err = run(capsys, *argv)  # stderr is not a terminal here: no bar
     assert code == 0 and err == ""
@@ -596,7 +603,7 @@ def test_docstring_and_help_name_every_key_and_flag(capsys):
     doc = cli.__doc__
     for key in (*cli.VEHICLE_KEYS, "damper", "type"):
         assert key in doc, key
-    for keys in cli.DAMPER_KEYS.values():
+    for keys in vehicle_config.DAMPER_KEYS.values():
         for key in keys:
             assert key in doc, key
     for tables in (cli.DESIGN_KEYS, cli.MPC_KEYS):
@@ -604,12 +611,12 @@ def test_docstring_and_help_name_every_key_and_flag(capsys):
             assert f"[{table}]" in doc, table
             for key in keys:
                 assert key in doc, (table, key)
-    for name in cli._CONTROLLERS:
+    for name in mpc_config.CONTROLLERS:
         assert name in doc
     for cmd, flags in (
-        ("road", cli.ROAD_FLAGS),
-        ("simulate", cli.SIMULATE_FLAGS),
-        ("identify", cli.IDENTIFY_FLAGS),
+        ("road", cli_road.ROAD_FLAGS),
+        ("simulate", cli_simulate.SIMULATE_FLAGS),
+        ("identify", cli_identify.IDENTIFY_FLAGS),
     ):
         assert main([cmd, "--help"]) == 0
         text = capsys.readouterr().out
@@ -689,7 +696,7 @@ def test_example_files_pass_the_checks():
     spec = cli.design_spec(tomllib.loads((folder / "design.toml").read_text()), source="d")
     assert spec["over"] == {"ks": (10e3, 40e3), "cs": (300.0, 6000.0)}
     assert spec["pareto"] == {"objectives": ("body_acc_w", "susp_defl"), "n_points": 6}
-    plan = cli._check_mpc(tomllib.loads((folder / "mpc.toml").read_text()), "m")
+    plan = mpc_config.check_mpc(tomllib.loads((folder / "mpc.toml").read_text()), "m")
     assert plan.dts["mpc"] == 0.005 and len(plan.dts) == 6
 
 

@@ -26,7 +26,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from suspopt import _cli_schema, cli
+from suspopt import cli
+from suspopt.cli import identify as cli_identify
+from suspopt.cli import road as cli_road
+from suspopt.cli import simulate as cli_simulate
+from suspopt.cli.config import schema
+from suspopt.cli.config.design import design_catalogue
+from suspopt.cli.config.mpc import CONTROLLERS
+from suspopt.cli.config.vehicle import DAMPER_KEYS
 
 N_EXAMPLES = 200
 FUZZ = settings(
@@ -215,10 +222,8 @@ MPC_RULES = {
             int64,
             st.booleans(),
             small_table,
-            st.lists(text, min_size=1, max_size=3).filter(
-                lambda v: not set(v) <= set(cli._CONTROLLERS)
-            ),
-            st.sampled_from(cli._CONTROLLERS).map(lambda n: [n, n]),
+            st.lists(text, min_size=1, max_size=3).filter(lambda v: not set(v) <= set(CONTROLLERS)),
+            st.sampled_from(CONTROLLERS).map(lambda n: [n, n]),
         ),
         "passive_c": st.one_of(
             nonneg_bad(),
@@ -264,7 +269,7 @@ def valid_limit(v) -> bool:
     return _real(v) and v > 0
 
 
-unknown_quantity = text.filter(lambda s: s not in cli._design_catalogue()[0])
+unknown_quantity = text.filter(lambda s: s not in design_catalogue()[0])
 DESIGN_RULES = {
     "road": {
         "class": choice_bad(CLASSES, fold=True),
@@ -312,7 +317,7 @@ DESIGN_RULES = {
                 {"ms": st.tuples(st.floats(-1e3, 0.0), st.floats(1.0, 1e3)).map(list)}
             ),
             st.dictionaries(
-                text.filter(lambda s: s not in cli._design_catalogue()[1]),
+                text.filter(lambda s: s not in design_catalogue()[1]),
                 st.just([1.0, 2.0]),
                 min_size=1,
                 max_size=1,
@@ -436,7 +441,7 @@ def assert_one_line(code, out, err, cmd, *needles):
 
 def key_needle(table, key) -> str:
     """How a message names ``key`` in ``table`` (``[table] key = ``)."""
-    shown = _cli_schema._key(key)
+    shown = schema.show_key(key)
     return f"[{table}] {shown} = " if table else f": {shown} = "
 
 
@@ -693,12 +698,12 @@ def test_every_key_is_fuzzed():
     """The rules above cover every key and flag of the CLI's tables."""
     assert set(VEHICLE_RULES) == set(cli.VEHICLE_KEYS)
     assert {k: set(v) for k, v in DAMPER_RULES.items()} == {
-        k: set(v) for k, v in cli.DAMPER_KEYS.items()
+        k: set(v) for k, v in DAMPER_KEYS.items()
     }
     assert {k: set(v) for k, v in MPC_RULES.items()} == {k: set(v) for k, v in cli.MPC_KEYS.items()}
     assert {k: set(v) for k, v in DESIGN_RULES.items()} == {
         k: set(v) for k, v in cli.DESIGN_KEYS.items()
     }
-    assert set(ROAD_FLAGS) == set(cli.ROAD_FLAGS)
-    assert set(SIMULATE_FLAGS) == set(cli.SIMULATE_FLAGS)
-    assert set(IDENTIFY_FLAGS) == set(cli.IDENTIFY_FLAGS)
+    assert set(ROAD_FLAGS) == set(cli_road.ROAD_FLAGS)
+    assert set(SIMULATE_FLAGS) == set(cli_simulate.SIMULATE_FLAGS)
+    assert set(IDENTIFY_FLAGS) == set(cli_identify.IDENTIFY_FLAGS)

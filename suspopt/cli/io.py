@@ -1,9 +1,8 @@
-"""Files and terminal of the command line: inputs read, outputs checked and written whole.
+"""Outputs and terminal of the command line: outputs checked and written whole, stdout.
 
-Private to :mod:`suspopt.cli`.
+Shared by every sub-command of :mod:`suspopt.cli` (input files are read by the config
+layer, :mod:`suspopt.cli.config.files`).
 
-* :func:`read_toml` and :func:`read_text` read an input file, refusing a file that is
-  not UTF-8 text (or too large) with one line naming it.
 * :class:`Outputs` checks every output of a run before the work starts (its folder can
   be created and written to; a file output does not name a folder; a folder output does
   not name a file), writes each file under a temporary name in its own folder and, once
@@ -18,6 +17,8 @@ Private to :mod:`suspopt.cli`.
   documentation's recipe) and :func:`stdout_closed` tells the caller.
 * :func:`progress` makes a tqdm bar on stderr, shown only when stderr is a terminal and
   ``--quiet`` is not given.
+* :func:`finite_json` makes a result JSON-safe (non-finite numbers as null);
+  :func:`check_disk` refuses a large CSV that cannot fit on its disk.
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
+import math
 import os
+import shutil
 import signal
 import sys
 import tempfile
@@ -36,20 +39,21 @@ from typing import Any
 
 import numpy as np
 
-from ._cli_schema import CLIError
+from .config.schema import CLIError
 
 __all__ = [
     "Outputs",
     "WriteError",
+    "check_disk",
+    "close_stdout",
+    "finite_json",
+    "flush_stdout",
     "progress",
-    "read_text",
-    "read_toml",
+    "reset_stdout_state",
     "say",
     "stdout_closed",
 ]
 
-#: Largest TOML input file read [bytes]: a vehicle, design or mpc file is a few hundred.
-TOML_MAX_BYTES = 1 << 20
 #: A progress bar appears only for work that lasts longer than this [s].
 PROGRESS_DELAY_S = 1.0
 
@@ -68,7 +72,7 @@ def say(text: str = "") -> None:
     try:
         print(text, flush=True)
     except BrokenPipeError:
-        _close_stdout()
+        close_stdout()
 
 
 def flush_stdout() -> None:
@@ -78,11 +82,11 @@ def flush_stdout() -> None:
     try:
         sys.stdout.flush()
     except BrokenPipeError:
-        _close_stdout()
+        close_stdout()
 
 
-def _close_stdout() -> None:
-    """Point stdout at devnull, so that the flush at exit does not fail again."""
+def close_stdout() -> None:
+    """Note that stdout's reader is gone; point stdout at devnull for the flush at exit."""
     _state["stdout_closed"] = True
     try:
         fd = sys.stdout.fileno()
@@ -101,6 +105,7 @@ def stdout_closed() -> bool:
 
 
 def reset_stdout_state() -> None:
+    """Forget a closed stdout of an earlier run in this process (start of :func:`main`)."""
     _state["stdout_closed"] = False
 
 
@@ -126,52 +131,64 @@ def progress(quiet: bool, desc: str, total: float | None = None, unit: str = "it
     )
 
 
-# -------------------------------------------------------------------------- inputs
-def read_bytes(path: Path, what: str, limit: int) -> bytes:
-    """The bytes of an input file, or CLIError naming it (missing, a folder, too large)."""
-    try:
-        with Path(path).open("rb") as fh:
-            data = fh.read(limit + 1)
-    except OSError as exc:
-        raise CLIError(f"{path}: cannot read the {what} ({exc.strerror or exc}).") from None
-    if len(data) > limit:
-        raise CLIError(
-            f"{path}: the {what} is larger than {limit / 2**20:.3g} MiB; is it the right file?"
-        )
-    return data
-
-
-def decode(path: Path, what: str, data: bytes) -> str:
-    """UTF-8 text (a leading byte-order mark dropped), or CLIError naming the file."""
-    if b"\x00" in data:
-        raise CLIError(f"{path}: the {what} is a binary file, not UTF-8 text.")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise CLIError(
-            f"{path}: the {what} is not UTF-8 text (byte 0x{data[exc.start]:02x} on line "
-            f"{line}); save it as UTF-8."
-        ) from None
-
-
-def read_text(path: Path, what: str, limit: int) -> str:
-    """An input text file, checked: readable, at most ``limit`` bytes, UTF-8."""
-    return decode(path, what, read_bytes(path, what, limit))
-
-
-def read_toml(path: Path, what: str) -> dict:
-    """A TOML document, or CLIError naming the file and the problem."""
-    import tomllib
-
-    text = read_text(path, what, TOML_MAX_BYTES)
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CLIError(f"{path}: the {what} is not valid TOML ({exc}).") from None
-
-
 # ------------------------------------------------------------------------- outputs
+def finite_json(obj):
+    """A copy of ``obj`` with non-finite floats as None (JSON has no NaN).
+
+    Parameters
+    ----------
+    obj : object
+        Numbers, strings, mappings, lists and tuples (numpy scalars included).
+
+    Returns
+    -------
+    object
+        The same structure, mappings as dicts and sequences as lists.
+
+    Examples
+    --------
+    >>> finite_json({"a": [1.0, float("nan")], "b": float("inf")})
+    {'a': [1.0, None], 'b': None}
+    """
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, Mapping):
+        return {k: finite_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_json(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return finite_json(obj.item())
+    return obj
+
+
+def check_disk(folder: Path, nbytes: float, cause: str) -> None:
+    """Refuse an output that cannot fit on its disk.
+
+    Parameters
+    ----------
+    folder : Path
+        The output's folder.
+    nbytes : float
+        A low estimate of the file's size [bytes].
+    cause : str
+        The flags that set the size, as the user wrote them.
+
+    Raises
+    ------
+    CLIError
+        More than the free space of the folder's disk.
+    """
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        return
+    if nbytes > free:
+        raise CLIError(
+            f"{cause} makes a CSV of at least {nbytes / 2**30:.3g} GiB, more than "
+            f"the {free / 2**30:.3g} GiB free on the disk of {folder}; ask for less."
+        )
+
+
 def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)

@@ -1,8 +1,9 @@
 """Declarative checks of what the command line reads: input-file keys and flag values.
 
-Private to :mod:`suspopt.cli`. Every key of every input file (vehicle file, design
-file, mpc file) and every flag value is described once by a :class:`Key`: its check
-(type and range, with the unit), its default and its meaning. :func:`read_table` checks
+The bottom of the command line's config layer (:mod:`suspopt.cli.config`). Every key
+of every input file (vehicle file, design file, mpc file) and every flag value is
+described once by a :class:`Key`: its check (type and range, with the unit), its
+default and its meaning. :func:`read_table` checks
 a parsed TOML table against such a description and returns the values with the defaults
 filled in; :func:`flag_value` does the same for one flag. Nothing here builds a model,
 a solver or an array: the checks are a pure pass over the text the user wrote, so a
@@ -11,6 +12,11 @@ mistake is reported before any work starts.
 Every message has the form ``<file>: [table] key = <given>: <rule with unit>`` (or
 ``--flag = <given>: <rule>``): the key as the user wrote it, in the table they wrote it,
 the value as TOML shows it, and what is allowed.
+
+A key that is a model parameter takes its unit and admissible range from the model's
+:class:`~suspopt.models.ParamInfo` (:func:`param_check`), not from a copy here.
+:func:`within_memory` refuses a request above the memory budget in the same one-line
+form, naming the key or flag that sets its size.
 """
 
 from __future__ import annotations
@@ -21,7 +27,13 @@ import difflib
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from ... import _resources
+from ...road import ISO8608_CLASSES
+
+if TYPE_CHECKING:
+    from ...models import ParamInfo
 
 __all__ = [
     "Bool",
@@ -31,12 +43,25 @@ __all__ = [
     "Key",
     "NameList",
     "REQUIRED",
+    "ROAD_CLASS",
     "Real",
     "SEED",
     "Text",
+    "check_key",
+    "default_note",
+    "did_you_mean",
+    "fail",
+    "flag_help",
     "flag_value",
+    "nonneg",
+    "param_check",
+    "positive",
     "read_table",
     "show",
+    "show_key",
+    "table_of",
+    "unknown_keys",
+    "within_memory",
 ]
 
 
@@ -71,7 +96,7 @@ def _toml(v: object) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, Mapping):
-        return "{" + ", ".join(f"{_key(k)} = {_toml(x)}" for k, x in v.items()) + "}"
+        return "{" + ", ".join(f"{show_key(k)} = {_toml(x)}" for k, x in v.items()) + "}"
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml(x) for x in v) + "]"
     if isinstance(v, (_dt.datetime, _dt.date, _dt.time)):
@@ -79,7 +104,8 @@ def _toml(v: object) -> str:
     return repr(v)
 
 
-def _key(k: object) -> str:
+def show_key(k: object) -> str:
+    """A key as TOML writes it: bare (``ms``) or quoted (``"tyre_force/static"``)."""
     k = str(k)
     bare = k and all(c.isalnum() or c in "_-" for c in k) and k.isascii()
     return k if bare else _toml(k)
@@ -108,6 +134,7 @@ class Check(abc.ABC):
         return self(text)
 
     def bad(self) -> Bad:
+        """The :class:`Bad` of a value that breaks the rule."""
         return Bad(f"must be {self.rule}")
 
 
@@ -123,9 +150,11 @@ class Real(Check):
 
     @property
     def rule(self) -> str:  # type: ignore[override]
+        """The rule in words, with the unit."""
         return "a " + _range("number", self.lo, self.hi, self.lo_open, self.hi_open, self.unit)
 
     def __call__(self, value: object) -> float:
+        """The value, normalised, or :class:`Bad`."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.bad()
         try:
@@ -137,6 +166,7 @@ class Real(Check):
         return v
 
     def parse(self, text: str) -> float:
+        """The value of a flag's text, checked."""
         try:
             v = float(text)
         except ValueError:
@@ -154,9 +184,11 @@ class Integer(Check):
 
     @property
     def rule(self) -> str:  # type: ignore[override]
+        """The rule in words, with the unit."""
         return "an " + _range("integer", self.lo, self.hi, False, False, self.unit)
 
     def __call__(self, value: object) -> int:
+        """The value, normalised, or :class:`Bad`."""
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.bad()
         if not _inside(value, self.lo, self.hi, False, False):
@@ -164,11 +196,28 @@ class Integer(Check):
         return int(value)
 
     def parse(self, text: str) -> int:
+        """The value of a flag's text, checked."""
         try:
             v = int(text.strip(), 10)
         except ValueError:
             raise self.bad() from None
         return self(v)
+
+
+def positive(unit: str) -> Real:
+    """A number > 0 in ``unit``."""
+    return Real(0.0, lo_open=True, unit=unit)
+
+
+def nonneg(unit: str) -> Real:
+    """A number >= 0 in ``unit``."""
+    return Real(0.0, unit=unit)
+
+
+def param_check(info: ParamInfo) -> Real:
+    """The check of a key that is a model parameter: the unit and range of its ``ParamInfo``."""
+    lo = None if info.lower == -math.inf else float(info.lower)
+    return Real(lo, lo_open=info.strict and lo is not None, unit=info.unit)
 
 
 #: Seeds of numpy's random generators as the command line takes them.
@@ -184,11 +233,13 @@ class Choice(Check):
 
     @property
     def rule(self) -> str:  # type: ignore[override]
+        """The rule in words, with the unit."""
         if len(self.names) == 1:
             return f'"{self.names[0]}"'
         return "one of " + ", ".join(f'"{n}"' for n in self.names)
 
     def __call__(self, value: object) -> str:
+        """The value, normalised, or :class:`Bad`."""
         if isinstance(value, str):
             if value in self.names:
                 return value
@@ -206,6 +257,7 @@ class Bool(Check):
     rule: str = "true or false"
 
     def __call__(self, value: object) -> bool:
+        """The value, normalised, or :class:`Bad`."""
         if not isinstance(value, bool):
             raise self.bad()
         return value
@@ -218,6 +270,7 @@ class Text(Check):
     rule: str = "a non-empty name"
 
     def __call__(self, value: object) -> str:
+        """The value, normalised, or :class:`Bad`."""
         if not isinstance(value, str) or not value.strip():
             raise self.bad()
         return value
@@ -233,6 +286,7 @@ class NameList(Check):
 
     @property
     def rule(self) -> str:  # type: ignore[override]
+        """The rule in words, with the unit."""
         if self.max_len is not None and self.max_len == self.min_len:
             size = f"a list of {self.min_len} different names"
         else:
@@ -244,6 +298,7 @@ class NameList(Check):
         return f"{size} from {', '.join(self.names)}"
 
     def __call__(self, value: object) -> tuple[str, ...]:
+        """The value, normalised, or :class:`Bad`."""
         if not isinstance(value, list):
             hint = (
                 f' (a list: ["{value}"])' if isinstance(value, str) and value in self.names else ""
@@ -284,11 +339,16 @@ def _range(noun, lo, hi, lo_open, hi_open, unit) -> str:
 
 
 def did_you_mean(value: object, names: Sequence[str]) -> str:
+    """`` (did you mean "ks"?)`` for a near miss of ``names``, else ``""``."""
     if not isinstance(value, str):
         return ""
     same = [n for n in names if n.lower() == value.lower()]
     close = same or difflib.get_close_matches(value, list(names), n=1, cutoff=0.7)
     return f" (did you mean {show(close[0])}?)" if close else ""
+
+
+#: An ISO 8608 road class, "A" ... "H" in either case (:data:`suspopt.road.ISO8608_CLASSES`).
+ROAD_CLASS = Choice(tuple(ISO8608_CLASSES), fold=True)
 
 
 # ---------------------------------------------------------------------------- keys
@@ -315,7 +375,7 @@ Schema = Mapping[str, Key]
 
 def where_key(where: str, table: str | None, key: str) -> str:
     """``<file>: [table] key`` (``<file>: key`` at the top level)."""
-    return f"{where}: {f'[{table}] ' if table else ''}{_key(key)}"
+    return f"{where}: {f'[{table}] ' if table else ''}{show_key(key)}"
 
 
 def fail(where: str, table: str | None, key: str, value: object, rule: str) -> CLIError:
@@ -430,3 +490,37 @@ def first_given(given: Mapping, *names: str) -> str:
 def default_note(given: Mapping, name: str) -> str:
     """``" (the default)"`` when ``name`` was not written by the user."""
     return "" if name in given else " (the default)"
+
+
+# -------------------------------------------------------------------------- budget
+def within_memory(where: str | None, nbytes: float, cause: str) -> None:
+    """Refuse a request above the memory budget, naming the key or flag that sets it.
+
+    Parameters
+    ----------
+    where : str or None
+        The input file, for the message (None for a flag).
+    nbytes : float
+        The estimate of what the request needs [bytes].
+    cause : str
+        The key or flag as the user wrote it, with the size it sets.
+
+    Raises
+    ------
+    CLIError
+        ``<file>: <cause> needs about <size> of memory, more than the budget ...``.
+    """
+    try:
+        _resources.check_memory(where or "suspopt", nbytes, cause)
+    except ValueError:
+        fmt = _resources.format_bytes
+        source = {
+            "set_memory_limit": "set by --max-memory-gb",
+            "SUSPOPT_MAX_MEMORY_GB": "set by SUSPOPT_MAX_MEMORY_GB",
+        }.get(
+            _resources.limit_source(), "half of this machine's memory; --max-memory-gb sets another"
+        )
+        raise CLIError(
+            f"{where + ': ' if where else ''}{cause} needs about {fmt(nbytes)} of memory, more "
+            f"than the budget of {fmt(_resources.memory_limit())} ({source}); ask for less."
+        ) from None

@@ -1,0 +1,129 @@
+"""``suspopt design``: optimal passive parameters (and a Pareto front) from a design file.
+
+The file is read by :mod:`suspopt.cli.config.design`; this module runs
+:func:`suspopt.design.optimize` and :func:`suspopt.design.pareto` and owns the files
+of :data:`DESIGN_FILES` in its ``--out`` folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from .config.design import design_spec
+from .config.files import read_toml
+from .config.schema import CLIError
+from .flags import subparser
+from .io import Outputs, finite_json, progress, say
+
+__all__ = ["DESIGN_FILES", "add", "run"]
+
+#: The files ``suspopt design`` owns in its folder.
+DESIGN_FILES = ("design.json", "pareto.csv", "pareto.png")
+
+
+def add(sub) -> None:
+    """Register ``suspopt design``."""
+    p = subparser(
+        sub,
+        "design",
+        help="optimal passive suspension parameters (and a Pareto front) from a TOML file",
+        description=(
+            "Optimise passive suspension parameters on a random road (exact-gradient IPOPT, "
+            "multi-start). The file has [vehicle] (vehicle-file keys, a linear damper), "
+            "[road] (class, speed_mps, level), [design] (minimize, over = {name = [lower, "
+            "upper]}, subject_to = {quantity = limit or ['>=', limit]}, n_starts, seed, "
+            "method) and optionally [pareto] (objectives = [f1, f2], n_points); see "
+            "examples/design.toml."
+        ),
+        epilog=(
+            "DIR holds design.json and, with [pareto], pareto.csv and pareto.png; a run "
+            "without [pareto] removes an earlier run's pareto.csv and pareto.png from DIR "
+            "(and nothing else). A run that fails writes nothing."
+        ),
+    )
+    p.add_argument("config", type=Path, metavar="CONFIG.toml", help="design file")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/design"),
+        metavar="DIR",
+        help="folder for design.json (and pareto.csv, pareto.png) (default out/design)",
+    )
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Optimise (and draw the front); the exit status."""
+    from .. import design
+
+    spec = design_spec(read_toml(args.config, "design file"), source=str(args.config))
+    model = spec["model"]
+    with Outputs() as out:
+        folder = out.folder(args.out, "--out", DESIGN_FILES)
+        try:
+            with progress(
+                args.quiet, "design: starts", total=spec["config"].n_starts, unit="starts"
+            ) as bar:
+                res = design.optimize(
+                    model,
+                    spec["over"],
+                    spec["minimize"],
+                    spec["subject_to"],
+                    spec["road"],
+                    config=spec["config"],
+                    progress=bar,
+                )
+        except (TypeError, ValueError) as exc:  # pragma: no cover - checked above
+            raise CLIError(f"{args.config}: {exc}") from None
+        say(
+            f"{model.name}: minimise {res.objective_name} on class "
+            f"{res.road.road_class} at {res.road.speed_mps:g} m/s ({res.status}, "
+            f"{res.iterations} iterations)"
+        )
+        for k, v in res.params.items():
+            say(f"  {k} = {v:.6g} [{model.param_info[k].unit}]")
+        say(f"  {res.objective_name} = {res.objective:.6g}")
+        for c in res.constraints:
+            note = f"  (active, multiplier {c.multiplier:.4g})" if c.active else ""
+            say(f"  {c.name} = {c.value:.6g} {c.op} {c.limit:g} [{c.unit}]{note}")
+        data = {
+            "suspopt_version": __version__,
+            "design_file": str(args.config),
+            "model": model.name,
+            "model_params": dict(model.params),
+            **res.as_dict(),
+        }
+        front = None
+        if spec["pareto"] is not None:
+            try:
+                with progress(
+                    args.quiet, "pareto: points", total=spec["pareto"]["n_points"], unit="points"
+                ) as bar:
+                    front = design.pareto(
+                        model,
+                        spec["over"],
+                        spec["pareto"]["objectives"],
+                        spec["subject_to"],
+                        spec["road"],
+                        n_points=spec["pareto"]["n_points"],
+                        config=spec["config"],
+                        progress=bar,
+                    )
+            except (TypeError, ValueError) as exc:  # pragma: no cover - checked above
+                raise CLIError(f"{args.config}: [pareto] {exc}") from None
+        out.json(folder / "design.json", finite_json(data))
+        if front is not None:
+            rows = front.rows()
+            cols = {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0]}
+            out.csv(folder / "pareto.csv", [cols])
+            from ..plotting import plot_pareto, subplots
+
+            fig, (ax,) = subplots()
+            plot_pareto(front, ax=ax, annotate=next(iter(spec["over"])))
+            out.figure(folder / "pareto.png", fig, dpi=110)
+        out.commit()
+    return 0

@@ -1,0 +1,68 @@
+"""``suspopt linearize``: natural frequencies and damping ratios of a vehicle file."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .. import __version__
+from .config.vehicle import read_vehicle_file
+from .flags import subparser
+from .io import Outputs, finite_json, say
+
+__all__ = ["add", "run"]
+
+
+def add(sub) -> None:
+    """Register ``suspopt linearize``."""
+    p = subparser(
+        sub,
+        "linearize",
+        help="natural frequencies and damping ratios of a vehicle",
+        description="Linearise the vehicle about static equilibrium and print its modes.",
+    )
+    p.add_argument("--vehicle", type=Path, required=True, metavar="FILE.toml", help="vehicle file")
+    p.add_argument(
+        "--json",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write the modes to this JSON file",
+    )
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print (and write) the modes; the exit status."""
+    checked = read_vehicle_file(args.vehicle)
+    with Outputs() as out:
+        path = None
+        if args.json is not None:
+            path = out.file(args.json, "--json", inputs=[args.vehicle])
+        spec = checked.build()
+        modes = spec.modes()
+        say(
+            f"{spec.model.name} from {spec.source} ({spec.damper_type} damper), "
+            "linearised about static equilibrium:"
+        )
+        say(f"  {'mode':>4}  {'f_n [Hz]':>10}  {'damping ratio':>13}")
+        for i, (f, z) in enumerate(
+            zip(modes["natural_frequencies_hz"], modes["damping_ratios"], strict=True), start=1
+        ):
+            say(f"  {i:>4}  {f:>10.4f}  {z:>13.4f}")
+        if path is not None:
+            out.json(
+                path,
+                finite_json(
+                    {
+                        "suspopt_version": __version__,
+                        "vehicle": spec.source,
+                        "model": spec.model.name,
+                        "params": dict(spec.model.params),
+                        "damper": spec.damper_summary(),
+                        **modes,
+                    }
+                ),
+            )
+        out.commit()
+    return 0

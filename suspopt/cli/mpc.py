@@ -1,0 +1,78 @@
+"""``suspopt mpc``: semi-active controllers compared in closed loop on a random road.
+
+The file is read by :mod:`suspopt.cli.config.mpc`; this module runs
+:func:`suspopt.control.evaluate` and owns ``comparison.csv`` in its ``--out`` folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .config.files import read_toml
+from .config.mpc import build_mpc, check_mpc
+from .config.schema import CLIError
+from .flags import subparser
+from .io import Outputs, progress, say
+
+__all__ = ["MPC_FILES", "add", "run"]
+
+#: The files ``suspopt mpc`` owns in its folder.
+MPC_FILES = ("comparison.csv",)
+
+
+def add(sub) -> None:
+    """Register ``suspopt mpc``."""
+    p = subparser(
+        sub,
+        "mpc",
+        help="compare semi-active controllers (MPC, skyhook...) on a random road",
+        description="Run semi-active controllers in closed loop on an ISO 8608 road and "
+        "tabulate ride, travel, tyre load, energy and solve times.",
+        epilog="The keys of CONFIG.toml: suspopt.cli module docstring (MPC file), "
+        "examples/mpc.toml. DIR/comparison.csv is replaced at the end of the run; other "
+        "files in DIR are left alone, and a failed run writes nothing.",
+    )
+    p.add_argument(
+        "config",
+        type=Path,
+        nargs="?",
+        default=None,
+        metavar="CONFIG.toml",
+        help="comparison file (see suspopt.cli.mpc_spec); default settings without",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/mpc"),
+        metavar="DIR",
+        help="output folder for comparison.csv (default out/mpc)",
+    )
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the comparison and write its table; the exit status."""
+    from ..control import evaluate
+
+    config = {} if args.config is None else read_toml(args.config, "mpc file")
+    plan = check_mpc(config, str(args.config or "defaults"))
+    with Outputs() as out:
+        folder = out.folder(args.out, "--out", MPC_FILES)
+        spec = build_mpc(plan)
+        try:
+            with progress(args.quiet, "closed loop", unit="steps") as bar:
+                ev = evaluate(
+                    spec["model"],
+                    spec["controllers"],
+                    road=spec["road"],
+                    speed_mps=spec["speed_mps"],
+                    duration_s=spec["duration_s"],
+                    progress=bar,
+                )
+        except (TypeError, ValueError) as exc:  # pragma: no cover - the checks cover the rules
+            raise CLIError(f"{plan.where}: {exc}") from None
+        say(ev.format())
+        out.rows(folder / "comparison.csv", [dict(row) for row in ev.table])
+        out.commit()
+    return 0
