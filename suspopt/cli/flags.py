@@ -30,23 +30,6 @@ __all__ = [
     "subparser",
 ]
 
-#: The metavar of a flag in --help (its unit, or its choices).
-METAVARS = {
-    "--class": "A-H",
-    "--length-m": "M",
-    "--dx-m": "M",
-    "--seed": "N",
-    "--tracks": "1|2",
-    "--track-m": "M",
-    "--method": "ifft|cosines",
-    "--step-mm": "MM",
-    "--step-at-s": "S",
-    "--duration-s": "S",
-    "--dt-s": "S",
-    "--q-column": "NAME",
-    "--F-column": "NAME",
-    "--t-column": "NAME",
-}
 #: The epilog of a sub-command that writes one file.
 FILE_EPILOG = (
     "The file is written under a temporary name beside it and renamed into place when "
@@ -94,16 +77,30 @@ def flag_values(args: argparse.Namespace, table: Mapping[str, Key]) -> dict[str,
 def add_flags(
     p: argparse.ArgumentParser,
     table: Mapping[str, Key],
+    metavars: Mapping[str, str],
     defaults_text: Mapping[str, str] | None = None,
 ) -> None:
-    """Register the value flags of ``table`` (``defaults_text``: a default said in words)."""
+    """Register the value flags of ``table``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The sub-command's parser.
+    table : mapping of str to Key
+        The flags (``"--dt-s"``) with their check, default and meaning.
+    metavars : mapping of str to str
+        The value's name in ``--help`` (its unit, ``S``, or its choices, ``1|2``);
+        ``VALUE`` for a flag not listed.
+    defaults_text : mapping of str to str, optional
+        A default said in words (``"fresh entropy"``) instead of the key's default.
+    """
     defaults_text = defaults_text or {}
     for flag, key in table.items():
         p.add_argument(
             flag,
             dest=dest(flag),
             default=None,
-            metavar=METAVARS.get(flag, "VALUE"),
+            metavar=metavars.get(flag, "VALUE"),
             help=flag_help(key, defaults_text.get(flag)),
         )
 

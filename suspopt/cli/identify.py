@@ -31,6 +31,8 @@ IDENTIFY_FLAGS: Mapping[str, Key] = MappingProxyType(
         "--seed": Key(SEED, 0, "seed of the global stage"),
     }
 )
+#: The value names of the flags in --help.
+_METAVARS = {"--q-column": "NAME", "--F-column": "NAME", "--t-column": "NAME", "--seed": "N"}
 
 
 def add(sub) -> None:
@@ -42,7 +44,7 @@ def add(sub) -> None:
         description="Identify Bouc-Wen parameters (global search + exact-gradient refinement).",
     )
     p.add_argument("data", type=Path, metavar="DATA.csv", help="CSV (UTF-8) with a header row")
-    add_flags(p, IDENTIFY_FLAGS)
+    add_flags(p, IDENTIFY_FLAGS, _METAVARS)
     p.add_argument("--linear", action="store_true", help="also fit c0 and k0 (needs t)")
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the result")
     p.set_defaults(run=run)

@@ -42,6 +42,16 @@ ROAD_FLAGS: Mapping[str, Key] = MappingProxyType(
         "--method": Key(Choice(("ifft", "cosines")), "ifft", "generation method (--tracks 1)"),
     }
 )
+#: The value names of the flags in --help.
+_METAVARS = {
+    "--class": "A-H",
+    "--length-m": "M",
+    "--dx-m": "M",
+    "--seed": "N",
+    "--tracks": "1|2",
+    "--track-m": "M",
+    "--method": "ifft|cosines",
+}
 
 
 def add(sub) -> None:
@@ -53,7 +63,7 @@ def add(sub) -> None:
         description="Generate an ISO 8608 road (one or two tracks), check its class and IRI.",
         epilog=FILE_EPILOG,
     )
-    add_flags(p, ROAD_FLAGS, {"--seed": "fresh entropy"})
+    add_flags(p, ROAD_FLAGS, _METAVARS, {"--seed": "fresh entropy"})
     p.add_argument(
         "--out",
         type=Path,

@@ -105,6 +105,8 @@ SIMULATE_FLAGS: Mapping[str, Key] = MappingProxyType(
         "--dt-s": Key(positive("s"), 1e-3, "sample interval, shorter than --duration-s"),
     }
 )
+#: The value names of the flags in --help.
+_METAVARS = {"--step-mm": "MM", "--step-at-s": "S", "--duration-s": "S", "--dt-s": "S"}
 
 
 def add(sub) -> None:
@@ -117,7 +119,7 @@ def add(sub) -> None:
         epilog=FILE_EPILOG,
     )
     p.add_argument("--vehicle", type=Path, required=True, metavar="FILE.toml", help="vehicle file")
-    add_flags(p, SIMULATE_FLAGS)
+    add_flags(p, SIMULATE_FLAGS, _METAVARS)
     p.add_argument(
         "--out",
         type=Path,
