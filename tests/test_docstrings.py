@@ -228,9 +228,16 @@ def _assigned(cls, name: str) -> bool:
     return any(pattern.search(inspect.getsource(base)) for base in cls.__mro__ if _own(base))
 
 
-EXAMPLES = [(qual, obj) for qual, obj, kind in CALLABLES if kind == "function"] + [
-    (qual, obj) for qual, obj, _ in CALLABLES if qual in NEED_EXAMPLES
-]
+# The command line's own modules (suspopt.cli.<command>, suspopt.cli.config.*) are checked for
+# their parameters like any other, but their examples are the command lines of the CLI
+# docstring and tests/test_cli*.py, which run every sub-command.
+_CLI_INSIDE = re.compile(r"^suspopt\.cli\.")
+
+EXAMPLES = [
+    (qual, obj)
+    for qual, obj, kind in CALLABLES
+    if kind == "function" and not _CLI_INSIDE.match(qual)
+] + [(qual, obj) for qual, obj, _ in CALLABLES if qual in NEED_EXAMPLES]
 
 
 @pytest.mark.parametrize(("qualname", "obj"), EXAMPLES, ids=[qual for qual, _ in EXAMPLES])
