@@ -35,8 +35,9 @@ from .._validation import seed as checked_seed
 from ..errors import SolverError
 from ..linear.spectra import WheelLayout, wheel_layout
 from ..linear.weighting import weight_time_history
+from ..models.channels import ActuatorChannel
 from ..models.core import Model
-from ..models.semiactive import SemiActiveChannel, admissibility_violation
+from ..models.semiactive import admissibility_violation
 from ..road.profile import RoadProfile
 from ..simulate import RK4_LIMIT, Trajectory, _rk4_step, fastest_mode_along
 from .cost import Weights
@@ -45,10 +46,6 @@ from .observer import resolve_signals
 from .plant import Plant
 
 __all__ = ["ClosedLoopRun", "Evaluation", "evaluate", "format_table"]
-
-#: Velocity below which a force request is turned into a coefficient through
-#: -F v / V_EPS² rather than -F / v [m/s].
-V_EPS = 1e-4
 
 #: Columns of :attr:`Evaluation.table`, with units.
 COLUMNS = {
@@ -86,7 +83,7 @@ class ClosedLoopRun:
         Forward speed [m/s].
     trajectory : Trajectory
         States, outputs, inputs and road on the recording grid (``trajectory["body_acc"]``).
-    channels : tuple of SemiActiveChannel
+    channels : tuple of ActuatorChannel
         The semi-active dampers, in the order of the rows below.
     requested : ndarray
         The force each controller asked for [N], shape (n_channels, n_t): a force
@@ -121,7 +118,7 @@ class ClosedLoopRun:
     road: str
     speed_mps: float
     trajectory: Trajectory
-    channels: tuple[SemiActiveChannel, ...]
+    channels: tuple[ActuatorChannel, ...]
     requested: np.ndarray
     realised: np.ndarray
     velocity: np.ndarray
@@ -350,47 +347,25 @@ def _labels(controllers) -> list[tuple[str, Controller]]:
 
 
 class _InputMap:
-    """Each damper's input from a policy's commands (see :mod:`suspopt.control.laws`).
+    """Each damper's input from a policy's commands, at the measured signals.
 
-    A coefficient c is the request -c v; a force request goes to a coefficient damper as
-    -F v / max(v², V_EPS²) and to a level or voltage damper as the position of F between
-    the measured soft and hard forces, λ = (F - F_soft) / (F_hard - F_soft) clipped to
-    [0, 1], mapped onto the command range (level 0...1, voltage 0...v_max); a level λ
-    goes to a coefficient damper as c_min + λ (c_max - c_min) and to a force damper as
-    F_soft + λ (F_hard - F_soft). The damper projects whatever arrives.
+    The conversion is :attr:`Plant.commands` (:mod:`suspopt.control.commands`): the
+    channel's own inverse for the kinds it takes, else the command's force request
+    (-c v, F_soft + λ (F_hard - F_soft)) through its force inverse, at the measured
+    relative velocity and band. The damper projects whatever arrives.
     """
 
     def __init__(self, plant: Plant) -> None:
         ch = plant.channels
+        self.convert = plant.commands
         self.iv = plant.velocity_index
         self.isoft = plant.index([c.soft for c in ch])
         self.ihard = plant.index([c.hard for c in ch])
-        native = np.array([c.command for c in ch])
-        self.is_coef = native == "coefficient"
-        self.is_force = native == "force"
-        self.is_range = ~(self.is_coef | self.is_force)  # level, voltage
-        band = np.isfinite(plant.c_min)
-        self.c_min = np.where(band, plant.c_min, 0.0)  # finite where unused (no NaN noise)
-        self.c_max = np.where(band, plant.c_max, 0.0)
-        self.lo = np.where(self.is_range, plant.command_min, 0.0)
-        self.hi = np.where(self.is_range, plant.command_max, 1.0)
 
     def __call__(self, kind: str, cmd: np.ndarray, meas: np.ndarray) -> np.ndarray:
         if kind == "input":
             return cmd
-        v, soft, hard = meas[self.iv], meas[self.isoft], meas[self.ihard]
-        width = hard - soft
-        safe = np.where(np.abs(width) > 1e-9, width, 1.0)
-        if kind == "level":
-            lam = np.clip(cmd, 0.0, 1.0)
-            F = soft + lam * width
-            coef = self.c_min + lam * (self.c_max - self.c_min)
-        else:
-            F = cmd if kind == "force" else -cmd * v
-            lam = np.where(np.abs(width) > 1e-9, np.clip((F - soft) / safe, 0.0, 1.0), 0.0)
-            coef = cmd if kind == "coefficient" else -F * v / np.maximum(v * v, V_EPS**2)
-        ranged = self.lo + lam * (self.hi - self.lo)
-        return np.where(self.is_coef, coef, np.where(self.is_force, F, ranged))
+        return self.convert(kind, cmd, meas[self.iv], meas[self.isoft], meas[self.ihard])
 
 
 def _metrics(

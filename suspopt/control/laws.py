@@ -15,11 +15,11 @@ command per semi-active channel. A law's command is one of (``Policy.kind``):
     each damper's own input (coefficient, force, level or voltage, as the damper
     takes it; the nonlinear MPC).
 
-:func:`suspopt.control.evaluate` turns a command into what each damper's input means
-(a force request into the coefficient -F v / v² at the measured velocity or into the
-level of the request between the measured soft and hard forces, a level into c_min +
-λ (c_max - c_min) or an MR voltage λ v_max, ...), and the damper projects it onto its
-admissible set.
+:mod:`suspopt.control.commands` turns a command into what each damper's input means,
+by the inverse the damper's channel declares (a force request into the coefficient
+-F v / v² at the measured velocity or into the level of the request between the
+measured soft and hard forces, a level into c_min + λ (c_max - c_min) or an MR voltage
+λ v_max, ...), and the damper projects it onto its admissible set.
 
 Output-feedback laws (skyhook, groundhook, hybrid, ADD) read only measured signals of
 the plant (:attr:`Plant.measurement_names`): the relative velocity ``damper_vel``, the
@@ -73,7 +73,6 @@ __all__ = [
     "Skyhook",
 ]
 
-KINDS = ("coefficient", "force", "level", "input")
 MODES = ("on_off", "continuous")
 #: Default sample time of the classic laws [s]: 1 kHz, a usual damper-ECU rate.
 DT_CLASSIC = 1e-3

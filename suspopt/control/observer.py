@@ -77,7 +77,9 @@ import scipy.linalg
 from .._numeric import dominant_index, sign_normalised
 from .._validation import positive, real_scalar
 from ..linear.statespace import discretize
+from ..models.channels import VELOCITY
 from ..road.spectral import ISO8608_CLASSES, N0, iso8608_psd
+from .commands import KINDS
 from .laws import Controller, Policy
 from .plant import Plant
 
@@ -90,9 +92,6 @@ __all__ = [
     "iso8608_velocity_psd",
 ]
 
-#: Velocity below which a force request is turned into a coefficient through
-#: -F v / V_EPS² rather than -F / v [m/s] (as :func:`suspopt.control.evaluate` does).
-V_EPS = 1e-4
 #: Discrete models kept per time-varying filter (one per distinct damper setting).
 _CACHE_SIZE = 4096
 
@@ -865,9 +864,60 @@ class KalmanObserver:
 
 
 # ------------------------------------------------------------------------------ wrapper
-#: Inner command kinds the filter can model: a coefficient [N s/m], a force [N], a level
-#: in the band (0 soft, 1 hard) or each damper's own input.
-_KINDS = ("coefficient", "force", "level", "input")
+#: Relative velocity [m/s] at which the soft coefficient of the filter's initial
+#: covariance is read off the band's soft end, c = -F_soft(v) / v.
+_V_SOFT = 0.1
+
+
+class _ChannelLaws:
+    """The dampers' laws as the filter models them, compiled over all channels.
+
+    ``law(v, u, s) -> (F, dF/dv, lag target)`` and ``band(v) -> (F_soft, F_hard)`` at
+    relative velocities v, inputs u and lag states s (one entry per channel; s unused
+    without a lag), the parameters bound. Raises ``ValueError`` for a damper whose force
+    or band depends on anything else (an MR damper's hysteretic states).
+    """
+
+    def __init__(self, plant: Plant) -> None:
+        m = plant.model
+        chans = plant.channels
+        n = len(chans)
+        v, u, s = (ca.SX.sym(nm, n) for nm in ("v", "u", "s"))
+        p = ca.SX(ca.DM(plant.p))
+        allowed = {x.name() for x in ca.symvar(ca.vertcat(v, u, s))}
+        law, dlaw, target, soft, hard = [], [], [], [], []
+        for k, ch in enumerate(chans):
+            old, new = [VELOCITY, ch.symbol], [v[k], u[k]]
+            if ch.lag is not None:
+                old.append(ch.lag.state)
+                new.append(s[k])
+            exprs = [ch.force_law, ch.soft_law, ch.hard_law]
+            exprs.append(ch.lag.target if ch.lag is not None else ca.SX(0.0))
+            exprs = ca.substitute(ca.substitute(exprs, old, new), [m.p], [p])
+            free = sorted({x.name() for e in exprs for x in ca.symvar(e)} - allowed)
+            if free:
+                raise ValueError(
+                    f"Observed: the force of the damper {ch.input!r} depends on "
+                    f"{', '.join(free)}, which the filter does not estimate; it models "
+                    "dampers whose force is a law of the relative velocity, the command "
+                    "and the valve state."
+                )
+            F, Fs, Fh, tgt = exprs
+            law.append(F)
+            dlaw.append(ca.jacobian(F, v[k]))
+            target.append(tgt)
+            soft.append(Fs)
+            hard.append(Fh)
+        self.law = ca.Function(
+            "obs_law", [v, u, s], [ca.vertcat(*law), ca.vertcat(*dlaw), ca.vertcat(*target)]
+        )
+        self.band = ca.Function("obs_band", [v], [ca.vertcat(*soft), ca.vertcat(*hard)])
+
+    def soft_coefficient(self) -> np.ndarray:
+        """-F_soft(v) / v at v = 0.1 m/s of each damper [N s/m] (c_min for a band)."""
+        n = self.band.size1_in(0)
+        soft, _ = self.band(np.full(n, _V_SOFT))
+        return np.maximum(-np.asarray(soft, dtype=float).ravel() / _V_SOFT, 0.0)
 
 
 def _inner_dt(ctrl) -> float:
@@ -894,19 +944,24 @@ class Observed(Controller):
     - y_hat: ``plant.measure(x_hat, u_last, w_hat)``, the noise-free measurement vector
       of the estimate with the last input,
 
-    calls the inner policy with (t, y_hat, x_hat, w_hat) and predicts with the damper
-    setting the command makes. The realised force is not measured; the filter models it
-    as the damper law at the *true* velocity (a state of the model): -c v with the
-    clipped coefficient for a coefficient command, or c_min + λ (c_max - c_min) for a
-    level λ (exact without a valve lag); for a force command, the request itself when it
-    lies in the admissible band at the estimated velocity and -c v with the band edge it
-    is clipped to otherwise; with a valve lag,
-    -c v with the interval mean of the lagged coefficient. When every damper takes a
-    coefficient and the inner law requests forces, the policy turns each request into
-    the coefficient -F v_hat / v_hat² at the estimated velocity itself (so the command
-    does not depend on a noisy ``damper_vel``) and has kind ``"coefficient"``; otherwise
-    it has the inner kind. The filter's covariance starts from the steady state of the
-    soft setting (c_min) at the inner controller's sample time.
+    calls the inner policy with (t, y_hat, x_hat, w_hat), turns its command into each
+    damper's input at the estimated velocity and band (:mod:`suspopt.control.commands`)
+    and predicts with the damper setting that input makes. The realised force is not
+    measured; the filter models it as the damper's declared law (its channel's
+    ``force_law``) linearised in the *true* velocity (a state of the model) at the
+    estimated one, F = f - c v: for a coefficient band -c v with the clipped coefficient
+    (exact without a valve lag); for a force request, the request itself when it lies in
+    the admissible band at the estimated velocity and -c v with the band edge it is
+    clipped to otherwise; with a valve lag, the law at the interval mean of the lag
+    state (the exact first-order response to the command at the estimated velocity).
+    When no damper takes a force request natively and the inner law requests forces,
+    the policy hands out the inputs themselves (kind ``"input"``: a coefficient
+    -F v_hat / v_hat² at the estimated velocity, a level or a field at the estimated
+    band), so the command does not depend on a noisy ``damper_vel``; otherwise it has
+    the inner kind. The filter's covariance starts from the steady state of the soft
+    setting (c = -F_soft(v) / v at 0.1 m/s: c_min for a band) at the inner controller's
+    sample time. A damper whose force depends on states the filter does not estimate
+    (an MR damper's hysteresis) is refused.
 
     Parameters
     ----------
@@ -954,47 +1009,45 @@ class Observed(Controller):
 
     def bind(self, plant: Plant) -> Policy:
         """A policy running the filter in front of the inner policy."""
-        bad = [
-            c.input
-            for k, c in enumerate(plant.channels)
-            if c.command not in ("coefficient", "force")
-            or not (np.isfinite(plant.c_min[k]) and np.isfinite(plant.c_max[k]))
-        ]
-        if bad:
-            raise ValueError(
-                f"Observed: the dampers {', '.join(bad)} have no coefficient band; the filter "
-                "models dampers.SemiActive with command 'coefficient' or 'force' only."
-            )
+        laws = _ChannelLaws(plant)
         inner = self.controller.bind(plant)
-        if inner.kind not in _KINDS:
+        if inner.kind not in KINDS:
             raise ValueError(
                 f"Observed: the inner controller's commands are {inner.kind!r}; supported: "
-                f"{', '.join(_KINDS)}."
+                f"{', '.join(KINDS)}."
             )
-        design = self.observer.design(plant, inner.dt, damping=plant.c_min)
-        return _ObservedPolicy(inner, design, plant)
+        design = self.observer.design(plant, inner.dt, damping=laws.soft_coefficient())
+        return _ObservedPolicy(inner, design, plant, laws)
 
 
 class _ObservedPolicy(Policy):
-    def __init__(self, inner: Policy, design: ObserverDesign, plant: Plant) -> None:
-        coef = np.array([c.command == "coefficient" for c in plant.channels])
-        self.convert = inner.kind == "force" and bool(np.all(coef))
-        super().__init__("coefficient" if self.convert else inner.kind, inner.dt)
+    def __init__(
+        self, inner: Policy, design: ObserverDesign, plant: Plant, laws: _ChannelLaws
+    ) -> None:
+        native_force = any(c.command == "force" for c in plant.channels)
+        self.convert = inner.kind == "force" and not native_force
+        super().__init__("input" if self.convert else inner.kind, inner.dt)
         self.inner = inner
         self.design = design
         self.plant = plant
+        self.laws = laws
         self.preview_steps = inner.preview_steps
         m = plant.model
-        self.coef = coef
         self.keep = np.array([m.state_names.index(s) for s in plant.mechanical_states], dtype=int)
         self.isens = plant.index(design.sensor_names, where="Observed")
         self.izr = np.array([i for i, _ in plant.road_pairs()], dtype=int)
         self.in_idx = np.array([m.input_names.index(c.input) for c in plant.channels], dtype=int)
-        self.lag_idx = [
-            m.state_names.index(c.lag_state) if c.lag_state else None for c in plant.channels
-        ]
-        self.tau = plant.tau
-        self.c_min, self.c_max = plant.c_min, plant.c_max
+        self.lagged = np.array([c.lag is not None for c in plant.channels], dtype=bool)
+        self.lag_idx = np.array(
+            [m.state_names.index(c.lag_state) for c in plant.channels if c.lag is not None],
+            dtype=int,
+        )
+        tau = []
+        for c in plant.channels:
+            if c.lag is not None:
+                f = ca.Function("tau", [m.p], [c.lag.tau])
+                tau.append(float(f(plant.p)))
+        self.tau = np.array(tau)
         self.kf = design.filter(time_varying=True)
         self.reset()
 
@@ -1009,39 +1062,31 @@ class _ObservedPolicy(Policy):
         self.x_hat = np.zeros(m.nx)
 
     def _to_input(self, kind: str, cmd: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Each damper's input from the inner command, at the estimated velocity."""
+        """Each damper's input from the inner command, at the estimated velocity and band."""
         if kind == "input":
             return cmd
-        if kind == "force":
-            c = -cmd * v / np.maximum(v * v, V_EPS**2)
-            return np.where(self.coef, c, cmd)
-        if kind == "level":  # 0 soft ... 1 hard
-            cmd = self.c_min + np.clip(cmd, 0.0, 1.0) * (self.c_max - self.c_min)
-        return np.where(self.coef, cmd, -cmd * v)
+        soft, hard = (np.asarray(a, dtype=float).ravel() for a in self.laws.band(v))
+        return self.plant.commands(kind, cmd, v, soft, hard)
 
     def _setting(self, u: np.ndarray, v: np.ndarray, x_hat: np.ndarray):
-        """(f, c) of each damper over the next interval; advances the lag states."""
-        vp, vn = np.maximum(v, 0.0), np.minimum(v, 0.0)
-        lo = -self.c_max * vp - self.c_min * vn
-        hi = -self.c_min * vp - self.c_max * vn
-        c_cmd = np.where(self.coef, u, -u * v / np.maximum(v * v, V_EPS**2))
-        c_cmd = np.clip(c_cmd, self.c_min, self.c_max)
-        inside = (~self.coef) & (u >= lo) & (u <= hi)
-        f = np.where(inside, u, 0.0)
-        # force command clipped to a band edge: -c_max v below it for v > 0, and so on
-        edge = np.where((u < lo) == (v > 0), self.c_max, self.c_min)
-        c = np.where(self.coef, c_cmd, np.where(inside, 0.0, edge))
-        for k, j in enumerate(self.lag_idx):
-            if j is None:
-                continue
-            a = math.exp(-self.dt / self.tau[k])
-            target = c_cmd[k] - self.c_min[k]
-            s0 = x_hat[j]
-            mean = target + (s0 - target) * (1.0 - a) * self.tau[k] / self.dt
-            f[k] = 0.0
-            c[k] = self.c_min[k] + min(max(mean, 0.0), self.c_max[k] - self.c_min[k])
-            x_hat[j] = target + (s0 - target) * a
-        return f, c
+        """(f, c) of each damper over the next interval; advances the lag states.
+
+        The damper's law linearised in the true velocity at the estimated one,
+        F = f - c v with c = -dF/dv and f = F(v_hat) + c v_hat; a lagged damper's at the
+        interval mean of its lag state, which follows its target exactly (first order,
+        the target held at v_hat).
+        """
+        s = np.zeros(v.size)
+        if self.lag_idx.size:
+            _, _, target = self.laws.law(v, u, s)
+            target = np.asarray(target, dtype=float).ravel()[self.lagged]
+            a = np.exp(-self.dt / self.tau)
+            s0 = x_hat[self.lag_idx]
+            s[self.lagged] = target + (s0 - target) * (1.0 - a) * self.tau / self.dt
+            x_hat[self.lag_idx] = target + (s0 - target) * a
+        F, dF, _ = (np.asarray(r, dtype=float).ravel() for r in self.laws.law(v, u, s))
+        c = np.maximum(-dF, 0.0)
+        return F + c * v, c
 
     def __call__(self, t, y, x, w):
         plant, m, kf = self.plant, self.plant.model, self.kf

@@ -24,13 +24,15 @@ import casadi as ca
 import numpy as np
 
 from ..linear.statespace import StateSpace
+from ..models.channels import ActuatorChannel
 from ..models.core import Model
-from ..models.semiactive import SemiActiveChannel, semi_active_channels
+from ..models.semiactive import semi_active_channels
+from .commands import CommandMap
 
 __all__ = ["Plant", "command_bounds"]
 
 
-def _suffix(ch: SemiActiveChannel) -> str:
+def _suffix(ch: ActuatorChannel) -> str:
     return "" if ch.corner is None else f"[{ch.corner}]"
 
 
@@ -125,8 +127,9 @@ class Plant:
 
     Attributes
     ----------
-    channels : tuple of SemiActiveChannel
-        The semi-active dampers, in input order.
+    channels : tuple of ActuatorChannel
+        The semi-active dampers, in input order (``model.channels``, as the components
+        declared them).
     c_min, c_max : ndarray
         Soft and hard coefficient of each channel [N s/m], shape (n_channels,); NaN
         for a damper without a coefficient band (measured curves, MR damper), whose
@@ -168,7 +171,7 @@ class Plant:
                 "dampers.SemiActive(c_min, c_max) at the corners to control."
             )
         values = dict(zip(self.model.param_names, p, strict=True))
-        band = [c.kind == "band" for c in channels]
+        band = [c.coefficient_band for c in channels]
         c_min = np.array(
             [values[c.c_min] if b else np.nan for c, b in zip(channels, band, strict=True)]
         )
@@ -285,6 +288,11 @@ class Plant:
         return [i for i, n in enumerate(self.model.state_names) if n not in lag]
 
     @cached_property
+    def commands(self) -> CommandMap:
+        """The numeric conversion of commands into the dampers' inputs (parameters bound)."""
+        return CommandMap(self.channels, self.model.p, self.p)
+
+    @cached_property
     def tau(self) -> np.ndarray:
         """Valve time constant of each channel [s] (0 without a lag), shape (n_channels,)."""
         return np.array([self.values[c.tau] if c.tau else 0.0 for c in self.channels])
@@ -328,19 +336,15 @@ class Plant:
         for k, ch in enumerate(self.channels):
             j = m.input_names.index(ch.input)
             lo, hi = self.command_min[k], self.command_max[k]
-            if ch.command == "force":  # a request in the middle of the band
+            if ch.lower is None:  # a force request in the middle of the band
                 soft, hard = (y1[m.output_names.index(n)] for n in (ch.soft, ch.hard))
                 u1[j] = 0.5 * (soft + hard)
             else:
                 u1[j] = 0.5 * (lo + hi)
-            if ch.lag_state:  # the valve (coil) half way through its range
-                if ch.kind == "band":
-                    mid = 0.5 * (self.c_max[k] - self.c_min[k])
-                elif ch.kind == "curves":
-                    mid = 0.5
-                else:
-                    mid = 0.5 * (lo + hi)
-                x1[m.state_names.index(ch.lag_state)] = mid
+        for ch in self.channels:
+            if ch.lag is not None:  # the valve (coil) where the mid command drives it
+                target = ca.Function("lag_target", [m.x, m.u, m.p], [ch.at(ch.lag.target)])
+                x1[m.state_names.index(ch.lag_state)] = float(target(x1, u1, self.p))
         A1, Bu1, _, C1, Du1, _ = (np.array(a, dtype=float) for a in jac(x1, u1, zw, self.p))
         A1, Bu1 = A1.reshape(n, n), Bu1.reshape(n, m.nu)
         C1, Du1 = C1.reshape(m.ny, n), Du1.reshape(m.ny, m.nu)

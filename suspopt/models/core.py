@@ -28,6 +28,7 @@ from .._validation import known_keys, real_scalar
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..linear.statespace import StateSpace
+    from .channels import ActuatorChannel
 
 __all__ = [
     "Attachment",
@@ -112,6 +113,10 @@ class Model:
         Unit, meaning and admissible range of each parameter.
     constraints : tuple of Constraint
         The admissible set of the control inputs (empty for passive models).
+    channels : tuple of ActuatorChannel
+        The semi-active dampers, as their components declared them, in input order, with
+        their corner and output names (:mod:`suspopt.models.channels`; empty for passive
+        models).
     xdot_smooth, y_smooth : casadi.SX or None
         The regularised dynamics handed to variable-step integrators when a component
         law is non-smooth (``None`` when ``xdot`` is smooth already).
@@ -139,6 +144,7 @@ class Model:
     params: Mapping[str, float]
     param_info: Mapping[str, ParamInfo]
     constraints: tuple[Constraint, ...] = ()
+    channels: tuple[ActuatorChannel, ...] = ()
     xdot_smooth: ca.SX | None = None
     y_smooth: ca.SX | None = None
     smoothing: str = ""
@@ -486,6 +492,10 @@ class Attachment:
     outputs : Mapping[str, casadi.SX]
         Extra outputs by local name (``"airborne"``); the builder appends the corner
         (``"airborne[FL]"``).
+    channel : ActuatorChannel or None
+        A semi-active component's declared channel (:mod:`suspopt.models.channels`;
+        :meth:`ActuatorChannel.attachment` builds the whole attachment from it), which
+        the builder collects into :attr:`Model.channels`.
     """
 
     force: ca.SX
@@ -494,6 +504,7 @@ class Attachment:
     constraints: tuple[Constraint, ...] = ()
     smoothing: str = ""
     outputs: Mapping[str, ca.SX] = field(default_factory=dict)
+    channel: ActuatorChannel | None = None
 
 
 class ComponentContext:
@@ -592,6 +603,7 @@ class ModelBuilder:
         self._comp_outputs: dict[str, ca.SX] = {}
         self._static: dict[str, ca.SX] = {}
         self._accels: list[tuple[ca.SX, ca.SX, str]] = []
+        self._channels: list[tuple[ActuatorChannel, str | None]] = []
 
     def param(self, name: str, value: float, info: ParamInfo) -> ca.SX:
         """Declare a parameter (validated against ``info``) and return its symbol.
@@ -671,6 +683,8 @@ class ModelBuilder:
             )
         self._comp_states.extend(zip(ctx.states, att.state_rhs, strict=True))
         self._constraints.extend(att.constraints)
+        if att.channel is not None:
+            self._channels.append((att.channel, corner))
         if att.force_smooth is not None and att.smoothing:
             self._smoothing.append(att.smoothing)
         return att
@@ -704,9 +718,14 @@ class ModelBuilder:
         u = ca.vertcat(*[s for _, s in self._inputs]) if self._inputs else ca.SX(0, 1)
         w = ca.vertcat(*[s for _, s in self._dist]) if self._dist else ca.SX(0, 1)
         constraints = tuple(self._constraints)
+        resolve = None
         if self._accels:
             a = ca.vertcat(*[s for s, _, _ in self._accels])
             a_star = self._resolve_accelerations(x, u, w, xdot)
+
+            def resolve(e, a=a, a_star=a_star):
+                return ca.substitute(ca.SX(e), a, a_star)
+
             exprs = [xdot, y] + [c.expr for c in constraints]
             exprs = ca.substitute(exprs, [a], [a_star])
             xdot, y = exprs[0], exprs[1]
@@ -717,6 +736,13 @@ class ModelBuilder:
             if xdot_s is not None:
                 a_s = self._resolve_accelerations(x, u, w, xdot_s)
                 xdot_s, y_s = ca.substitute([xdot_s, y_s], [a], [a_s])
+        inputs = [n for n, _ in self._inputs]
+        channels = tuple(
+            sorted(
+                (ch.resolved(corner, outs, resolve) for ch, corner in self._channels),
+                key=lambda ch: inputs.index(ch.input),
+            )
+        )
         return Model(
             name=self.name,
             x=x,
@@ -733,6 +759,7 @@ class ModelBuilder:
             params={n: self._params[n][1] for n in names},
             param_info={n: self._params[n][2] for n in names},
             constraints=constraints,
+            channels=channels,
             xdot_smooth=xdot_s,
             y_smooth=y_s,
             smoothing="; ".join(self._smoothing),

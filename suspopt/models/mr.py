@@ -34,7 +34,8 @@ from dataclasses import dataclass
 import casadi as ca
 
 from .._validation import nonnegative, positive, real_scalar
-from .core import Attachment, Component, ComponentContext, Constraint, ParamInfo
+from .channels import HARD, REQUEST, SOFT, VELOCITY, ActuatorChannel, Lag
+from .core import Attachment, Component, ComponentContext, ParamInfo
 
 __all__ = ["MRDamper"]
 
@@ -245,9 +246,9 @@ class MRDamper(Component):
         if self.accumulator:
             offset = p["k1"] * ctx.param("x0", self.x0, ParamInfo(*_X0))
         V = ctx.input("u")
-        uname = V.name()
         z, y, uf = ctx.state("z_mr"), ctx.state("y_mr"), ctx.state("uf_mr")
         v_max = p["v_max"]
+        v = VELOCITY  # the laws in the channel's velocity symbol; the model's via ch.at
 
         def clip(u):
             return ca.fmin(ca.fmax(u, 0.0), v_max)
@@ -257,35 +258,44 @@ class MRDamper(Component):
             c0 = p["c0a"] + p["c0b"] * u
             c1 = p["c1a"] + p["c1b"] * u
             alpha = p["alpha_a"] + p["alpha_b"] * u
-            ydot = (alpha * z + c0 * vel + p["k0"] * (defl - y)) / (c0 + c1)
+            ydot = (alpha * z + c0 * v + p["k0"] * (defl - y)) / (c0 + c1)
             return ydot, c1 * ydot + p["k1"] * defl - offset
 
         ydot, F = law(clip(uf))
-        r = vel - ydot
+        r = v - ydot
         z_pow, abs_pow = _powers(z, self.n)
         zdot = -p["gamma"] * ca.fabs(r) * z_pow - p["beta"] * r * abs_pow + p["A"] * r
         ufdot = -p["eta"] * (uf - clip(V))
 
         f0, fm = -law(0.0)[1], -law(v_max)[1]
-        fi = -law(self._interior_extremum(p, z, y, defl, vel))[1]
+        fi = -law(self._interior_extremum(p, z, y, defl, v))[1]
         lo = ca.fmin(ca.fmin(f0, fm), fi)
         hi = ca.fmax(ca.fmax(f0, fm), fi)
         rising = f0 <= fm
-        name = f"semi_active[{uname}].voltage"
-        constraints = (
-            Constraint(f"{name}.lower", V, 0.0, math.inf),
-            Constraint(f"{name}.upper", v_max - V, 0.0, math.inf),
-        )
-        return Attachment(
-            force=-F,
-            state_rhs=(zdot, ydot, ufdot),
-            constraints=constraints,
-            outputs={
-                "damper_force_req": -law(clip(V))[1],
-                "damper_force_soft": ca.if_else(rising, lo, hi),
-                "damper_force_hard": ca.if_else(rising, hi, lo),
+        # a request's position between the measured soft and hard forces, as a voltage
+        width = HARD - SOFT
+        wide = ca.fabs(width) > 1e-9
+        lam = ca.fmin(ca.fmax((REQUEST - SOFT) / ca.if_else(wide, width, 1.0), 0.0), 1.0)
+        channel = ActuatorChannel(
+            symbol=V,
+            command="voltage",
+            unit="V",
+            vel=vel,
+            force_law=-F,
+            soft_law=ca.if_else(rising, lo, hi),
+            hard_law=ca.if_else(rising, hi, lo),
+            requested_law=-law(clip(V))[1],
+            inverse={
+                "force": ca.if_else(wide, lam, 0.0) * v_max,
+                "level": ca.fmin(ca.fmax(REQUEST, 0.0), 1.0) * v_max,
             },
+            lower=0.0,
+            upper=v_max,
+            lag=Lag(uf, clip(V), 1.0 / p["eta"]),
+            roles={"v_max": v_max, "eta": p["eta"]},
         )
+        rhs = tuple(channel.at(e) for e in (zdot, ydot, ufdot))
+        return channel.attachment(state_rhs=rhs)
 
     @staticmethod
     def _interior_extremum(p, z, y, defl, vel) -> ca.SX:

@@ -19,10 +19,11 @@ component reports the two ends of its admissible set at the current state as out
 ``damper_force_soft`` and ``damper_force_hard`` [N] (force on the body with the command
 at its soft and at its hard end); the realised force always lies between them.
 
-This module also reads the semi-active channels back from a built model
-(:func:`semi_active_channels`) and checks recorded forces against the set
-(:func:`admissibility_violation`), for the controllers and the MPC of ``suspopt.control``
-and ``suspopt.mpc``.
+Each component declares its channel (:class:`~suspopt.models.channels.ActuatorChannel`:
+input, command, band, lag, parameters by role and its own inverse), which the builder
+collects into :attr:`Model.channels`; :func:`semi_active_channels` hands them to the
+controllers and the MPC of ``suspopt.control`` and ``suspopt.mpc``, and
+:func:`admissibility_violation` checks recorded forces against a coefficient band.
 
 References
 ----------
@@ -35,21 +36,19 @@ band between the soft and hard characteristics, first-order valve dynamics).
 
 from __future__ import annotations
 
-import math
-import re
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from .._validation import nonnegative, one_of, positive
-from .core import Attachment, Component, ComponentContext, Constraint, Model, ParamInfo
+from .channels import HARD, REQUEST, SOFT, V_GUARD, VELOCITY, ActuatorChannel, Lag
+from .core import Attachment, Component, ComponentContext, Model, ParamInfo
 
 __all__ = [
     "COMMANDS",
     "CURVE_COMMANDS",
     "SemiActive",
-    "SemiActiveChannel",
     "SemiActiveCurves",
     "admissibility_violation",
     "band",
@@ -60,36 +59,14 @@ __all__ = [
 _C = "N s/m"
 #: The two ways of commanding a :class:`SemiActive` damper.
 COMMANDS = ("coefficient", "force")
-_CONSTRAINT = re.compile(r"^semi_active\[(?P<input>.+)\]\.(?P<command>\w+)\.(?P<side>lower|upper)$")
+#: Band width [N] below which a request's position in a measured band is taken as 0.
+_WIDTH_EPS = 1e-9
 
 
 def _band(vel: ca.SX, c_min: ca.SX, c_max: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Lower and upper ends of the admissible force at velocity ``vel`` [N] (0 at v = 0)."""
     vp, vn = ca.fmax(vel, 0.0), ca.fmin(vel, 0.0)
     return -c_max * vp - c_min * vn, -c_min * vp - c_max * vn
-
-
-def _attachment(name: str, bounds, force, rhs, forces) -> Attachment:
-    """A semi-active damper's attachment: its command's constraints and force outputs.
-
-    The two constraints ``name.lower`` and ``name.upper`` (expressions >= 0) and the
-    outputs ``damper_force_req``, ``damper_force_soft``, ``damper_force_hard``.
-    """
-    lower, upper = bounds
-    requested, soft, hard = forces
-    return Attachment(
-        force=force,
-        state_rhs=rhs,
-        constraints=(
-            Constraint(f"{name}.lower", lower, 0.0, math.inf),
-            Constraint(f"{name}.upper", upper, 0.0, math.inf),
-        ),
-        outputs={
-            "damper_force_req": requested,
-            "damper_force_soft": soft,
-            "damper_force_hard": hard,
-        },
-    )
 
 
 @dataclass(frozen=True)
@@ -185,38 +162,53 @@ class SemiActive(Component):
         object.__setattr__(self, "v_eps", positive(w, "v_eps", self.v_eps, unit="m/s"))
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Declare the command input (and the lag state) and build the projected force."""
+        """Declare the command input (and the lag state) and the channel of the band."""
         c_min = ctx.param("c_min", self.c_min, ParamInfo(_C, "soft damping coefficient", 0, False))
         c_max = ctx.param("c_max", self.c_max, ParamInfo(_C, "hard damping coefficient"))
         u = ctx.input("u")
-        uname = u.name()
-        lo, hi = _band(vel, c_min, c_max)
+        v = VELOCITY
+        lo, hi = _band(v, c_min, c_max)
         if self.command == "coefficient":
             c_cmd = ca.fmin(ca.fmax(u, c_min), c_max)
-            requested = -u * vel
-            lower, upper = u - c_min, c_max - u
+            requested = -u * v
+            inverse = {
+                "force": -REQUEST * v / ca.fmax(v**2, V_GUARD**2),
+                "level": c_min + ca.fmin(ca.fmax(REQUEST, 0.0), 1.0) * (c_max - c_min),
+            }
+            lower, upper = c_min, c_max
         else:
-            c_cmd = ca.fmin(ca.fmax(-u * vel / ca.fmax(vel**2, self.v_eps**2), c_min), c_max)
+            c_cmd = ca.fmin(ca.fmax(-u * v / ca.fmax(v**2, self.v_eps**2), c_min), c_max)
             requested = u
-            lower, upper = u - lo, hi - u
-        rhs: tuple[ca.SX, ...] = ()
+            inverse, lower, upper = {}, None, None
+        roles = {"c_min": c_min, "c_max": c_max}
+        lag, rhs = None, ()
         if self.tau > 0.0:
             tau = ctx.param("tau", self.tau, ParamInfo("s", "valve response time constant"))
+            roles["tau"] = tau
             s = ctx.state("c_sa")
-            c = c_min + ca.fmin(ca.fmax(s, 0.0), c_max - c_min)
-            force = -c * vel
-            rhs = ((c_cmd - c_min - s) / tau,)
+            lag = Lag(s, c_cmd - c_min, tau)
+            force = -(c_min + ca.fmin(ca.fmax(s, 0.0), c_max - c_min)) * v
+            rhs = (lag.rhs(vel),)
         elif self.command == "coefficient":
-            force = -c_cmd * vel
+            force = -c_cmd * v
         else:
             force = ca.fmin(ca.fmax(u, lo), hi)
-        return _attachment(
-            f"semi_active[{uname}].{self.command}",
-            (lower, upper),
-            force,
-            rhs,
-            (requested, -c_min * vel, -c_max * vel),
+        channel = ActuatorChannel(
+            symbol=u,
+            command=self.command,
+            unit=_C if self.command == "coefficient" else "N",
+            vel=vel,
+            force_law=force,
+            soft_law=-c_min * v,
+            hard_law=-c_max * v,
+            requested_law=requested,
+            inverse=inverse,
+            lower=lower,
+            upper=upper,
+            lag=lag,
+            roles=roles,
         )
+        return channel.attachment(state_rhs=rhs)
 
     @classmethod
     def from_curves(
@@ -543,131 +535,79 @@ class SemiActiveCurves(Component):
         return np.minimum(Fs, Fh), np.maximum(Fs, Fh)
 
     def attach(self, defl: ca.SX, vel: ca.SX, ctx: ComponentContext) -> Attachment:
-        """Declare the command input (and the level state) and build the force."""
-        fs, fh = _ramps(self.soft, vel), _ramps(self.hard, vel)
+        """Declare the command input (and the level state) and the channel of the band."""
+        v = VELOCITY
+        fs, fh = _ramps(self.soft, v), _ramps(self.hard, v)
         d = fh - fs
         Fs, Fh = -fs, -fh
         lo, hi = ca.fmin(Fs, Fh), ca.fmax(Fs, Fh)
         u = ctx.input("u")
-        uname = u.name()
         if self.command == "level":
             lam_cmd = ca.fmin(ca.fmax(u, 0.0), 1.0)
             requested = -(fs + u * d)
-            lower, upper = u, 1.0 - u
+            width = HARD - SOFT
+            wide = ca.fabs(width) > _WIDTH_EPS
+            lam_req = ca.fmin(ca.fmax((REQUEST - SOFT) / ca.if_else(wide, width, 1.0), 0.0), 1.0)
+            inverse = {
+                "force": ca.if_else(wide, lam_req, 0.0),
+                "level": ca.fmin(ca.fmax(REQUEST, 0.0), 1.0),
+            }
+            lower, upper = 0.0, 1.0
         else:
             lam = (-u - fs) * d / ca.fmax(d * d, self.d_eps**2)
             lam_cmd = ca.fmin(ca.fmax(lam, 0.0), 1.0)
             requested = u
-            lower, upper = u - lo, hi - u
-        rhs: tuple[ca.SX, ...] = ()
+            inverse, lower, upper = {}, None, None
+        roles, lag, rhs = {}, None, ()
         if self.tau > 0.0:
             tau = ctx.param("tau", self.tau, ParamInfo("s", "valve response time constant"))
+            roles["tau"] = tau
             s = ctx.state("lam_sa")
+            lag = Lag(s, lam_cmd, tau)
             force = -(fs + ca.fmin(ca.fmax(s, 0.0), 1.0) * d)
-            rhs = ((lam_cmd - s) / tau,)
+            rhs = (lag.rhs(vel),)
         elif self.command == "level":
             force = -(fs + lam_cmd * d)
         else:
             force = ca.fmin(ca.fmax(u, lo), hi)
-        return _attachment(
-            f"semi_active[{uname}].{self.command}", (lower, upper), force, rhs, (requested, Fs, Fh)
+        channel = ActuatorChannel(
+            symbol=u,
+            command=self.command,
+            unit="-" if self.command == "level" else "N",
+            vel=vel,
+            force_law=force,
+            soft_law=Fs,
+            hard_law=Fh,
+            requested_law=requested,
+            inverse=inverse,
+            lower=lower,
+            upper=upper,
+            lag=lag,
+            roles=roles,
         )
+        return channel.attachment(state_rhs=rhs)
 
 
 # ---------------------------------------------------------------------------------------
-# Reading the channels back from a model
+# The channels of a built model
 # ---------------------------------------------------------------------------------------
-#: What kind of semi-active law a channel is, by the command it takes.
-KINDS = {"coefficient": "band", "level": "curves", "voltage": "mr"}
+def semi_active_channels(model: Model) -> tuple[ActuatorChannel, ...]:
+    """The semi-active dampers of ``model`` as controllers use them, in input order.
 
-
-@dataclass(frozen=True)
-class SemiActiveChannel:
-    """One semi-active damper of a built model, by the names of its signals.
-
-    Attributes
-    ----------
-    input : str
-        The command input, e.g. ``"u[FL]"``.
-    command : {"coefficient", "force", "level", "voltage"}
-        What the input means.
-    corner : str or None
-        The corner label (``"FL"``), None in a single-corner model.
-    c_min, c_max : str or None
-        Names of the soft and hard coefficient parameters [N s/m] of a
-        :class:`SemiActive` damper; None for the other kinds.
-    tau : str or None
-        Name of the lag time-constant parameter [s] (``SemiActive``,
-        ``SemiActiveCurves``), None without a lag (and for an MR damper, whose coil lag
-        is the rate ``eta``).
-    lag_state : str or None
-        Name of the state that lags the command, or None: the realised coefficient above
-        c_min [N s/m] (``c_sa``), the realised valve level [-] (``lam_sa``) or the
-        filtered coil voltage [V] (``uf_mr``).
-    force, velocity, requested : str
-        Output names of the realised force [N], the relative velocity [m/s] and the
-        requested force [N] (``damper_force[FL]``, ``damper_vel[FL]``,
-        ``damper_force_req[FL]``).
-    kind : {"band", "curves", "mr"}
-        :class:`SemiActive` (a coefficient band), :class:`SemiActiveCurves` (measured
-        characteristics) or :class:`~suspopt.models.mr.MRDamper`.
-    soft, hard : str
-        Output names of the force at the soft and at the hard end of the admissible set
-        [N] (``damper_force_soft[FL]``, ``damper_force_hard[FL]``); the realised force
-        lies between them, whatever the kind.
-    """
-
-    input: str
-    command: str
-    corner: str | None
-    c_min: str | None
-    c_max: str | None
-    tau: str | None
-    lag_state: str | None
-    force: str
-    velocity: str
-    requested: str
-    kind: str = "band"
-    soft: str = ""
-    hard: str = ""
-
-    def bounds(self, params) -> tuple[float, float]:
-        """``(c_min, c_max)`` [N s/m] from a mapping of parameter values (band kind only)."""
-        if self.c_min is None or self.c_max is None:
-            raise ValueError(
-                f"SemiActiveChannel.bounds: the {self.kind!r} damper commanded by "
-                f"{self.input!r} has no coefficient band; read its band from the outputs "
-                f"{self.soft!r} and {self.hard!r}."
-            )
-        return float(params[self.c_min]), float(params[self.c_max])
-
-
-def _param_named(expr: ca.SX, model: Model, base: str) -> str:
-    names = {s.name() for s in ca.symvar(expr)} & set(model.param_names)
-    hits = sorted(n for n in names if n.partition("[")[0] == base)
-    if len(hits) != 1:
-        raise ValueError(f"semi_active_channels: cannot tell the {base} parameter of {expr}.")
-    return hits[0]
-
-
-def _has_param(expr: ca.SX, model: Model, base: str) -> bool:
-    names = {s.name() for s in ca.symvar(expr)} & set(model.param_names)
-    return any(n.partition("[")[0] == base for n in names)
-
-
-def semi_active_channels(model: Model) -> tuple[SemiActiveChannel, ...]:
-    """The semi-active dampers of ``model``, in the order of its inputs.
+    :attr:`Model.channels`, the channels the components declared
+    (:mod:`suspopt.models.channels`), checked to have the signals a controller reads.
 
     Parameters
     ----------
     model : Model
         A model built with semi-active dampers (:class:`SemiActive`,
-        :class:`SemiActiveCurves`, :class:`~suspopt.models.mr.MRDamper`), possibly beside
+        :class:`SemiActiveCurves`, :class:`~suspopt.models.mr.MRDamper`, or any component
+        declaring an :class:`~suspopt.models.channels.ActuatorChannel`), possibly beside
         passive parts.
 
     Returns
     -------
-    tuple of SemiActiveChannel
+    tuple of ActuatorChannel
         One per semi-active damper; empty for a passive model.
 
     Raises
@@ -682,55 +622,29 @@ def semi_active_channels(model: Model) -> tuple[SemiActiveChannel, ...]:
     >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
     ...                   damper=SemiActive(c_min=300.0, c_max=4000.0, tau=0.01))
     >>> ch, = semi_active_channels(car)
-    >>> ch.input, ch.velocity, ch.lag_state, ch.tau, ch.kind, ch.hard
-    ('u', 'damper_vel', 'c_sa', 'tau', 'band', 'damper_force_hard')
+    >>> ch.input, ch.velocity, ch.lag_state, ch.tau, ch.command, ch.hard
+    ('u', 'damper_vel', 'c_sa', 'tau', 'coefficient', 'damper_force_hard')
     """
-    found: dict[str, dict] = {}
-    for con in model.constraints:
-        m = _CONSTRAINT.match(con.name)
-        if m is None:
-            continue
-        entry = found.setdefault(m["input"], {"command": m["command"], "exprs": []})
-        entry["exprs"].append(con.expr)
-    channels = []
-    for uname in model.input_names:
-        if uname not in found:
-            continue
-        entry = found[uname]
-        base, bracket, rest = uname.partition("[")
-        corner = rest[:-1] if bracket else None
-        sfx = f"[{corner}]" if corner is not None else ""
-        expr = ca.vertcat(*entry["exprs"])
-        command = entry["command"]
-        if command == "force":
-            kind = "band" if _has_param(expr, model, "c_min") else "curves"
-        else:
-            kind = KINDS.get(command, "band")
-        c_min = c_max = tau = lag = None
-        lag_name = {"band": "c_sa", "curves": "lam_sa", "mr": "uf_mr"}[kind]
-        if f"{lag_name}{sfx}" in model.state_names:
-            lag = f"{lag_name}{sfx}"
-        if kind == "band":
-            c_min = _param_named(expr, model, "c_min")
-            c_max = _param_named(expr, model, "c_max")
-        if lag is not None and kind != "mr":
-            i = model.state_names.index(lag)
-            tau = _param_named(model.xdot[i], model, "tau")
-        force, vel, req = f"damper_force{sfx}", f"damper_vel{sfx}", f"damper_force_req{sfx}"
-        soft, hard = f"damper_force_soft{sfx}", f"damper_force_hard{sfx}"
-        missing = [n for n in (force, vel, req) if n not in model.output_names]
+    for ch in model.channels:
+        sfx = "" if ch.corner is None else f"[{ch.corner}]"
+        missing = [
+            f"{base}{sfx}"
+            for base, name in (
+                ("damper_force", ch.force),
+                ("damper_vel", ch.velocity),
+                ("damper_force_req", ch.requested),
+                ("damper_force_soft", ch.soft),
+                ("damper_force_hard", ch.hard),
+            )
+            if not name
+        ]
         if missing:
             raise ValueError(
-                f"semi_active_channels: the semi-active damper commanded by {uname!r} has no "
-                f"output {', '.join(map(repr, missing))} in {model.name}; semi-active dampers "
-                "are supported at the vehicle's corners."
+                f"semi_active_channels: the semi-active damper commanded by {ch.input!r} has "
+                f"no output {', '.join(map(repr, missing))} in {model.name}; semi-active "
+                "dampers are supported at the vehicle's corners."
             )
-        channels.append(
-            SemiActiveChannel(
-                uname, command, corner, c_min, c_max, tau, lag, force, vel, req, kind, soft, hard
-            )
-        )
-    return tuple(channels)
+    return model.channels
 
 
 def admissibility_violation(force, vel, c_min, c_max) -> np.ndarray:

@@ -520,7 +520,7 @@ class _MPCPolicy(Policy):
         self.iv = plant.velocity_index
         self.isoft = plant.index([c.soft for c in plant.channels])
         self.ihard = plant.index([c.hard for c in plant.channels])
-        self.band = np.array([c.kind == "band" for c in plant.channels])
+        self.band = np.array([c.coefficient_band for c in plant.channels])
         self.c_min, self.c_max = plant.c_min, plant.c_max
         lagged = np.flatnonzero(pred.tau > 0) if cfg.lag else np.zeros(0, dtype=int)
         self.f_lag = np.array(

@@ -57,6 +57,7 @@ import scipy.linalg
 
 from .._resources import check_memory
 from .._validation import one_of
+from ..control.commands import request, symbolic_input
 from ..control.laws import Policy, lqr_design
 from ..control.observer import iso8608_velocity_psd
 from ..control.plant import Plant, command_bounds
@@ -235,7 +236,7 @@ def _typical_state_scales(plant: Plant) -> dict[str, float]:
     matter (they set the scaling of the QPs, not the solution); {} when a damper has no
     coefficient band or the closed loop is not stable.
     """
-    if any(c.kind != "band" for c in plant.channels):
+    if not all(c.coefficient_band for c in plant.channels):
         return {}
     ss = plant.force_model()
     nd, n = ss.n_control, ss.A.shape[0]
@@ -263,6 +264,15 @@ def _typical_state_scales(plant: Plant) -> dict[str, float]:
     return {name: float(v) for name, v in zip(ss.state_names, rms, strict=True) if v > 0}
 
 
+def planned_kind(channel) -> str:
+    """What the nonlinear MPC plans for a force-commanded damper: a position in its band.
+
+    ``"coefficient"`` (c in [c_min, c_max], the request -c v) for a coefficient band,
+    ``"level"`` (λ in [0, 1], the request F_soft + λ (F_hard - F_soft)) for any other.
+    """
+    return "coefficient" if channel.coefficient_band else "level"
+
+
 def _planning_view(model: Model, plant: Plant) -> Model:
     """The model with every force-commanded damper commanded through its band instead.
 
@@ -284,13 +294,10 @@ def _planning_view(model: Model, plant: Plant) -> Model:
     dropped, extra = set(), []
     for k, ch in chans:
         j = model.input_names.index(ch.input)
-        if ch.kind == "band":
-            subs[j] = -u_new[j] * ys[ch.velocity]
-            lo, hi, what = plant.c_min[k], plant.c_max[k], "coefficient"
-        else:
-            subs[j] = ys[ch.soft] + u_new[j] * (ys[ch.hard] - ys[ch.soft])
-            lo, hi, what = 0.0, 1.0, "level"
-        dropped.add(f"semi_active[{ch.input}].force.")
+        what = planned_kind(ch)
+        subs[j] = symbolic_input(ch, what, u_new[j], ys[ch.velocity], ys[ch.soft], ys[ch.hard])
+        lo, hi = (plant.c_min[k], plant.c_max[k]) if what == "coefficient" else (0.0, 1.0)
+        dropped.update(ch.constraint_names)
         name = f"semi_active[{ch.input}].{what}"
         extra += [
             Constraint(f"{name}.lower", u_new[j] - lo, 0.0),
@@ -299,7 +306,7 @@ def _planning_view(model: Model, plant: Plant) -> Model:
     # the band outputs do not depend on the input (they are the forces at its two ends)
     u_expr = ca.vertcat(*subs)
     xdot, y = ca.substitute([model.xdot, model.y], [model.u], [u_expr])
-    keep = [c for c in model.constraints if not any(c.name.startswith(d) for d in dropped)]
+    keep = [c for c in model.constraints if c.name not in dropped]
     cons = [
         Constraint(c.name, ca.substitute(c.expr, model.u, u_expr), c.lower, c.upper) for c in keep
     ]
@@ -359,10 +366,10 @@ class _Transcription:
         # units of their range, the rest as they are
         typical = _typical_state_scales(plant)
         x_scale = np.array([typical.get(name, 1.0) for name in m.state_names])
-        for k, ch in enumerate(plant.channels):
-            if ch.lag_state:  # c_sa [N s/m], lam_sa [-], uf_mr [V]: their ranges
+        for ch in plant.channels:
+            if ch.lag is not None:  # in units of the range of the command that drives it
                 j = m.input_names.index(ch.input)
-                span = plant.c_max[k] - plant.c_min[k] if ch.kind == "band" else ub_u[j] - lb_u[j]
+                span = ub_u[j] - lb_u[j]
                 x_scale[m.state_names.index(ch.lag_state)] = span if np.isfinite(span) else 1.0
         self.x_scale = x_scale
         X = ca.reshape(zs[: nx * (N + 1)], nx, N + 1) * ca.DM(x_scale)
@@ -728,15 +735,15 @@ class _NMPCPolicy(Policy):
         )
         lo = tr.lb_u[tr.in_idx]
         hi = tr.ub_u[tr.in_idx]
-        band = np.array([c.kind == "band" for c in pchan])
+        band = np.array([c.coefficient_band for c in pchan])
         if cfg.passive_c is not None:  # a coefficient: for the coefficient bands only
             plant.check_coefficient("NonlinearMPC", "passive_c", cfg.passive_c)
             self.u_passive = np.where(band, cfg.passive_c, 0.5 * (lo + hi))
         else:
             self.u_passive = 0.5 * (lo + hi)
-        # force-commanded dampers: planned as a coefficient (band) or a level (others)
+        # force-commanded dampers: planned as a position in the band (planned_kind)
         self.by_force = [
-            (k, c.kind == "band", *plant.index([c.velocity, c.soft, c.hard]))
+            (k, planned_kind(c), *plant.index([c.velocity, c.soft, c.hard]))
             for k, c in enumerate(plant.channels)
             if c.command == "force"
         ]
@@ -821,9 +828,6 @@ class _NMPCPolicy(Policy):
     def _inputs(self, cmd: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The inputs from planned commands: force requests at the measured band."""
         u = np.array(cmd, dtype=float)
-        for k, is_band, iv, isoft, ihard in self.by_force:
-            if is_band:
-                u[k] = -cmd[k] * y[iv]
-            else:
-                u[k] = y[isoft] + cmd[k] * (y[ihard] - y[isoft])
+        for k, kind, iv, isoft, ihard in self.by_force:
+            u[k] = request(kind, cmd[k], y[iv], y[isoft], y[ihard])
         return u

@@ -150,15 +150,19 @@ class CondensedQP:
         variables are the requested forces and each lagged damper's realised force is a
         state (first in theta after the mechanical states).
         """
-        allowed = ("band", "curves") if band == "box" else ("band",)
-        other = [c for c in plant.channels if c.kind not in allowed]
+        m = plant.model
+        if band == "box":  # the band tabulated against the velocity
+            other = [c for c in plant.channels if not c.band_depends_on_velocity_only(m.p)]
+            need = "a band that depends on the relative velocity only"
+        else:  # the four sign-aware rows of a coefficient band
+            other = [c for c in plant.channels if not c.coefficient_band]
+            need = "a coefficient band, -c v for c in [c_min, c_max]"
         if other:
             raise ValueError(
-                f"SemiActiveMPC: the QP form with band={band!r} takes dampers of kind "
-                f"{' or '.join(map(repr, allowed))}; the damper commanded by "
-                f"{other[0].input!r} is of kind {other[0].kind!r} (an MR damper's band "
-                "depends on its internal state). Use suspopt.mpc.NonlinearMPC, which plans "
-                "any damper's own command."
+                f"SemiActiveMPC: the QP form with band={band!r} takes dampers with {need}; "
+                f"the {other[0].command!r}-commanded damper {other[0].input!r} has not (an MR "
+                "damper's band depends on its internal state). Use suspopt.mpc.NonlinearMPC, "
+                "which plans any damper's own command."
             )
         ss = plant.lagged_force_model() if lag else plant.force_model()
         nd = ss.n_control
@@ -231,7 +235,7 @@ class CondensedQP:
         ne = nf if band == "affine" else 0
         ns = N * nt
         tab_lo, tab_hi = _band_tables(plant, ss)
-        curved = np.array([c.kind == "curves" for c in plant.channels])
+        curved = np.array([not c.coefficient_band for c in plant.channels])
         hard_at = np.array([np.interp(0.25, _V_GRID, -lo) for lo in tab_lo])
         # the force of the hard setting at 0.25 m/s
         F_scale = float(np.mean(np.where(curved, hard_at, plant.c_max * 0.25)))

@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from suspopt import control, mpc
-from suspopt.models import semiactive
+from suspopt.models import channels, semiactive
 
 FUNCTIONS = [
     control.evaluate,
@@ -23,7 +23,8 @@ FUNCTIONS = [
 ]
 CLASSES = [
     semiactive.SemiActive,
-    semiactive.SemiActiveChannel,
+    channels.ActuatorChannel,
+    channels.Lag,
     control.Plant,
     control.Weights,
     control.Passive,

@@ -327,8 +327,8 @@ def test_constraints():
     g = ca.Function("g", [car.u, car.p], [ca.vertcat(*[c.expr for c in car.constraints])])
     np.testing.assert_allclose(np.array(g([1.0], car.param_values())).ravel(), [1.0, 1.25])
     (ch,) = semi_active_channels(car)
-    assert (ch.kind, ch.command, ch.lag_state, ch.c_min, ch.tau) == (
-        "mr",
+    assert (dict(ch.params), ch.command, ch.lag_state, ch.c_min, ch.tau) == (
+        {"v_max": "v_max", "eta": "eta"},
         "voltage",
         "uf_mr",
         None,
@@ -373,7 +373,7 @@ def test_every_corner_of_full_car_and_half_truck():
     tr = so.simulate(truck, t, w={"zr[front]": _bump(t)}, u={"u[rear]": 2.25}, method="cvodes")
     for c in ("front", "rear", "trailer"):
         assert np.all(np.isfinite(tr[f"damper_force[{c}]"])) and _within_band(tr, c)
-    assert [ch.kind for ch in semi_active_channels(truck)] == ["mr"] * 3
+    assert [ch.command for ch in semi_active_channels(truck)] == ["voltage"] * 3
 
 
 def test_rk4_and_cvodes_agree_in_a_quarter_car():

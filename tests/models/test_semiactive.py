@@ -178,9 +178,10 @@ def test_channel_names_the_band_outputs():
     sa = SemiActive(c_min=C_MIN, c_max=C_MAX)
     car = full_car(**FULL, m2=80.0, J_beta2=60.0, E=1.5, dampers=sa)
     chans = semi_active_channels(car)
-    assert [(c.kind, c.soft, c.hard) for c in chans[:1]] == [
-        ("band", "damper_force_soft[FL]", "damper_force_hard[FL]")
+    assert [(c.coefficient_band, c.soft, c.hard) for c in chans[:1]] == [
+        (True, "damper_force_soft[FL]", "damper_force_hard[FL]")
     ]
+    assert dict(chans[0].params) == {"c_min": "c_min[front]", "c_max": "c_max[front]"}
     assert {c.soft for c in chans} <= set(car.output_names)
     assert chans[0].bounds(car.params) == (C_MIN, C_MAX)
 

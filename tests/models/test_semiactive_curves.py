@@ -208,16 +208,16 @@ def test_constraints_and_channels():
     # v = 0.1: band [-500, -150]; -200 is inside
     np.testing.assert_allclose(_constraint_values(mf, [0, 0.1, 0, 0, 0], [-200.0]), [300.0, 50.0])
     (ch,) = semi_active_channels(mf)
-    assert (ch.kind, ch.command, ch.tau, ch.lag_state, ch.c_min) == (
-        "curves",
+    assert (ch.coefficient_band, ch.command, ch.tau, ch.lag_state, ch.c_min) == (
+        False,
         "force",
         "tau",
         "lam_sa",
         None,
     )
     (ch,) = semi_active_channels(m)
-    assert (ch.kind, ch.command, ch.lag_state, ch.soft) == (
-        "curves",
+    assert (dict(ch.params), ch.command, ch.lag_state, ch.soft) == (
+        {},
         "level",
         None,
         "damper_force_soft",
@@ -243,7 +243,9 @@ def test_full_car_and_half_truck_at_every_corner():
     assert truck.input_names == ("u[rear]", "u[trailer]")
     tr = so.simulate(truck, t, w={"zr[front]": bump}, u={"u[rear]": 0.5}, method="rk4")
     assert np.all(np.isfinite(tr["damper_force[rear]"]))
-    assert [c.kind for c in semi_active_channels(truck)] == ["curves", "curves"]
+    assert [(c.command, c.coefficient_band) for c in semi_active_channels(truck)] == [
+        ("level", False)
+    ] * 2
 
 
 # ------------------------------------------------------------------ bad input
