@@ -106,7 +106,7 @@ def symbolic_input(channel: ActuatorChannel, kind: str, cmd, v, soft, hard) -> c
     >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
     ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
     >>> e = symbolic_input(car.channels[0], "force", -200.0, 0.1, -30.0, -400.0)
-    >>> float(ca.evalf(e))
+    >>> round(float(ca.evalf(e)), 6)  # the coefficient -F v / v²
     2000.0
     """
     _check_kind("symbolic_input", kind)
@@ -158,7 +158,17 @@ class CommandMap:
                 for k, ch in enumerate(self.channels)
             ]
             e = ca.substitute(ca.vertcat(*exprs), p_sym, p) if exprs else ca.SX(0, 1)
-            self._fns[kind] = ca.Function(f"input_of_{kind}", [cmd, v, soft, hard], [e])
+            self._fns[kind] = ca.Function(f"input_of_{kind}", [cmd, v, soft, hard], [ca.densify(e)])
+        # the hot path: one call through preallocated buffers (no argument conversion)
+        self._args = np.zeros((4, n))
+        self._buffers = {}
+        for kind, fn in self._fns.items():
+            out = np.zeros(n)
+            buf, trigger = fn.buffer()
+            for i in range(4):
+                buf.set_arg(i, memoryview(self._args[i]))
+            buf.set_res(0, memoryview(out))
+            self._buffers[kind] = (buf, trigger, out)
 
     def __call__(self, kind: str, cmd, v, soft, hard) -> np.ndarray:
         """The inputs, shape (n_channels,), for commands of ``kind`` at ``v``, ``soft``, ``hard``.
@@ -168,7 +178,11 @@ class CommandMap:
         """
         if kind == "input":
             return np.asarray(cmd, dtype=float)
-        fn = self._fns.get(kind)
-        if fn is None:
+        entry = self._buffers.get(kind)
+        if entry is None:
             _check_kind("CommandMap", kind)
-        return np.asarray(fn(cmd, v, soft, hard), dtype=float).ravel()
+        _, trigger, out = entry
+        args = self._args
+        args[0], args[1], args[2], args[3] = cmd, v, soft, hard
+        trigger()
+        return out.copy()
