@@ -30,18 +30,20 @@ import numpy as np
 
 from ..models.channels import HARD, REQUEST, SOFT, V_GUARD, VELOCITY, ActuatorChannel
 
-__all__ = ["KINDS", "V_EPS", "CommandMap", "request", "symbolic_input"]
+__all__ = ["COMMAND_KINDS", "V_EPS", "CommandMap", "request", "symbolic_input"]
 
 #: Velocity below which a force request is turned into a coefficient through
 #: -F v / V_EPS² rather than -F / v [m/s] (every conversion of a command uses it).
 V_EPS = 1e-4
 #: The command kinds a controller may give.
-KINDS = ("coefficient", "force", "level", "input")
+COMMAND_KINDS = ("coefficient", "force", "level", "input")
 
 
 def _check_kind(where: str, kind: str) -> None:
-    if kind not in KINDS:
-        raise ValueError(f"{where}: unknown command kind {kind!r}; available: {', '.join(KINDS)}.")
+    if kind not in COMMAND_KINDS:
+        raise ValueError(
+            f"{where}: unknown command kind {kind!r}; available: {', '.join(COMMAND_KINDS)}."
+        )
 
 
 def request(kind: str, cmd, v, soft, hard):
@@ -152,7 +154,7 @@ class CommandMap:
         cmd, v, soft, hard = (ca.SX.sym(s, n) for s in ("cmd", "v", "soft", "hard"))
         p = ca.DM(np.asarray(p, dtype=float))
         self._fns = {}
-        for kind in KINDS[:-1]:
+        for kind in COMMAND_KINDS[:-1]:
             exprs = [
                 symbolic_input(ch, kind, cmd[k], v[k], soft[k], hard[k])
                 for k, ch in enumerate(self.channels)

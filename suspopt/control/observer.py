@@ -79,7 +79,7 @@ from .._validation import positive, real_scalar
 from ..linear.statespace import discretize
 from ..models.channels import VELOCITY
 from ..road.spectral import ISO8608_CLASSES, N0, iso8608_psd
-from .commands import KINDS
+from .commands import COMMAND_KINDS
 from .laws import Controller, Policy
 from .plant import Plant
 
@@ -1011,10 +1011,10 @@ class Observed(Controller):
         """A policy running the filter in front of the inner policy."""
         laws = _ChannelLaws(plant)
         inner = self.controller.bind(plant)
-        if inner.kind not in KINDS:
+        if inner.kind not in COMMAND_KINDS:
             raise ValueError(
                 f"Observed: the inner controller's commands are {inner.kind!r}; supported: "
-                f"{', '.join(KINDS)}."
+                f"{', '.join(COMMAND_KINDS)}."
             )
         design = self.observer.design(plant, inner.dt, damping=laws.soft_coefficient())
         return _ObservedPolicy(inner, design, plant, laws)
