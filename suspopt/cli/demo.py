@@ -29,7 +29,15 @@ DEMO_FILES = ("bode.png", "bode.csv", "step.png", "summary.json")
 
 
 def add(sub) -> None:
-    """Register ``suspopt demo``."""
+    """Register ``suspopt demo``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's sub-commands (``parser.add_subparsers()``); the new parser
+        (``--out``, ``--vehicle`` and the global options) gets ``run`` as its default, so
+        ``args.run(args)`` runs it.
+    """
     p = subparser(
         sub,
         "demo",
@@ -52,7 +60,26 @@ def add(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Write the demo's files; the exit status."""
+    """Write the demo's files; the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments: ``out`` (Path, the output folder, default ``out/demo``)
+        and ``vehicle`` (Path of a vehicle file, or None for the default quarter car).
+
+    Returns
+    -------
+    int
+        0: ``bode.png``, ``bode.csv``, ``step.png`` and ``summary.json`` written.
+
+    Raises
+    ------
+    CLIError
+        A bad vehicle file or an output folder that cannot be written.
+    WriteError
+        A file could not be written once the checks had passed.
+    """
     checked = read_vehicle_file(args.vehicle)
     with Outputs() as out:
         folder = out.folder(args.out, "--out", DEMO_FILES)

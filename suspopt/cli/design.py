@@ -26,7 +26,15 @@ DESIGN_FILES = ("design.json", "pareto.csv", "pareto.png")
 
 
 def add(sub) -> None:
-    """Register ``suspopt design``."""
+    """Register ``suspopt design``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's sub-commands (``parser.add_subparsers()``); the new parser
+        (``CONFIG.toml``, ``--out`` and the global options) gets ``run`` as its default, so
+        ``args.run(args)`` runs it.
+    """
     p = subparser(
         sub,
         "design",
@@ -57,7 +65,30 @@ def add(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Optimise (and draw the front); the exit status."""
+    """Optimise (and draw the front); the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments: ``config`` (Path of the design file), ``out`` (Path,
+        the output folder, default ``out/design``) and ``quiet`` (bool, no progress
+        bars).
+
+    Returns
+    -------
+    int
+        0: the optimum printed and ``design.json`` written (with ``[pareto]`` also
+        ``pareto.csv`` and ``pareto.png``).
+
+    Raises
+    ------
+    CLIError
+        A bad design file or an output folder that cannot be written.
+    SuspoptError
+        The optimiser failed.
+    WriteError
+        A file could not be written once the checks had passed.
+    """
     from .. import design
 
     spec = design_spec(read_toml(args.config, "design file"), source=str(args.config))

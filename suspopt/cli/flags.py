@@ -49,10 +49,60 @@ GLOBAL_EPILOG = (
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (``suspopt road: error: ... (see --help)``)."""
+    """argparse with one-line errors (``suspopt road: error: ... (see --help)``).
+
+    The constructor is :class:`argparse.ArgumentParser`'s, unchanged; only
+    :meth:`error` differs. The command line passes ``prog``, ``description`` and
+    ``epilog`` (sub-command parsers get theirs through :func:`subparser`).
+
+    Parameters
+    ----------
+    prog : str, optional
+        The program's name in the usage and the messages (``"suspopt"``); None takes
+        it from ``sys.argv[0]``.
+    usage : str, optional
+        The usage line; None: generated from the arguments.
+    description : str, optional
+        Text shown by ``--help`` before the arguments.
+    epilog : str, optional
+        Text shown by ``--help`` after the arguments (:data:`GLOBAL_EPILOG`).
+    parents : list of argparse.ArgumentParser, default []
+        Parsers whose arguments are copied into this one.
+    formatter_class : type, default argparse.HelpFormatter
+        The class that lays out ``--help``.
+    prefix_chars : str, default "-"
+        The characters that start an option.
+    fromfile_prefix_chars : str, optional
+        Characters that mark an argument as a file of further arguments; None: none.
+    argument_default : object, optional
+        The default of every argument that sets none.
+    conflict_handler : {"error", "resolve"}, default "error"
+        What two options with the same name do.
+    add_help : bool, default True
+        Add ``-h``/``--help``.
+    allow_abbrev : bool, default True
+        Accept an unambiguous prefix of a long option.
+    exit_on_error : bool, default True
+        Exit through :meth:`error` on a usage error (False: raise
+        :class:`argparse.ArgumentError` where argparse does).
+    """
 
     def error(self, message: str):
-        """Print the usage error on one line and exit with status 2."""
+        """Print the usage error on one line and exit with status 2.
+
+        Parameters
+        ----------
+        message : str
+            argparse's message (``unrecognized arguments: --x``). A missing value
+            (``expected one argument``) gets a hint: a value that starts with ``-``
+            goes as ``--flag=-1e3``.
+
+        Raises
+        ------
+        SystemExit
+            Always, with code 2, after ``<prog>: error: <message> (see '<prog> --help')``
+            on stderr.
+        """
         if "expected one argument" in message:
             message += " (a value that starts with '-' goes as --flag=-1e3)"
         print(f"{self.prog}: error: {message} (see '{self.prog} --help')", file=sys.stderr)
@@ -60,17 +110,60 @@ class Parser(argparse.ArgumentParser):
 
 
 def dest(flag: str) -> str:
-    """The attribute of ``flag`` in the parsed arguments (``--dt-s`` -> ``dt_s``)."""
+    """The attribute of ``flag`` in the parsed arguments (``--dt-s`` -> ``dt_s``).
+
+    Parameters
+    ----------
+    flag : str
+        A long flag (``"--dt-s"``): leading dashes dropped, inner ones as ``_``.
+
+    Returns
+    -------
+    str
+    """
     return flag.lstrip("-").replace("-", "_")
 
 
 def given(args: argparse.Namespace, flag: str) -> bool:
-    """Whether the user gave ``flag`` (a value flag of :func:`add_flags`)."""
+    """Whether the user gave ``flag`` (a value flag of :func:`add_flags`).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+    flag : str
+        The flag (``"--track-m"``); :func:`add_flags` registers it with default None,
+        so a value, even the default one, means it was given.
+
+    Returns
+    -------
+    bool
+    """
     return getattr(args, dest(flag)) is not None
 
 
 def flag_values(args: argparse.Namespace, table: Mapping[str, Key]) -> dict[str, Any]:
-    """The checked values of the flags of ``table`` (keys: flag names), defaults filled in."""
+    """The checked values of the flags of ``table`` (keys: flag names), defaults filled in.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments (the flags' texts, None when not given).
+    table : mapping of str to Key
+        The flags (``"--dt-s"``) with their check and default, as registered by
+        :func:`add_flags`.
+
+    Returns
+    -------
+    dict
+        Flag name -> the checked value (:func:`~suspopt.cli.config.schema.flag_value`),
+        or the key's default for a flag not given.
+
+    Raises
+    ------
+    CLIError
+        The first flag whose value breaks its rule (``--flag = <given>: <rule>``).
+    """
     return {flag: flag_value(flag, getattr(args, dest(flag)), key) for flag, key in table.items()}
 
 
@@ -106,7 +199,18 @@ def add_flags(
 
 
 def add_global_options(p: argparse.ArgumentParser, suppress: bool) -> None:
-    """``--debug``, ``--quiet``, ``--max-memory-gb`` (``suppress``: on a sub-command)."""
+    """``--debug``, ``--quiet``, ``--max-memory-gb`` (``suppress``: on a sub-command).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The parser to add them to: the top-level one or a sub-command's.
+    suppress : bool
+        True on a sub-command: the options default to :data:`argparse.SUPPRESS`, so a
+        sub-command that does not see them keeps what the top-level parser read (the
+        options may come before or after the sub-command). False on the top-level
+        parser: the defaults False, False and None.
+    """
     d = argparse.SUPPRESS
     p.add_argument(
         "--debug",
@@ -131,7 +235,25 @@ def add_global_options(p: argparse.ArgumentParser, suppress: bool) -> None:
 
 
 def subparser(sub, name: str, **kw) -> argparse.ArgumentParser:
-    """Register sub-command ``name`` (``kw``: help, description, epilog) with the globals."""
+    """Register sub-command ``name`` (``kw``: help, description, epilog) with the globals.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's sub-commands (``parser.add_subparsers()``).
+    name : str
+        The sub-command (``"road"``).
+    **kw
+        Passed to ``sub.add_parser``: ``help`` (the line in ``suspopt --help``),
+        ``description``, ``epilog``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The sub-command's parser (a :class:`Parser`, the class of the top-level one),
+        with the global options and ``parser`` set to itself in the parsed arguments
+        (for its one-line errors).
+    """
     p = sub.add_parser(name, **kw)
     add_global_options(p, suppress=True)
     p.set_defaults(parser=p)

@@ -36,7 +36,15 @@ _METAVARS = {"--q-column": "NAME", "--F-column": "NAME", "--t-column": "NAME", "
 
 
 def add(sub) -> None:
-    """Register ``suspopt identify``."""
+    """Register ``suspopt identify``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's sub-commands (``parser.add_subparsers()``); the new parser
+        (``DATA.csv``, the flags of :data:`IDENTIFY_FLAGS`, ``--linear``, ``--json`` and the
+        global options) gets ``run`` as its default, so ``args.run(args)`` runs it.
+    """
     p = subparser(
         sub,
         "identify",
@@ -94,7 +102,35 @@ def _read_columns(path: Path, wanted: Mapping[str, str], optional: set[str]):
 
 
 def run(args: argparse.Namespace) -> int:
-    """Fit the record and print (and write) the fit; the exit status."""
+    """Fit the record and print (and write) the fit; the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments: ``data`` (Path of the CSV record); ``q_column``,
+        ``F_column``, ``t_column`` and ``seed`` (the texts of the flags of
+        :data:`IDENTIFY_FLAGS`, None when not given: columns ``q``, ``F``, ``t``,
+        seed 0); ``linear`` (bool, also fit c0 and k0, which needs the time column);
+        ``json`` (Path of the JSON file to write as well, or None); ``quiet`` (bool,
+        no progress bar).
+
+    Returns
+    -------
+    int
+        0: the parameters with their standard errors and the NRMSE printed (and
+        written).
+
+    Raises
+    ------
+    CLIError
+        A bad flag value, a data file that cannot be read or is not a CSV with the
+        columns asked for and finite numbers, a record the fit refuses (too short, no
+        motion), or a ``--json`` that cannot be written or names the data file.
+    SuspoptError
+        The fit's solver failed.
+    WriteError
+        The JSON file could not be written once the checks had passed.
+    """
     from ..hysteresis import identify_bouc_wen
     from ..hysteresis.identify import UNITS as BOUC_WEN_UNITS
 

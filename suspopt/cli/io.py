@@ -66,7 +66,14 @@ class WriteError(Exception):
 
 # -------------------------------------------------------------------------- stdout
 def say(text: str = "") -> None:
-    """Print one line of results on stdout (nothing once the reader has gone)."""
+    """Print one line of results on stdout (nothing once the reader has gone).
+
+    Parameters
+    ----------
+    text : str, default ""
+        The line, without its newline; ``""`` prints an empty line. A closed pipe
+        (:class:`BrokenPipeError`) is noted by :func:`close_stdout`, not raised.
+    """
     if _state["stdout_closed"]:
         return
     try:
@@ -116,6 +123,23 @@ def progress(quiet: bool, desc: str, total: float | None = None, unit: str = "it
     It appears after :data:`PROGRESS_DELAY_S` (short work shows none) and is cleared
     when it closes (``leave=False``), so the terminal keeps only the results; use it as
     a context manager so that an error closes it before the message is printed.
+
+    Parameters
+    ----------
+    quiet : bool
+        ``--quiet``: True disables the bar; False shows it when stderr is a terminal.
+    desc : str
+        The bar's label (``"closed loop"``, ``"writing road.csv"``).
+    total : float, optional
+        The count of the whole work, in ``unit``; None: unknown (a counter without
+        percentage).
+    unit : str, default "it"
+        What the bar counts (``"samples"``, ``"steps"``, ``"rows"``).
+
+    Returns
+    -------
+    tqdm.tqdm
+        The bar (disabled, but usable, when not shown).
     """
     from tqdm import tqdm
 
@@ -218,7 +242,29 @@ class Outputs:
 
     # ------------------------------------------------------------------ checks
     def folder(self, path: Path, flag: str, owned: Sequence[str]) -> Path:
-        """Check a folder output (created if needed, writable); it owns ``owned`` names."""
+        """Check a folder output (created if needed, writable); it owns ``owned`` names.
+
+        Parameters
+        ----------
+        path : Path
+            The output folder; the missing folders on its way are created now (and
+            removed again by :meth:`discard`).
+        flag : str
+            The flag that names it (``"--out"``), for messages.
+        owned : sequence of str
+            The file names the command owns in the folder: at :meth:`commit`, those of
+            them this run did not write are removed.
+
+        Returns
+        -------
+        Path
+            ``path`` as a :class:`~pathlib.Path`.
+
+        Raises
+        ------
+        CLIError
+            ``path`` is an existing file, or the folder cannot be created or written to.
+        """
         path = Path(path)
         if path.exists() and not path.is_dir():
             raise CLIError(
@@ -230,7 +276,29 @@ class Outputs:
         return path
 
     def file(self, path: Path, flag: str, *, inputs: Iterable[Path | None] = ()) -> Path:
-        """Check a file output: not a folder, not an input, its folder writable."""
+        """Check a file output: not a folder, not an input, its folder writable.
+
+        Parameters
+        ----------
+        path : Path
+            The output file; its folder is created if needed. A device or pipe
+            (``/dev/stdout``) is only checked for write permission.
+        flag : str
+            The flag that names it (``"--out"``, ``"--json"``), for messages.
+        inputs : iterable of Path or None, default ()
+            The input files of the run (None entries are skipped); ``path`` must not be
+            one of them (compared with :func:`os.path.samefile`).
+
+        Returns
+        -------
+        Path
+            ``path`` as a :class:`~pathlib.Path`.
+
+        Raises
+        ------
+        CLIError
+            ``path`` is an existing folder or an input of the run, or cannot be written.
+        """
         path = Path(path)
         if path.is_dir():
             raise CLIError(
@@ -294,7 +362,27 @@ class Outputs:
         """A file object whose content becomes ``path`` at :meth:`commit`.
 
         Written under a temporary name in ``path``'s folder (removed if the block
-        raises); a device or pipe (``/dev/stdout``) is written directly.
+        raises); a device or pipe (``/dev/stdout``) is written directly. A symbolic
+        link is kept: the file it points to is replaced.
+
+        Parameters
+        ----------
+        path : Path
+            The output file, checked before by :meth:`file` or inside a folder checked
+            by :meth:`folder`.
+        mode : str, default "w"
+            The mode of :func:`open`: ``"w"`` for text (UTF-8, newlines as written),
+            ``"wb"`` for bytes.
+
+        Yields
+        ------
+        file object
+            The temporary file (flushed and synced to disk when the block ends).
+
+        Raises
+        ------
+        WriteError
+            The temporary file cannot be created or written (a full disk).
         """
         path = Path(path)
         text = "b" not in mode
@@ -328,7 +416,23 @@ class Outputs:
         self._targets[path] = target
 
     def json(self, path: Path, data: Mapping[str, Any]) -> None:
-        """Stage a JSON file (strict: NaN or inf is an error, not a silent token)."""
+        """Stage a JSON file (strict: NaN or inf is an error, not a silent token).
+
+        Parameters
+        ----------
+        path : Path
+            The output file.
+        data : mapping of str to object
+            The content, JSON-safe (:func:`finite_json` turns non-finite floats into
+            None); written with an indent of 2 and a final newline.
+
+        Raises
+        ------
+        ValueError
+            ``data`` holds NaN or inf.
+        WriteError
+            As :meth:`open`.
+        """
         text = json.dumps(data, indent=2, allow_nan=False) + "\n"
         with self.open(path) as fh:
             fh.write(text)
@@ -337,7 +441,23 @@ class Outputs:
         """Stage a CSV of numeric columns, written chunk by chunk (header from the first).
 
         Floats are written as ``repr`` (they read back exactly); ``-0.0`` as ``0.0``.
-        ``bar`` (a tqdm bar) is advanced by the rows written.
+
+        Parameters
+        ----------
+        path : Path
+            The output file.
+        chunks : iterable of mapping of str to numpy.ndarray
+            Pieces of the table, each column name -> values of equal length; the
+            header is the column names of the first piece, in its order, and every
+            later piece must hold those columns. Consumed lazily, so a generator
+            (:func:`suspopt.cli.simulate.step_chunks`) keeps memory bounded.
+        bar : tqdm.tqdm, optional
+            A progress bar advanced by the rows written; None: no bar.
+
+        Raises
+        ------
+        WriteError
+            As :meth:`open`.
         """
         with self.open(path) as fh:
             w = csv.writer(fh, lineterminator="\n")
@@ -354,14 +474,44 @@ class Outputs:
                         bar.update(block.shape[0])
 
     def rows(self, path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
-        """Stage a CSV of table rows (keys of the first row as the header)."""
+        """Stage a CSV of table rows (keys of the first row as the header).
+
+        Parameters
+        ----------
+        path : Path
+            The output file.
+        rows : sequence of mapping of str to object
+            The rows, at least one; a later row may lack a key of the first (written
+            empty) but not add one. Values are written by :class:`csv.DictWriter`
+            (``str`` of each).
+
+        Raises
+        ------
+        WriteError
+            As :meth:`open`.
+        """
         with self.open(path) as fh:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
             w.writeheader()
             w.writerows(rows)
 
     def figure(self, path: Path, fig, dpi: int) -> None:
-        """Stage a PNG of a matplotlib figure."""
+        """Stage a PNG of a matplotlib figure.
+
+        Parameters
+        ----------
+        path : Path
+            The output file.
+        fig : matplotlib.figure.Figure
+            The figure (from :func:`suspopt.plotting.subplots`).
+        dpi : int
+            Resolution of the image [dots per inch].
+
+        Raises
+        ------
+        WriteError
+            As :meth:`open`.
+        """
         with self.open(path, "wb") as fh:
             fig.savefig(fh, format="png", dpi=dpi)
 

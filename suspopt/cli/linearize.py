@@ -14,7 +14,15 @@ __all__ = ["add", "run"]
 
 
 def add(sub) -> None:
-    """Register ``suspopt linearize``."""
+    """Register ``suspopt linearize``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's sub-commands (``parser.add_subparsers()``); the new parser
+        (``--vehicle``, ``--json`` and the global options) gets ``run`` as its default, so
+        ``args.run(args)`` runs it.
+    """
     p = subparser(
         sub,
         "linearize",
@@ -33,7 +41,27 @@ def add(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print (and write) the modes; the exit status."""
+    """Print (and write) the modes; the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments: ``vehicle`` (Path of the vehicle file) and ``json``
+        (Path of the JSON file to write as well, or None).
+
+    Returns
+    -------
+    int
+        0: the natural frequencies [Hz] and damping ratios printed (and written).
+
+    Raises
+    ------
+    CLIError
+        A bad vehicle file, a damper law that cannot be linearised, or a ``--json``
+        that cannot be written or names the vehicle file.
+    WriteError
+        The JSON file could not be written once the checks had passed.
+    """
     checked = read_vehicle_file(args.vehicle)
     with Outputs() as out:
         path = None

@@ -22,7 +22,15 @@ MPC_FILES = ("comparison.csv",)
 
 
 def add(sub) -> None:
-    """Register ``suspopt mpc``."""
+    """Register ``suspopt mpc``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's sub-commands (``parser.add_subparsers()``); the new parser
+        (the optional ``CONFIG.toml``, ``--out`` and the global options) gets ``run`` as its
+        default, so ``args.run(args)`` runs it.
+    """
     p = subparser(
         sub,
         "mpc",
@@ -52,7 +60,30 @@ def add(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the comparison and write its table; the exit status."""
+    """Run the comparison and write its table; the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments: ``config`` (Path of the mpc file, or None for the
+        default settings), ``out`` (Path, the output folder, default ``out/mpc``) and
+        ``quiet`` (bool, no progress bar).
+
+    Returns
+    -------
+    int
+        0: the comparison table printed and written to ``comparison.csv``.
+
+    Raises
+    ------
+    CLIError
+        A bad mpc file (a key, a rule between keys, the memory budget) or an output
+        folder that cannot be written.
+    SuspoptError
+        A controller's solver failed in the closed loop.
+    WriteError
+        ``comparison.csv`` could not be written once the checks had passed.
+    """
     from ..control import evaluate
 
     config = {} if args.config is None else read_toml(args.config, "mpc file")

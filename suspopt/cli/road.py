@@ -55,7 +55,15 @@ _METAVARS = {
 
 
 def add(sub) -> None:
-    """Register ``suspopt road``."""
+    """Register ``suspopt road``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's sub-commands (``parser.add_subparsers()``); the new parser
+        (the flags of :data:`ROAD_FLAGS`, ``--out`` and the global options) gets ``run`` as
+        its default, so ``args.run(args)`` runs it.
+    """
     p = subparser(
         sub,
         "road",
@@ -75,7 +83,26 @@ def add(sub) -> None:
 
 
 def road_bytes(n: int, tracks: int, method: str) -> float:
-    """Memory of generating, classifying and rating a road of n samples [bytes]."""
+    """Memory of generating, classifying and rating a road of n samples [bytes].
+
+    A low estimate for :func:`~suspopt.cli.config.schema.within_memory`: 24 float64
+    arrays per track and sample (phases, spectrum, profile, Welch, the IRI's states),
+    and for the cosine method a block of 256 cosines at a time.
+
+    Parameters
+    ----------
+    n : int
+        Samples per track (``--length-m`` / ``--dx-m``).
+    tracks : int
+        1 or 2 (``--tracks``).
+    method : str
+        ``"ifft"`` or ``"cosines"`` (``--method``).
+
+    Returns
+    -------
+    float
+        The estimate [bytes].
+    """
     per_sample = 8 * 24 * tracks  # phases, spectrum, profile, Welch, the IRI's states
     if method == "cosines":
         per_sample += 8 * 2 * 256  # 256 cosines at a time
@@ -83,7 +110,31 @@ def road_bytes(n: int, tracks: int, method: str) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Generate, rate and write the road; the exit status."""
+    """Generate, rate and write the road; the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments: ``class``, ``length_m``, ``dx_m``, ``seed``, ``tracks``,
+        ``track_m`` and ``method`` (the texts of the flags of :data:`ROAD_FLAGS`, None
+        when not given); ``out`` (Path of the CSV file, default ``out/road.csv``);
+        ``quiet`` (bool, no progress bars).
+
+    Returns
+    -------
+    int
+        0: each track's RMS, fitted Gd(n0), class and IRI printed and the profile
+        written.
+
+    Raises
+    ------
+    CLIError
+        A bad flag value, ``--method cosines`` with two tracks, ``--track-m`` with one,
+        a road above the memory budget or the free disk space, or an ``--out`` that
+        cannot be written.
+    WriteError
+        The CSV could not be written once the checks had passed.
+    """
     from .. import road
 
     f = flag_values(args, ROAD_FLAGS)

@@ -33,7 +33,24 @@ __all__ = [
 
 
 def n_intervals(duration_s: float, dt_s: float) -> int:
-    """The whole sample intervals in ``duration_s`` (a run of ``dt_s`` steps)."""
+    """The whole sample intervals in ``duration_s`` (a run of ``dt_s`` steps).
+
+    A relative tolerance of 1e-12 keeps a ratio that rounding puts just below a whole
+    number (5 / 1e-3) at that number.
+
+    Parameters
+    ----------
+    duration_s : float
+        The simulated time [s], > 0.
+    dt_s : float
+        The sample interval [s], > 0.
+
+    Returns
+    -------
+    int
+        ``floor(duration_s / dt_s)`` (0 when ``dt_s > duration_s``), capped at 2**62
+        (such a run is refused by the size checks).
+    """
     q = duration_s / dt_s * (1 + 1e-12)
     return int(math.floor(q)) if q < 2.0**62 else 2**62  # beyond: refused by the size checks
 
@@ -56,6 +73,37 @@ def step_chunks(
     Fixed-step integration (``exact``, ``rk4``) treats each interval on its own, so the
     pieces, each started from the state the previous one ended in, give the one-piece
     result (to rounding).
+
+    Parameters
+    ----------
+    spec : VehicleSpec
+        The vehicle.
+    n : int
+        Sample intervals of the run (:func:`n_intervals`); the grid has ``n + 1``
+        samples.
+    dt_s : float
+        The sample interval [s], > 0 (also the RK4 step of a nonlinear vehicle).
+    height_m : float
+        The height of the road step [m] (``--step-mm`` / 1000).
+    at_s : float
+        The time of the step [s]: the road is ``height_m`` at the samples after it,
+        0 before and at it.
+    bar : tqdm.tqdm, optional
+        A progress bar advanced by the samples of each piece; None: no bar.
+    chunk : int, optional
+        Sample intervals per piece, >= 1; None: :data:`SIM_CHUNK`.
+
+    Yields
+    ------
+    dict of str to numpy.ndarray
+        ``t`` and every signal of the trajectory (SI units) for one piece; the first
+        piece starts at t = 0, each later one at the sample after the previous end.
+
+    Raises
+    ------
+    SuspoptError
+        The integration failed or a signal became non-finite (``--dt-s`` too long for
+        the damper law); the message names ``--dt-s``.
     """
     chunk = SIM_CHUNK if chunk is None else chunk
     x0 = None
@@ -89,7 +137,30 @@ def step_chunks(
 
 
 def step_response(spec: VehicleSpec, t: np.ndarray, height_m: float, at_s: float):
-    """The response to a road step of ``height_m`` [m] at ``at_s`` [s] on the grid ``t``."""
+    """The response to a road step of ``height_m`` [m] at ``at_s`` [s] on the grid ``t``.
+
+    Parameters
+    ----------
+    spec : VehicleSpec
+        The vehicle.
+    t : numpy.ndarray
+        The time grid [s], strictly increasing, shape (n_t,).
+    height_m : float
+        The height of the road step [m].
+    at_s : float
+        The time of the step [s]: the road is ``height_m`` at the samples after it,
+        0 before and at it.
+
+    Returns
+    -------
+    Trajectory
+        :func:`suspopt.simulate.simulate` of the vehicle (default method).
+
+    Raises
+    ------
+    CLIError
+        The grid is refused by :func:`~suspopt.simulate.simulate`.
+    """
     try:
         return simulate(spec.model, t, w={"zr": height_m * (t > at_s)})
     except ValueError as exc:  # pragma: no cover - defaults only
@@ -110,7 +181,15 @@ _METAVARS = {"--step-mm": "MM", "--step-at-s": "S", "--duration-s": "S", "--dt-s
 
 
 def add(sub) -> None:
-    """Register ``suspopt simulate``."""
+    """Register ``suspopt simulate``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's sub-commands (``parser.add_subparsers()``); the new parser
+        (``--vehicle``, the flags of :data:`SIMULATE_FLAGS`, ``--out`` and the global
+        options) gets ``run`` as its default, so ``args.run(args)`` runs it.
+    """
     p = subparser(
         sub,
         "simulate",
@@ -131,7 +210,33 @@ def add(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Simulate the step and write the CSV; the exit status."""
+    """Simulate the step and write the CSV; the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments: ``vehicle`` (Path of the vehicle file); ``step_mm``,
+        ``step_at_s``, ``duration_s`` and ``dt_s`` (the texts of the flags of
+        :data:`SIMULATE_FLAGS`, None when not given); ``out`` (Path of the CSV file,
+        default ``out/simulate.csv``); ``quiet`` (bool, no progress bar).
+
+    Returns
+    -------
+    int
+        0: the trajectory written.
+
+    Raises
+    ------
+    CLIError
+        A bad flag value, ``--step-at-s`` not before the end of the run, ``--dt-s`` not
+        shorter than ``--duration-s``, a bad vehicle file, a run above the memory
+        budget or the free disk space, or an ``--out`` that cannot be written or names
+        the vehicle file.
+    SuspoptError
+        The integration failed (``--dt-s`` too long for the damper law).
+    WriteError
+        The CSV could not be written once the checks had passed.
+    """
     f = flag_values(args, SIMULATE_FLAGS)
     duration, dt = f["--duration-s"], f["--dt-s"]
     if not f["--step-at-s"] < duration:

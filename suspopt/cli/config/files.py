@@ -16,7 +16,28 @@ TOML_MAX_BYTES = 1 << 20
 
 
 def read_bytes(path: Path, what: str, limit: int) -> bytes:
-    """The bytes of an input file, or CLIError naming it (missing, a folder, too large)."""
+    """The bytes of an input file, or CLIError naming it (missing, a folder, too large).
+
+    Parameters
+    ----------
+    path : Path
+        The input file.
+    what : str
+        What the file is, for the message (``"vehicle file"``, ``"data file"``).
+    limit : int
+        Largest size accepted [bytes]; at most ``limit + 1`` bytes are read.
+
+    Returns
+    -------
+    bytes
+        The whole content of the file.
+
+    Raises
+    ------
+    CLIError
+        The file cannot be read (missing, a folder, no permission) or is larger than
+        ``limit``.
+    """
     try:
         with Path(path).open("rb") as fh:
             data = fh.read(limit + 1)
@@ -30,7 +51,28 @@ def read_bytes(path: Path, what: str, limit: int) -> bytes:
 
 
 def decode(path: Path, what: str, data: bytes) -> str:
-    """UTF-8 text (a leading byte-order mark dropped), or CLIError naming the file."""
+    """UTF-8 text (a leading byte-order mark dropped), or CLIError naming the file.
+
+    Parameters
+    ----------
+    path : Path
+        The file the bytes came from, for the message.
+    what : str
+        What the file is, for the message (``"vehicle file"``).
+    data : bytes
+        The content of the file.
+
+    Returns
+    -------
+    str
+        The decoded text.
+
+    Raises
+    ------
+    CLIError
+        ``data`` holds a NUL byte (a binary file) or is not UTF-8; the message gives
+        the first bad byte and its line.
+    """
     if b"\x00" in data:
         raise CLIError(f"{path}: the {what} is a binary file, not UTF-8 text.")
     try:
@@ -44,12 +86,51 @@ def decode(path: Path, what: str, data: bytes) -> str:
 
 
 def read_text(path: Path, what: str, limit: int) -> str:
-    """An input text file, checked: readable, at most ``limit`` bytes, UTF-8."""
+    """An input text file, checked: readable, at most ``limit`` bytes, UTF-8.
+
+    Parameters
+    ----------
+    path : Path
+        The input file.
+    what : str
+        What the file is, for the message (``"data file"``).
+    limit : int
+        Largest size accepted [bytes].
+
+    Returns
+    -------
+    str
+        The text, a leading byte-order mark dropped.
+
+    Raises
+    ------
+    CLIError
+        As :func:`read_bytes` and :func:`decode`.
+    """
     return decode(path, what, read_bytes(path, what, limit))
 
 
 def read_toml(path: Path, what: str) -> dict:
-    """A TOML document, or CLIError naming the file and the problem."""
+    """A TOML document, or CLIError naming the file and the problem.
+
+    Parameters
+    ----------
+    path : Path
+        The input file, at most :data:`TOML_MAX_BYTES` bytes of UTF-8 text.
+    what : str
+        What the file is, for the message (``"vehicle file"``, ``"design file"``,
+        ``"mpc file"``).
+
+    Returns
+    -------
+    dict
+        The parsed document (:func:`tomllib.loads`).
+
+    Raises
+    ------
+    CLIError
+        The file cannot be read, is too large, is not UTF-8 text or is not valid TOML.
+    """
     import tomllib
 
     text = read_text(path, what, TOML_MAX_BYTES)

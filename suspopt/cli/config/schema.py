@@ -75,7 +75,23 @@ class Bad(Exception):
 
 # ------------------------------------------------------------------------ display
 def show(value: object, limit: int = 60) -> str:
-    """``value`` as TOML writes it (strings in double quotes, ``true``, ``[1, 2]``...)."""
+    """``value`` as TOML writes it (strings in double quotes, ``true``, ``[1, 2]``...).
+
+    Parameters
+    ----------
+    value : object
+        A value as parsed from TOML or given to a flag: bool, str, int, float (``nan``,
+        ``inf`` as TOML writes them), mapping, list or tuple, date or time; anything
+        else is shown by its ``repr``.
+    limit : int, default 60
+        Longest text returned [characters]; a longer one is cut to ``limit - 3``
+        characters followed by ``...``.
+
+    Returns
+    -------
+    str
+        The value as it would appear in the user's TOML file, for a message.
+    """
     text = _toml(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
@@ -105,7 +121,18 @@ def _toml(v: object) -> str:
 
 
 def show_key(k: object) -> str:
-    """A key as TOML writes it: bare (``ms``) or quoted (``"tyre_force/static"``)."""
+    """A key as TOML writes it: bare (``ms``) or quoted (``"tyre_force/static"``).
+
+    Parameters
+    ----------
+    k : object
+        The key (converted with ``str``); bare when it is non-empty ASCII of letters,
+        digits, ``_`` and ``-``, else in double quotes with escapes.
+
+    Returns
+    -------
+    str
+    """
     k = str(k)
     bare = k and all(c.isalnum() or c in "_-" for c in k) and k.isascii()
     return k if bare else _toml(k)
@@ -130,7 +157,25 @@ class Check(abc.ABC):
         """The value, normalised, or :class:`Bad`."""
 
     def parse(self, text: str) -> object:
-        """The value of a flag's text (``"20"``), checked."""
+        """The value of a flag's text (``"20"``), checked.
+
+        The base rule checks the text itself (a name); number rules convert it first.
+
+        Parameters
+        ----------
+        text : str
+            The flag's value as given on the command line.
+
+        Returns
+        -------
+        object
+            The value, normalised.
+
+        Raises
+        ------
+        Bad
+            The text breaks the rule; ``str(exc)`` is the rule.
+        """
         return self(text)
 
     def bad(self) -> Bad:
@@ -140,7 +185,22 @@ class Check(abc.ABC):
 
 @dataclass(frozen=True)
 class Real(Check):
-    """A finite number (an int or a float, not a bool) in a range, with its unit."""
+    """A finite number (an int or a float, not a bool) in a range, with its unit.
+
+    Parameters
+    ----------
+    lo : float or None, default None
+        Lower bound, in ``unit``; None: no lower bound.
+    hi : float or None, default None
+        Upper bound, in ``unit``; None: no upper bound.
+    lo_open : bool, default False
+        True when ``lo`` itself is excluded (``> lo``), False when allowed (``>= lo``).
+    hi_open : bool, default False
+        True when ``hi`` itself is excluded (``< hi``), False when allowed (``<= hi``).
+    unit : str, default ""
+        The unit the value is in (``"m/s"``), shown in the rule (``[m/s]``); ``""``
+        for none.
+    """
 
     lo: float | None = None
     hi: float | None = None
@@ -166,7 +226,24 @@ class Real(Check):
         return v
 
     def parse(self, text: str) -> float:
-        """The value of a flag's text, checked."""
+        """The value of a flag's text, checked.
+
+        Parameters
+        ----------
+        text : str
+            The flag's value as given on the command line (``"1e-3"``), read with
+            ``float``.
+
+        Returns
+        -------
+        float
+            The number, in :attr:`unit`.
+
+        Raises
+        ------
+        Bad
+            Not a number, not finite or outside the range.
+        """
         try:
             v = float(text)
         except ValueError:
@@ -176,7 +253,17 @@ class Real(Check):
 
 @dataclass(frozen=True)
 class Integer(Check):
-    """An integer (not a bool, not a float such as 4.0) in a range."""
+    """An integer (not a bool, not a float such as 4.0) in a range.
+
+    Parameters
+    ----------
+    lo : int or None, default None
+        Smallest value allowed (included); None: no lower bound.
+    hi : int or None, default None
+        Largest value allowed (included); None: no upper bound.
+    unit : str, default ""
+        The unit the value counts (``"steps"``), shown in the rule; ``""`` for none.
+    """
 
     lo: int | None = None
     hi: int | None = None
@@ -196,7 +283,23 @@ class Integer(Check):
         return int(value)
 
     def parse(self, text: str) -> int:
-        """The value of a flag's text, checked."""
+        """The value of a flag's text, checked.
+
+        Parameters
+        ----------
+        text : str
+            The flag's value as given on the command line, a base-10 integer
+            (surrounding blanks ignored; ``"4.0"`` and ``"1e3"`` are refused).
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        Bad
+            Not an integer or outside the range.
+        """
         try:
             v = int(text.strip(), 10)
         except ValueError:
@@ -205,17 +308,52 @@ class Integer(Check):
 
 
 def positive(unit: str) -> Real:
-    """A number > 0 in ``unit``."""
+    """A number > 0 in ``unit``.
+
+    Parameters
+    ----------
+    unit : str
+        The unit of the value (``"s"``, ``"N s/m"``), shown in the rule; ``""`` for none.
+
+    Returns
+    -------
+    Real
+        ``Real(0.0, lo_open=True, unit=unit)``.
+    """
     return Real(0.0, lo_open=True, unit=unit)
 
 
 def nonneg(unit: str) -> Real:
-    """A number >= 0 in ``unit``."""
+    """A number >= 0 in ``unit``.
+
+    Parameters
+    ----------
+    unit : str
+        The unit of the value (``"m/s"``), shown in the rule; ``""`` for none.
+
+    Returns
+    -------
+    Real
+        ``Real(0.0, unit=unit)``.
+    """
     return Real(0.0, unit=unit)
 
 
 def param_check(info: ParamInfo) -> Real:
-    """The check of a key that is a model parameter: the unit and range of its ``ParamInfo``."""
+    """The check of a key that is a model parameter: the unit and range of its ``ParamInfo``.
+
+    Parameters
+    ----------
+    info : ParamInfo
+        The parameter's unit, meaning and admissible range
+        (:class:`~suspopt.models.ParamInfo`, from the model's ``param_info``).
+
+    Returns
+    -------
+    Real
+        A finite number in ``info.unit``, above ``info.lower`` (excluded when
+        ``info.strict``); no lower bound when ``info.lower`` is ``-inf``.
+    """
     lo = None if info.lower == -math.inf else float(info.lower)
     return Real(lo, lo_open=info.strict and lo is not None, unit=info.unit)
 
@@ -226,7 +364,16 @@ SEED = Integer(0, 2**32 - 1)
 
 @dataclass(frozen=True)
 class Choice(Check):
-    """One name from a fixed set (``fold``: in either case, returned as listed)."""
+    """One name from a fixed set (``fold``: in either case, returned as listed).
+
+    Parameters
+    ----------
+    names : tuple of str
+        The names allowed, in the order the rule lists them.
+    fold : bool, default False
+        True: a name in any case is accepted (``"c"`` for ``"C"``) and returned as
+        listed in ``names``; False: the case must match.
+    """
 
     names: tuple[str, ...]
     fold: bool = False
@@ -252,7 +399,13 @@ class Choice(Check):
 
 @dataclass(frozen=True)
 class Bool(Check):
-    """``true`` or ``false``."""
+    """``true`` or ``false``.
+
+    Parameters
+    ----------
+    rule : str, default "true or false"
+        The rule in words, for messages.
+    """
 
     rule: str = "true or false"
 
@@ -265,7 +418,13 @@ class Bool(Check):
 
 @dataclass(frozen=True)
 class Text(Check):
-    """A non-empty string (a column name)."""
+    """A non-empty string (a column name).
+
+    Parameters
+    ----------
+    rule : str, default "a non-empty name"
+        The rule in words, for messages; a string of blanks only breaks it too.
+    """
 
     rule: str = "a non-empty name"
 
@@ -278,7 +437,18 @@ class Text(Check):
 
 @dataclass(frozen=True)
 class NameList(Check):
-    """A list of names from a fixed set, without repeats, of a given length range."""
+    """A list of names from a fixed set, without repeats, of a given length range.
+
+    Parameters
+    ----------
+    names : tuple of str
+        The names allowed in the list (case-sensitive), in the order the rule lists them.
+    min_len : int, default 1
+        Fewest names the list may hold.
+    max_len : int or None, default None
+        Most names the list may hold; None: no limit (at most ``len(names)``, as a
+        name may not repeat).
+    """
 
     names: tuple[str, ...]
     min_len: int = 1
@@ -339,7 +509,22 @@ def _range(noun, lo, hi, lo_open, hi_open, unit) -> str:
 
 
 def did_you_mean(value: object, names: Sequence[str]) -> str:
-    """`` (did you mean "ks"?)`` for a near miss of ``names``, else ``""``."""
+    """`` (did you mean "ks"?)`` for a near miss of ``names``, else ``""``.
+
+    Parameters
+    ----------
+    value : object
+        What the user wrote; only a string can be a near miss.
+    names : sequence of str
+        The names allowed. A name that differs from ``value`` only in case is
+        suggested first, else the closest by :func:`difflib.get_close_matches`
+        (similarity >= 0.7).
+
+    Returns
+    -------
+    str
+        The suggestion with a leading blank, for the end of a message, or ``""``.
+    """
     if not isinstance(value, str):
         return ""
     same = [n for n in names if n.lower() == value.lower()]
@@ -363,7 +548,18 @@ REQUIRED: Any = _Required()
 
 @dataclass(frozen=True)
 class Key:
-    """One key of an input file (or one flag): its check, default and meaning."""
+    """One key of an input file (or one flag): its check, default and meaning.
+
+    Parameters
+    ----------
+    check : Check
+        The rule of the value (type and range, with the unit).
+    default : object
+        The value when the key is left out: :data:`REQUIRED` when it must be given; for
+        a flag, None may stand for "decided later" (``--seed``: fresh entropy).
+    doc : str, default ""
+        The key's meaning in a few words, for ``--help`` (:func:`flag_help`).
+    """
 
     check: Check
     default: Any
@@ -379,12 +575,54 @@ def where_key(where: str, table: str | None, key: str) -> str:
 
 
 def fail(where: str, table: str | None, key: str, value: object, rule: str) -> CLIError:
-    """The error for ``key = value`` in ``[table]`` of file ``where``."""
+    """The error for ``key = value`` in ``[table]`` of file ``where``.
+
+    Parameters
+    ----------
+    where : str
+        The file, for the message.
+    table : str or None
+        The table as the user writes it (``"design.over"``); None at the top level.
+    key : str
+        The key as the user wrote it.
+    value : object
+        The value given, shown as TOML writes it (:func:`show`).
+    rule : str
+        What is wrong or allowed (``must be a number > 0 [kg]``).
+
+    Returns
+    -------
+    CLIError
+        ``<where>: [table] key = <value>: <rule>``, for the caller to raise.
+    """
     return CLIError(f"{where_key(where, table, key)} = {show(value)}: {rule}")
 
 
 def table_of(where: str, parent: str | None, name: str, value: object) -> dict:
-    """``value`` as a table, or the error naming it."""
+    """``value`` as a table, or the error naming it.
+
+    Parameters
+    ----------
+    where : str
+        The file, for the message.
+    parent : str or None
+        The table that holds ``name`` (``"vehicle"`` for ``[vehicle.damper]``); None at
+        the top level.
+    name : str
+        The key of the table in ``parent`` (``"damper"``).
+    value : object
+        What the parsed document holds under ``name``.
+
+    Returns
+    -------
+    dict
+        A copy of ``value``.
+
+    Raises
+    ------
+    CLIError
+        ``value`` is not a mapping (``damper = 3`` instead of a ``[damper]`` table).
+    """
     if isinstance(value, Mapping):
         return dict(value)
     full = f"{parent}.{name}" if parent else name
@@ -396,7 +634,28 @@ def table_of(where: str, parent: str | None, name: str, value: object) -> dict:
 def unknown_keys(
     where: str, table: str | None, given: Mapping, allowed: Sequence[str], what: str = "key"
 ) -> None:
-    """The error for the first key of ``given`` not in ``allowed``."""
+    """The error for the first key of ``given`` not in ``allowed``.
+
+    Parameters
+    ----------
+    where : str
+        The file, for the message.
+    table : str or None
+        The table as the user writes it; None at the top level.
+    given : mapping
+        The parsed table, keys as the user wrote them.
+    allowed : sequence of str
+        The keys allowed, in the order the message lists them.
+    what : str, default "key"
+        What a key is, for the message (``"table"`` at the top level of a design or
+        mpc file: ``unknown table``).
+
+    Raises
+    ------
+    CLIError
+        ``given`` has a key not in ``allowed``; the message suggests a near miss and
+        lists ``allowed``.
+    """
     for k, v in given.items():
         if k not in allowed:
             raise fail(
@@ -451,7 +710,31 @@ def read_table(
 
 
 def check_key(where: str, table: str | None, key: str, value: object, check: Check) -> Any:
-    """``check(value)``, or the error naming the key."""
+    """``check(value)``, or the error naming the key.
+
+    Parameters
+    ----------
+    where : str
+        The file, for the message.
+    table : str or None
+        The table as the user writes it; None at the top level.
+    key : str
+        The key as the user wrote it.
+    value : object
+        The value given.
+    check : Check
+        The key's rule.
+
+    Returns
+    -------
+    object
+        The value, normalised by ``check``.
+
+    Raises
+    ------
+    CLIError
+        The value breaks the rule (``<where>: [table] key = <value>: <rule>``).
+    """
     try:
         return check(value)
     except Bad as exc:
@@ -459,7 +742,30 @@ def check_key(where: str, table: str | None, key: str, value: object, check: Che
 
 
 def flag_value(flag: str, text: str | None, key: Key) -> Any:
-    """The value of a flag (``None``: not given, the default), or the error naming it."""
+    """The value of a flag (``None``: not given, the default), or the error naming it.
+
+    Parameters
+    ----------
+    flag : str
+        The flag as the user writes it (``"--dt-s"``), for the message.
+    text : str or None
+        The flag's value as argparse gives it; None when the flag was not given. A
+        value that is not a string (argparse gives ``[]`` for ``--flag=--``) is read
+        as ``"--"``.
+    key : Key
+        The flag's check and default.
+
+    Returns
+    -------
+    object
+        ``key.default`` when ``text`` is None, else the value parsed by
+        :meth:`Check.parse`.
+
+    Raises
+    ------
+    CLIError
+        ``--flag = <given>: <rule>`` (the text quoted when it has blanks).
+    """
     if text is None:
         return key.default
     if not isinstance(text, str):  # argparse drops a value "--" (--flag=--) and gives []
@@ -472,7 +778,21 @@ def flag_value(flag: str, text: str | None, key: Key) -> Any:
 
 
 def flag_help(key: Key, default_text: str | None = None) -> str:
-    """The ``--help`` text of a flag: its meaning, its rule and its default."""
+    """The ``--help`` text of a flag: its meaning, its rule and its default.
+
+    Parameters
+    ----------
+    key : Key
+        The flag's check, default and meaning.
+    default_text : str or None, optional
+        The default said in words (``"fresh entropy"``); None says ``key.default``
+        (and no default at all when that is None too).
+
+    Returns
+    -------
+    str
+        ``<meaning> (<rule>; default <default>)``.
+    """
     d = key.default if default_text is None else default_text
     rule = key.check.rule
     tail = f"; default {d}" if d is not None else ""
@@ -488,7 +808,20 @@ def first_given(given: Mapping, *names: str) -> str:
 
 
 def default_note(given: Mapping, name: str) -> str:
-    """``" (the default)"`` when ``name`` was not written by the user."""
+    """``" (the default)"`` when ``name`` was not written by the user.
+
+    Parameters
+    ----------
+    given : mapping
+        The table as the user wrote it (before the defaults are filled in).
+    name : str
+        The key a message quotes the value of.
+
+    Returns
+    -------
+    str
+        ``""`` when ``name`` is in ``given``, else ``" (the default)"``.
+    """
     return "" if name in given else " (the default)"
 
 

@@ -93,11 +93,34 @@ class VehicleKind:
         )
 
     def model(self, damper) -> Model:
-        """The vehicle with its defaults and ``damper``."""
+        """The vehicle with its defaults and ``damper``.
+
+        Parameters
+        ----------
+        damper : object
+            The damper component (:mod:`suspopt.models.dampers`), passed to
+            :attr:`builder` as ``damper``.
+
+        Returns
+        -------
+        Model
+        """
         return self.builder(**self.defaults, damper=damper)
 
     def param_info(self, damper) -> Mapping[str, ParamInfo]:
-        """The ``param_info`` of this vehicle with ``damper`` (built once per damper)."""
+        """The ``param_info`` of this vehicle with ``damper`` (built once per damper).
+
+        Parameters
+        ----------
+        damper : object
+            The damper component (:mod:`suspopt.models.dampers`); it must be hashable,
+            as the result is cached per ``(self, damper)``.
+
+        Returns
+        -------
+        mapping of str to ParamInfo
+            Unit, meaning and admissible range of every parameter of the model (read-only).
+        """
         return _param_info(self, damper)
 
     def keys(self) -> Mapping[str, Key]:
@@ -145,7 +168,22 @@ class DamperKind:
     defaults: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     def keys(self, vehicle: VehicleKind) -> Mapping[str, Key]:
-        """The keys of the ``[damper]`` table in ``vehicle``, parameters first."""
+        """The keys of the ``[damper]`` table in ``vehicle``, parameters first.
+
+        Parameters
+        ----------
+        vehicle : VehicleKind
+            The vehicle the damper goes in; the unit, range and meaning of each key in
+            :attr:`params` come from the ``ParamInfo`` of its model.
+
+        Returns
+        -------
+        mapping of str to Key
+            The component's arguments (read-only): the model-parameter ones with the
+            model's rule, then the :attr:`settings`; defaults from :attr:`defaults`, else
+            the component's own (:data:`~suspopt.cli.config.schema.REQUIRED` for a
+            parameter without one).
+        """
         own = {f.name: f.default for f in dataclasses.fields(self.cls)}
         probe = self.cls(**{k: 1.0 for k in self.params})  # any admissible values: the names
         info = vehicle.param_info(probe)
@@ -250,7 +288,25 @@ class VehicleSpec:
         return {"type": self.damper_type, **self.damper_args}
 
     def linearised(self, params: Mapping[str, float] | None = None):
-        """The linearisation about static equilibrium, or CLIError (a kinked damper law)."""
+        """The linearisation about static equilibrium, or CLIError (a kinked damper law).
+
+        Parameters
+        ----------
+        params : mapping of str to float, optional
+            Parameter values overriding the model's (SI units), e.g. from
+            :meth:`scaled_damping`; None keeps the vehicle as read.
+
+        Returns
+        -------
+        StateSpace
+            :meth:`Model.linearize <suspopt.models.core.Model.linearize>` of the model.
+
+        Raises
+        ------
+        CLIError
+            The damper law cannot be linearised (a Coulomb damper with ``v_eps = 0``);
+            the message names :attr:`source` and the ``[damper]`` keys.
+        """
         try:
             return self.model.linearize(params=params)
         except ValueError as exc:
@@ -260,7 +316,25 @@ class VehicleSpec:
             raise CLIError(f"{self.source}: [damper] {', '.join(keys)}: {exc}") from None
 
     def modes(self, params: Mapping[str, float] | None = None) -> dict[str, list[float]]:
-        """``natural_frequencies_hz`` and ``damping_ratios`` of :meth:`linearised`."""
+        """``natural_frequencies_hz`` and ``damping_ratios`` of :meth:`linearised`.
+
+        Parameters
+        ----------
+        params : mapping of str to float, optional
+            Parameter values overriding the model's (SI units); None keeps the vehicle
+            as read.
+
+        Returns
+        -------
+        dict of str to list of float
+            ``natural_frequencies_hz`` [Hz] and ``damping_ratios`` [-] of the modes, as
+            lists for JSON.
+
+        Raises
+        ------
+        CLIError
+            As :meth:`linearised`.
+        """
         ss = self.linearised(params)
         return {
             "natural_frequencies_hz": ss.natural_frequencies().tolist(),
@@ -293,7 +367,18 @@ class VehicleConfig:
     source: str
 
     def build(self, source: str | None = None) -> VehicleSpec:
-        """The model of the checked file (``source``: how the spec names it)."""
+        """The model of the checked file (``source``: how the spec names it).
+
+        Parameters
+        ----------
+        source : str, optional
+            The name the :class:`VehicleSpec` gives its origin (``VehicleSpec.source``,
+            written to the JSON outputs); None keeps :attr:`source`.
+
+        Returns
+        -------
+        VehicleSpec
+        """
         kind = DAMPERS[self.damper_type]
         try:
             damper = kind.cls(**self.damper_args)
