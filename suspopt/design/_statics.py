@@ -20,32 +20,15 @@ __all__ = ["corner_table", "static_expressions"]
 
 
 def corner_table(model: Model) -> dict[str | None, tuple[str, ca.SX, str, str]]:
-    """Corner -> (spring parameter, unsprung mass expression, tyre parameter, static key)."""
-    s = {n: model.p[i] for i, n in enumerate(model.param_names)}
-    name = model.name
-    if name == "quarter_car":
-        return {None: ("ks", s["mu"], "kt", "tyre_force")}
-    if name == "half_car":
-        c0, c1 = model.corners
-        return {
-            c0: ("k1", s["m1"], "k01", f"tyre_force[{c0}]"),
-            c1: ("k2", s["m2"], "k02", f"tyre_force[{c1}]"),
-        }
-    if name == "full_car":
-        rear_mass = s["m2"] / 2 if "E" in s else s["m2"]  # rigid axle: half per wheel
-        out = {}
-        for c in ("FL", "FR"):
-            out[c] = ("k1", s["m1"], "k01", f"tyre_force[{c}]")
-        for c in ("RL", "RR"):
-            out[c] = ("k2", rear_mass, "k02", f"tyre_force[{c}]")
-        return out
-    if name == "half_truck":
-        return {
-            "front": ("kf", s["mu1"], "ktf", "tyre_force[front]"),
-            "rear": ("kr", s["mu2"], "ktr", "tyre_force[rear]"),
-            "trailer": ("kt", s["mu3"], "ktt", "tyre_force[trailer]"),
-        }
-    return {}
+    """Corner -> (spring parameter, unsprung mass expression, tyre parameter, static key).
+
+    Read from the corners the vehicle declares (:attr:`Model.corner_table`); empty for a
+    model that declares none (no static quantities then).
+    """
+    return {
+        label: (c.spring, c.unsprung_mass, c.tyre, c.static_load)
+        for label, c in model.corner_table.items()
+    }
 
 
 def static_expressions(model: Model) -> dict[str, ca.SX]:

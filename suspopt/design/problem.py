@@ -43,7 +43,7 @@ from .._validation import one_of, real_scalar
 from .._validation import seed as checked_seed
 from ..errors import SolverError
 from ..linear.spectra import rms as numeric_rms
-from ..linear.spectra import wheel_layout
+from ..linear.spectra import layout_parameters, wheel_layout
 from ..models.core import Model
 from ._analysis import (
     DEFAULT_WEIGHTING,
@@ -65,12 +65,6 @@ __all__ = [
     "optimize",
 ]
 
-# Parameters that set where the wheels run (wheelbase delays, track): fixed on the PSD path.
-_LAYOUT_PARAMS = {
-    "half_car": ("a", "b"),
-    "full_car": ("a", "b", "d1"),
-    "half_truck": ("l1", "l2", "l4", "l5", "l6"),
-}
 # IPOPT defaults of suspopt (overridden by DesignConfig.solver_options).
 _IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-10, "max_iter": 300}
 
@@ -605,8 +599,7 @@ class DesignProblem:
         self.quantities = tuple(qnames)
         self.units = {q: quantity_unit(q) for q in qnames}
         # --- transcription
-        known = model.name in _LAYOUT_PARAMS or "zr" in model.disturbance_names
-        lay = wheel_layout(model) if known else None
+        lay = wheel_layout(model) if model.layout is not None else None
         single = lay is not None and len(lay.labels) == 1
         method = self.config.method
         if method == "auto":
@@ -617,9 +610,13 @@ class DesignProblem:
                 f"{len(lay.labels) if lay else 0} wheels with wheelbase delays: use method='psd'."
             )
         if lay is None:
-            raise ValueError(f"{where}: no wheel layout known for model {model.name!r}.")
+            raise ValueError(
+                f"{where}: model {model.name!r} declares no wheel layout (declare it with "
+                "ModelBuilder.wheels when building the model)."
+            )
         if method == "psd":
-            geo = [k for k in _LAYOUT_PARAMS.get(model.name, ()) if k in self.names]
+            # the parameters that set the wheelbase delays and the track: fixed on the PSD path
+            geo = [k for k in layout_parameters(model) if k in self.names]
             if geo:
                 raise ValueError(
                     f"{where}: {', '.join(geo)} set the wheelbase delays of the road input and "

@@ -27,61 +27,57 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 import scipy.linalg
 
 from .._validation import positive
 from ..models.core import Model
+from ..models.facts import WheelLayout
 from ..road.spectral import DEFAULT_BAND, N0, iso8608_psd, isotropic_coherence
 from .statespace import StateSpace, series_siso
 from .validity import departure
 from .weighting import weighting as weighting_filter
 
-__all__ = ["WheelLayout", "output_psd", "rms", "road_damage", "wheel_layout"]
-
-
-@dataclass(frozen=True)
-class WheelLayout:
-    """Where a vehicle's wheels run on the road.
-
-    Attributes
-    ----------
-    labels : tuple of str or None
-        Disturbance label of each wheel (``"FL"`` for ``zr[FL]``; None for plain ``zr``).
-    offsets_m : tuple of float
-        Distance of each wheel behind the first axle [m].
-    tracks : tuple of int
-        Track of each wheel (0 left, 1 right).
-    track_m : float
-        Distance between the two tracks [m] (for their coherence).
-    """
-
-    labels: tuple[str | None, ...]
-    offsets_m: tuple[float, ...]
-    tracks: tuple[int, ...]
-    track_m: float = 1.5
+__all__ = [
+    "WheelLayout",
+    "layout_parameters",
+    "output_psd",
+    "rms",
+    "road_damage",
+    "state_covariance",
+    "wheel_layout",
+]
 
 
 def wheel_layout(model: Model, params: Mapping[str, float] | None = None) -> WheelLayout:
-    """The wheel layout of a suspopt vehicle, from its geometry parameters.
+    """The wheel layout a vehicle declares (:attr:`Model.layout`), evaluated.
 
-    Quarter car and 1DOF: one wheel. Half car: front and rear a + b apart (pitch) or left
-    and right on two tracks a + b apart (roll). Full car: FL, FR at 0, RL, RR at a + b,
-    left wheels on track 0, right on track 1, 2 d1 apart. Half truck: front, rear at
-    l1 + l2, trailer at l1 + l4 + l5 + l6, one track.
+    Its offsets and track are expressions of the model's parameters, evaluated at the
+    defaults overridden by ``params``. The shipped builders declare: quarter car and base
+    excited 1DOF: one wheel; half car: front and rear a + b apart (pitch) or left and
+    right on two tracks a + b apart (roll); full car: FL, FR at 0, RL, RR at a + b, left
+    wheels on track 0, right on track 1, 2 d1 apart; half truck: front, rear at l1 + l2,
+    trailer at l1 + l4 + l5 + l6, one track. A vehicle of one's own declares its layout
+    with :meth:`suspopt.models.ModelBuilder.wheels`.
 
     Parameters
     ----------
     model : Model
-        A vehicle from :mod:`suspopt.models`.
+        A vehicle that declares its layout.
     params : dict, optional
         Parameter values overriding the defaults.
 
     Returns
     -------
     WheelLayout
+        Offsets and track as numbers [m].
+
+    Raises
+    ------
+    ValueError
+        The model declares no layout, or a parameter is unknown or out of range.
 
     Examples
     --------
@@ -92,27 +88,40 @@ def wheel_layout(model: Model, params: Mapping[str, float] | None = None) -> Whe
     >>> wheel_layout(car).offsets_m
     (0.0, 2.7)
     """
-    p = dict(model.params)
-    if params:
-        p.update(params)
-    name = model.name
-    if name in ("quarter_car", "single_dof") and "zr" in model.disturbance_names:
-        return WheelLayout((None,), (0.0,), (0,))
-    if name == "half_car":
-        L = p["a"] + p["b"]
-        if model.corners == ("left", "right"):
-            return WheelLayout(model.corners, (0.0, 0.0), (0, 1), L)
-        return WheelLayout(model.corners, (0.0, L), (0, 0))
-    if name == "full_car":
-        L = p["a"] + p["b"]
-        return WheelLayout(("FL", "FR", "RL", "RR"), (0.0, 0.0, L, L), (0, 1, 0, 1), 2 * p["d1"])
-    if name == "half_truck":
-        rear = p["l1"] + p["l2"]
-        trailer = p["l1"] + p["l4"] + p["l5"] + p["l6"]
-        return WheelLayout(("front", "rear", "trailer"), (0.0, rear, trailer), (0, 0, 0))
-    raise ValueError(
-        f"wheel_layout: no road layout known for model {name!r}; pass layout=WheelLayout(...)."
-    )
+    lay = model.layout
+    if lay is None:
+        raise ValueError(
+            f"wheel_layout: model {model.name!r} declares no wheel layout; declare one with "
+            "ModelBuilder.wheels(labels, offsets_m, tracks, track_m) when building it, or "
+            "pass layout=WheelLayout(...)."
+        )
+    pp = model.param_values(params, where="wheel_layout")
+    entries = [*lay.offsets_m, lay.track_m]
+    fn = ca.Function("layout", [model.p], [ca.vertcat(*[ca.SX(e) for e in entries])])
+    vals = [float(v) for v in np.asarray(fn(pp)).ravel()]
+    return WheelLayout(lay.labels, tuple(vals[:-1]), lay.tracks, vals[-1])
+
+
+def layout_parameters(model: Model) -> tuple[str, ...]:
+    """The parameters that set where a vehicle's wheels run (its declared layout).
+
+    These set the wheelbase delays and the track coherence of the road input, so they
+    cannot vary on a path that fixes the layout (the PSD objective of the design).
+
+    Examples
+    --------
+    >>> from suspopt.models import dampers, half_car
+    >>> car = half_car(m=1200.0, J=2000.0, m1=40.0, m2=40.0, a=1.2, b=1.5, k1=30e3, k2=25e3,
+    ...                k01=200e3, k02=200e3, damper_front=dampers.Linear(c=2500.0),
+    ...                damper_rear=dampers.Linear(c=2200.0))
+    >>> layout_parameters(car)
+    ('a', 'b')
+    """
+    lay = model.layout
+    if lay is None:
+        return ()
+    e = ca.vertcat(*[ca.SX(v) for v in (*lay.offsets_m, lay.track_m)])
+    return tuple(n for i, n in enumerate(model.param_names) if ca.depends_on(e, model.p[i]))
 
 
 def _road_spectrum(road_class, level, Gd0, w, speed_mps):
@@ -431,6 +440,77 @@ def rms(
             if inf:
                 result[k] = math.inf
     return _select("rms", result, outputs)
+
+
+def state_covariance(
+    model_or_ss: Model | StateSpace,
+    road_class: str | None = "C",
+    speed_mps: float = 20.0,
+    *,
+    level: str = "mean",
+    Gd0: float | None = None,
+    w: float = 2.0,
+    band: tuple[float, float] = DEFAULT_BAND,
+    params: Mapping[str, float] | None = None,
+    layout: WheelLayout | None = None,
+    n_freq: int = 400,
+    linearisation: str = "checked",
+) -> np.ndarray:
+    """Stationary covariance of the states on the road spectrum :func:`rms` integrates.
+
+    One road input: the Lyapunov equation of :func:`rms`'s ``"covariance"`` method;
+    several wheels: the integral of Hx S Hxᴴ over frequency on :func:`rms`'s PSD grid
+    (:func:`psd_quadrature`), Hx the transfer from the wheels' road displacements to the
+    states. The RMS of any output without road feedthrough, c x, is sqrt(c P cᵀ).
+
+    Parameters
+    ----------
+    model_or_ss, road_class, speed_mps, level, Gd0, w, band, params, layout, n_freq, linearisation
+        As :func:`rms`.
+
+    Returns
+    -------
+    ndarray
+        P, shape (n_states, n_states), in the order of the states (SI units).
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car, dampers
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    >>> P = state_covariance(car, "C", 20.0)
+    >>> abs(P[0, 0] ** 0.5 / rms(car, "C", 20.0)["body_pos"] - 1) < 1e-9
+    True
+    """
+    ss, lay = _prepare(model_or_ss, params, layout, "state_covariance", linearisation)
+    w = positive("state_covariance", "w", w)
+    lo, hi = float(band[0]), float(band[1])
+    if not (0 < lo < hi and math.isfinite(hi)):
+        raise ValueError(
+            f"state_covariance: band must be (low, high) with 0 < low < high [cycle/m]; "
+            f"got {band!r}."
+        )
+    n = ss.A.shape[0]
+    if len(lay.labels) == 1:
+        P, _ = _stationary_covariance(
+            ss, lay, road_class, level, Gd0, w, speed_mps, (lo, hi), None
+        )
+        return P[:n, :n]
+    if isinstance(n_freq, bool) or not isinstance(n_freq, int) or n_freq < 100:
+        raise ValueError(f"state_covariance: n_freq must be an integer >= 100; got {n_freq!r}.")
+    V, G, _ = _road_spectrum(road_class, level, Gd0, w, speed_mps)
+    f, wts = psd_quadrature((lo, hi), V, n_freq, w)
+    states = StateSpace(
+        ss.A, ss.B, np.eye(n), np.zeros((n, ss.B.shape[1])), ss.state_names, ss.input_names,
+        ss.state_names,
+    )
+    h = _wheel_response(states, lay, f)  # (n, n_wheel, n_f)
+    d, tr = np.asarray(lay.offsets_m, dtype=float), np.asarray(lay.tracks)
+    hp = h * np.exp(-2j * np.pi * f[None, :] * d[:, None] / V)[None, :, :]
+    same = tr[:, None] == tr[None, :]
+    rho = np.sqrt(isotropic_coherence(f / V, lay.track_m, w)) if not same.all() else np.ones_like(f)
+    K = np.where(same[:, :, None], 1.0, rho[None, None, :])
+    P = np.einsum("aif,ijf,bjf,f->ab", hp, K, hp.conj(), wts * G(f)).real
+    return 0.5 * (P + P.T)
 
 
 #: The covariance method's rational filter (w != 2) is fitted over [band[0] / _FIT_SPAN,

@@ -14,6 +14,7 @@ the static spring and tyre preloads and drops out of the equations of motion.
 from __future__ import annotations
 
 import abc
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -25,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .._validation import known_keys, real_scalar
+from .facts import Corner, DamperFacts, WheelLayout
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..linear.statespace import StateSpace
@@ -122,6 +124,14 @@ class Model:
     static : Mapping[str, casadi.SX]
         Static quantities as expressions of ``p``: each tyre's static load [N], keyed by
         its ``tyre_force`` output name (see :meth:`static_loads`).
+    layout : WheelLayout or None
+        Where the wheels run on the road, offsets and track as expressions of ``p``
+        (:func:`suspopt.linear.wheel_layout` evaluates it); None when not declared.
+    corner_table : Mapping[str or None, Corner]
+        Each corner's spring, tyre, unsprung mass, static-load key and damper (key None
+        in a single-corner model); empty when not declared.
+    dampers : Mapping[str or None, DamperFacts]
+        Each damper the builder declared, by label (its corner, or ``"fifth_wheel"``).
     """
 
     name: str
@@ -144,6 +154,9 @@ class Model:
     smoothing: str = ""
     corners: tuple[str, ...] = field(default=())
     static: Mapping[str, ca.SX] = field(default_factory=dict)
+    layout: WheelLayout | None = None
+    corner_table: Mapping[str | None, Corner] = field(default_factory=dict)
+    dampers: Mapping[str | None, DamperFacts] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         sizes = {
@@ -168,7 +181,8 @@ class Model:
             raise ValueError("Model: params and param_info must list exactly param_names.")
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
         object.__setattr__(self, "param_info", MappingProxyType(dict(self.param_info)))
-        object.__setattr__(self, "static", MappingProxyType(dict(self.static)))
+        for f in ("static", "corner_table", "dampers"):
+            object.__setattr__(self, f, MappingProxyType(dict(getattr(self, f))))
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -592,6 +606,9 @@ class ModelBuilder:
         self._comp_outputs: dict[str, ca.SX] = {}
         self._static: dict[str, ca.SX] = {}
         self._accels: list[tuple[ca.SX, ca.SX, str]] = []
+        self._layout: WheelLayout | None = None
+        self._corner_table: dict[str | None, Corner] = {}
+        self._dampers: dict[str | None, dict] = {}  # label -> what DamperFacts needs
 
     def param(self, name: str, value: float, info: ParamInfo) -> ca.SX:
         """Declare a parameter (validated against ``info``) and return its symbol.
@@ -634,6 +651,99 @@ class ModelBuilder:
     def static(self, name: str, expr: ca.SX) -> None:
         """Declare a static quantity, an expression of the parameters (a tyre's load)."""
         self._static[name] = expr
+
+    def wheels(
+        self,
+        labels: tuple[str | None, ...],
+        offsets_m: tuple[ca.SX | float, ...],
+        tracks: tuple[int, ...] | None = None,
+        track_m: ca.SX | float = 1.5,
+    ) -> None:
+        """Declare where the wheels run (:attr:`Model.layout`).
+
+        ``labels`` name each wheel's road input (``"FL"`` for ``zr[FL]``, None for plain
+        ``zr``); ``offsets_m`` are their distances behind the first axle [m] and
+        ``track_m`` the distance between the two tracks [m], numbers or expressions of
+        the parameters; ``tracks`` gives each wheel's track (0 left, 1 right; default all
+        0).
+        """
+        tracks = (0,) * len(labels) if tracks is None else tracks
+        self._layout = WheelLayout(tuple(labels), tuple(offsets_m), tuple(tracks), track_m)
+
+    def corner(
+        self,
+        label: str | None,
+        *,
+        spring: str,
+        tyre: str,
+        unsprung_mass: ca.SX | float,
+        static_load: str,
+    ) -> None:
+        """Declare a corner's suspension facts (:attr:`Model.corner_table`).
+
+        ``label`` is the corner (None in a single-corner model), ``spring`` and ``tyre``
+        are parameter names [N/m], ``unsprung_mass`` an expression of the parameters [kg]
+        and ``static_load`` a key declared with :meth:`static`. The damper declared with
+        :meth:`damper` under the same label is the corner's damper.
+        """
+        self._corner_table[label] = Corner(spring, tyre, ca.SX(unsprung_mass), static_load)
+
+    def damper(
+        self,
+        component: Component,
+        defl: ca.SX,
+        vel: ca.SX,
+        rename: Callable[[str], str],
+        *,
+        corner: str | None = None,
+        state_rename: Callable[[str], str] | None = None,
+    ) -> Attachment:
+        """Attach a damper as :meth:`attach` does and declare it (:attr:`Model.dampers`).
+
+        The damper is labelled ``corner`` (None in a single-corner model). The returned
+        attachment's force carries a marker that :meth:`build` uses to find how the force
+        enters the equations (``DamperFacts.gain_x``) and then removes.
+        """
+        if corner in self._dampers:
+            raise ValueError(f"{self.name}: a damper labelled {corner!r} is declared twice.")
+        used: dict[str, str] = {}
+
+        def recorded(fn: Callable[[str], str]) -> Callable[[str], str]:
+            def name(local: str) -> str:
+                used[local] = fn(local)
+                return used[local]
+
+            return name
+
+        n_x, n_u = len(self._comp_states), len(self._inputs)
+        att = self.attach(
+            component,
+            defl,
+            vel,
+            recorded(rename),
+            corner=corner,
+            state_rename=recorded(state_rename or rename),
+        )
+        states = {s.name() for s, _ in self._comp_states[n_x:]}
+        inputs = [n for n, _ in self._inputs[n_u:]]
+        probe = ca.SX.sym(f"damper_force_probe[{corner}]")
+        smooth = att.force if att.force_smooth is None else att.force_smooth
+        self._dampers[corner] = {
+            "component": component,
+            "defl": defl,
+            "vel": vel,
+            "force": att.force,
+            "force_smooth": smooth,
+            "probe": probe,
+            "params": {k: v for k, v in used.items() if v in self._params},
+            "states": {k: v for k, v in used.items() if v in states},
+            "input": inputs[0] if inputs else None,
+        }
+        return dataclasses.replace(
+            att,
+            force=att.force + probe,
+            force_smooth=None if att.force_smooth is None else att.force_smooth + probe,
+        )
 
     def attach(
         self,
@@ -704,19 +814,55 @@ class ModelBuilder:
         u = ca.vertcat(*[s for _, s in self._inputs]) if self._inputs else ca.SX(0, 1)
         w = ca.vertcat(*[s for _, s in self._dist]) if self._dist else ca.SX(0, 1)
         constraints = tuple(self._constraints)
+        recs = list(self._dampers.values())
+        forces = [r[k] for r in recs for k in ("force", "force_smooth")]
         if self._accels:
             a = ca.vertcat(*[s for s, _, _ in self._accels])
             a_star = self._resolve_accelerations(x, u, w, xdot)
-            exprs = [xdot, y] + [c.expr for c in constraints]
+            exprs = [xdot, y] + [c.expr for c in constraints] + forces
             exprs = ca.substitute(exprs, [a], [a_star])
             xdot, y = exprs[0], exprs[1]
             constraints = tuple(
                 Constraint(c.name, e, c.lower, c.upper)
-                for c, e in zip(constraints, exprs[2:], strict=True)
+                for c, e in zip(constraints, exprs[2 : 2 + len(constraints)], strict=True)
             )
+            forces = exprs[2 + len(constraints) :]
             if xdot_s is not None:
                 a_s = self._resolve_accelerations(x, u, w, xdot_s)
                 xdot_s, y_s = ca.substitute([xdot_s, y_s], [a], [a_s])
+        dampers = {}
+        if recs:  # how each damper's force enters, then the markers removed
+            probes = ca.vertcat(*[r["probe"] for r in recs])
+            gains = [ca.jacobian(e, r["probe"]) for r in recs for e in (xdot, y)]
+            zero = ca.SX.zeros(probes.numel())
+            exprs = [xdot, y, *[c.expr for c in constraints], *forces, *gains]
+            if xdot_s is not None:
+                exprs += [xdot_s, y_s]
+            exprs = ca.substitute(exprs, [probes], [zero])
+            xdot, y = exprs[0], exprs[1]
+            k = 2 + len(constraints)
+            constraints = tuple(
+                Constraint(c.name, e, c.lower, c.upper)
+                for c, e in zip(constraints, exprs[2:k], strict=True)
+            )
+            forces, gains = exprs[k : k + len(forces)], exprs[k + len(forces) :]
+            if xdot_s is not None:
+                xdot_s, y_s = gains[-2:]
+                gains = gains[:-2]
+            for i, (label, r) in enumerate(self._dampers.items()):
+                dampers[label] = DamperFacts(
+                    r["component"],
+                    r["defl"],
+                    r["vel"],
+                    forces[2 * i],
+                    forces[2 * i + 1],
+                    gains[2 * i],
+                    gains[2 * i + 1],
+                    r["params"],
+                    r["states"],
+                    r["input"],
+                )
+        self._check_facts()
         return Model(
             name=self.name,
             x=x,
@@ -738,7 +884,59 @@ class ModelBuilder:
             smoothing="; ".join(self._smoothing),
             corners=corners,
             static=dict(self._static),
+            layout=self._layout,
+            corner_table={
+                k: dataclasses.replace(c, damper=dampers.get(k))
+                for k, c in self._corner_table.items()
+            },
+            dampers=dampers,
         )
+
+    def _check_facts(self) -> None:
+        """The declared layout and corners name what the model has (clear errors if not)."""
+        where = self.name
+
+        def of_params(what: str, expr) -> None:
+            syms = [v[0] for v in self._params.values()]
+            others = [
+                s.name()
+                for s in ca.symvar(ca.SX(expr))
+                if not any(ca.is_equal(s, q) for q in syms)
+            ]
+            if others:
+                raise ValueError(
+                    f"{where}: {what} must be an expression of the parameters only; it "
+                    f"depends on {', '.join(others)}."
+                )
+
+        lay = self._layout
+        if lay is not None:
+            dist = [n for n, _ in self._dist]
+            for lab in lay.labels:
+                sfx = "" if lab is None else f"[{lab}]"
+                missing = [n for n in (f"zr{sfx}", f"zr_dot{sfx}") if n not in dist]
+                if missing:
+                    raise ValueError(
+                        f"{where}: the wheel layout names wheel {lab!r}, but the model has no "
+                        f"road input {', '.join(missing)} (declare it with disturbance)."
+                    )
+            for i, off in enumerate(lay.offsets_m):
+                of_params(f"wheel {lay.labels[i]!r}'s offset", off)
+            of_params("the track distance", lay.track_m)
+        for label, c in self._corner_table.items():
+            for role, name in (("spring", c.spring), ("tyre", c.tyre)):
+                if name not in self._params:
+                    raise ValueError(
+                        f"{where}: corner {label!r}: {role} {name!r} is not a parameter; "
+                        f"declared: {', '.join(self._params)}."
+                    )
+            if c.static_load not in self._static:
+                raise ValueError(
+                    f"{where}: corner {label!r}: static_load {c.static_load!r} is not a "
+                    f"static quantity (declare it with static); declared: "
+                    f"{', '.join(self._static) or 'none'}."
+                )
+            of_params(f"corner {label!r}'s unsprung_mass", c.unsprung_mass)
 
     #: Newton steps for relative accelerations that enter the equations nonlinearly.
     NEWTON_STEPS = 8

@@ -219,7 +219,7 @@ def full_car(
         axle_name, axle = _AXLES[c]
         i = 1 if axle_name == "front" else 2
         defl, vel = body[c][0] - wheel[c][0], body[c][1] - wheel[c][1]
-        d = bld.attach(
+        d = bld.damper(
             comps[c],
             defl,
             vel,
@@ -238,7 +238,15 @@ def full_car(
             corner=c,
             preload=static[c],
         )
+        bld.corner(
+            c,
+            spring=f"k{i}",
+            tyre=f"k0{i}",
+            unsprung_mass=P["m1"] if i == 1 else m_rear,
+            static_load=f"tyre_force[{c}]",
+        )
         atts[c] = (defl, vel, d, t)
+    bld.wheels(CORNERS, (0.0, 0.0, wb, wb), (0, 1, 0, 1), 2 * P["d1"])
     springs = {"FL": P["k1"], "FR": P["k1"], "RL": P["k2"], "RR": P["k2"]}
     bars = {"front": (P["k_arb1"], P["d1"], "FL", "FR"), "rear": (P["k_arb2"], P["d2"], "RL", "RR")}
     coords = ca.vertcat(*[s for s, _, _ in q])

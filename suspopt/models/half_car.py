@@ -133,7 +133,7 @@ def half_car(
         zu, vu = bld.state(f"zu[{c}]"), bld.state(f"zu_dot[{c}]")
         zr, vr = bld.disturbance(f"zr[{c}]"), bld.disturbance(f"zr_dot[{c}]")
         defl, vel = z + arms[i] * th - zu, vz + arms[i] * vth - vu
-        d = bld.attach(comps[c], defl, vel, namer(c, {"c": f"c{i + 1}"}), corner=c)
+        d = bld.damper(comps[c], defl, vel, namer(c, {"c": f"c{i + 1}"}), corner=c)
         tyre = PointContact(kt=(k01, k02)[i], ct=(c01, c02)[i], lift_off=lift_off)
         bld.static(f"tyre_force[{c}]", statics[i])
         t = bld.attach(
@@ -144,8 +144,19 @@ def half_car(
             corner=c,
             preload=statics[i],
         )
+        bld.corner(
+            c,
+            spring=f"k{i + 1}",
+            tyre=f"k0{i + 1}",
+            unsprung_mass=masses[i],
+            static_load=f"tyre_force[{c}]",
+        )
         wheels.append((zu, vu, defl, vel))
         atts.append((d, t))
+    if mode == "roll":  # left and right on two tracks a + b apart
+        bld.wheels(corners, (0.0, 0.0), (0, 1), a_ + b_)
+    else:
+        bld.wheels(corners, (0.0, a_ + b_))
 
     def dynamics(smooth: bool):
         force, moment = 0, 0

@@ -318,8 +318,8 @@ def half_truck(
         b.static(f"tyre_force[{c}]", static[c])
 
     # --- components
-    damp = {c: b.attach(comps[c], defl[c], vel[c], _damper_namer(c), corner=c) for c in CORNERS}
-    damp5 = b.attach(
+    damp = {c: b.damper(comps[c], defl[c], vel[c], _damper_namer(c), corner=c) for c in CORNERS}
+    damp5 = b.damper(
         fifth_wheel_damper,
         defl5,
         vel5,
@@ -334,6 +334,15 @@ def half_truck(
         rename = namer(c, {"kt": _SEED_KT[c], "ct": _SEED_CT[c]})
         tyre[c] = b.attach(comp, xw - zr, vw - vr, rename, corner=c, preload=static[c])
     mu = {"front": mu1_, "rear": mu2_, "trailer": mu3_}
+    for c in CORNERS:
+        b.corner(
+            c,
+            spring={"front": "kf", "rear": "kr", "trailer": "kt"}[c],
+            tyre=_SEED_KT[c],
+            unsprung_mass=mu[c],
+            static_load=f"tyre_force[{c}]",
+        )
+    b.wheels(CORNERS, (0.0, l1_ + l2_, l1_ + l4_ + l5_ + l6_))
 
     def dynamics(smooth: bool):
         Fd = {c: _force(damp[c], smooth) for c in CORNERS}

@@ -96,11 +96,13 @@ def quarter_car(
     zr, vr = b.disturbance("zr"), b.disturbance("zr_dot")
     defl, vel = zs - zu, vs - vu
     g_ = b.param("g", g, GRAVITY)
-    d = b.attach(damper, defl, vel, lambda n: {"c": "cs"}.get(n, n))
+    d = b.damper(damper, defl, vel, lambda n: {"c": "cs"}.get(n, n))
     static = (ms_ + mu_) * g_
     b.static("tyre_force", static)
     tyre = PointContact(kt=kt, ct=ct, lift_off=lift_off)
     t = b.attach(tyre, zu - zr, vu - vr, lambda n: n, preload=static)
+    b.wheels((None,), (0.0,))
+    b.corner(None, spring="ks", tyre="kt", unsprung_mass=mu_, static_load="tyre_force")
 
     def dynamics(smooth: bool):
         Fd = _exact_or_smooth(d, smooth)
@@ -161,10 +163,11 @@ def single_dof(m: float, k: float, damper: Component, *, excitation: str = "base
     if excitation == "base":
         zr, vr = b.disturbance("zr"), b.disturbance("zr_dot")
         defl, vel, f_ext = z - zr, v - vr, 0
+        b.wheels((None,), (0.0,))
     else:
         f_ext = b.disturbance("force")
         defl, vel = z, v
-    d = b.attach(damper, defl, vel, lambda n: n)
+    d = b.damper(damper, defl, vel, lambda n: n)
 
     def dynamics(smooth: bool):
         Fd = _exact_or_smooth(d, smooth)
