@@ -42,8 +42,8 @@ import numpy as np
 from .._validation import one_of, real_scalar
 from .._validation import seed as checked_seed
 from ..errors import SolverError
-from ..linear.spectra import rms as numeric_rms
 from ..linear.spectra import layout_parameters, wheel_layout
+from ..linear.spectra import rms as numeric_rms
 from ..models.core import Model
 from ._analysis import (
     DEFAULT_WEIGHTING,

@@ -35,6 +35,7 @@ J. Appl. Mech. 47(1), 150-154.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -45,9 +46,8 @@ import numpy as np
 from .._validation import nonnegative, real_scalar
 from ..models import dampers
 from ..models.core import Attachment, Component, ComponentContext, Model, ParamInfo
-from ..models.quarter_car import quarter_car
-from ..road.spectral import DEFAULT_BAND
-from .spectra import _stationary_covariance, rms, wheel_layout
+from ..models.facts import DamperFacts
+from .spectra import rms, state_covariance, wheel_layout
 
 __all__ = [
     "BoucWenEquivalent",
@@ -204,26 +204,101 @@ def bouc_wen_coefficients(
     return float(Ce), float(Ke)
 
 
-def _law(model: Model):
-    """Damper force as a function of the relative velocity, vectorised (CasADi map)."""
+# ---------------------------------------------------------------------------------------
+# The dampers of a vehicle and what becomes of each
+# ---------------------------------------------------------------------------------------
+_WHERE = "equivalent_linearisation"
+
+
+def _suffix(label: str | None) -> str:
+    return "" if label is None else f"[{label}]"
+
+
+def _kind(model: Model, label: str | None, facts: DamperFacts, where: str = _WHERE) -> str:
+    """What becomes of a damper: ``"viscous"``, ``"bouc_wen"`` or ``"kept"``.
+
+    Viscous: a memoryless law; kept: a linear law with states (Maxwell). A semi-active
+    damper, a law of the acceleration or a velocity fed by the road is refused.
+    """
+    name = type(facts.component).__name__
+    at = "" if label is None else f" at {label}"
+    if facts.input is not None:
+        raise ValueError(
+            f"{where}: the {name} damper{at} of {model.name!r} is semi-active (input "
+            f"{facts.input!r}); it has no passive law to linearise: fix its setting first."
+        )
+    if model.nw and ca.depends_on(facts.vel, model.w):
+        raise ValueError(
+            f"{where}: the relative velocity of the {name} damper{at} of {model.name!r} "
+            "follows the road velocity directly (a damper on the road, as in a base-excited "
+            "single_dof), so its RMS on the ISO road, which has no upper limit, is infinite; "
+            "put a tyre between the road and the damper (quarter_car)."
+        )
+    if isinstance(facts.component, dampers.Custom) and facts.component.uses_acceleration:
+        raise ValueError(
+            f"{where}: the {name} damper{at} of {model.name!r} takes the relative "
+            "acceleration; its law is not one of the relative velocity to linearise."
+        )
+    if isinstance(facts.component, dampers.BoucWen):
+        return "bouc_wen"
+    return "kept" if facts.states else "viscous"
+
+
+def _only_damper(model: Model, damper, where: str) -> tuple[str | None, DamperFacts]:
+    if not model.dampers:
+        raise ValueError(
+            f"{where}: model {model.name!r} declares no dampers (a vehicle of one's own "
+            "attaches them with ModelBuilder.damper)."
+        )
+    labels = list(model.dampers)
+    if damper is None and len(labels) == 1:
+        return labels[0], model.dampers[labels[0]]
+    if damper not in model.dampers:
+        raise ValueError(
+            f"{where}: damper must name one of the dampers of {model.name!r} "
+            f"({', '.join(map(repr, labels))}); got {damper!r}."
+        )
+    return damper, model.dampers[damper]
+
+
+def _velocity_law(model: Model, facts: DamperFacts, where: str) -> ca.Function:
+    """F(v, p): the damper's force at relative velocity v, deflection and own states zero.
+
+    The state is the least-norm one with that velocity (the damper's relative velocity is
+    linear in the states in every vehicle; the deflection is then zero as positions are).
+    """
+    Jv = ca.jacobian(facts.vel, model.x)
+    Jd = ca.jacobian(facts.defl, model.x)
+    cross = ca.Function("cross", [model.p], [Jd @ Jv.T])(model.param_values())
+    if ca.depends_on(ca.vertcat(Jv.T, Jd.T), model.x) or float(ca.norm_inf(cross)) > 0.0:
+        raise ValueError(
+            f"{where}: the damper's relative displacement and velocity must be linear in "
+            "separate states (positions and velocities) for its law of the velocity."
+        )
     v = ca.SX.sym("v")
-    x = ca.vertcat(0, v, 0, 0, *([0] * (model.nx - 4)))
-    y = model.out(x, ca.DM.zeros(model.nu), ca.DM.zeros(model.nw), model.param_values())
-    f = ca.Function("law", [v], [y[model.output_names.index("damper_force")]])
-    return lambda vs: np.asarray(f.map(len(vs))(np.asarray(vs)[None, :])).ravel()
+    x_v = Jv.T * v / (Jv @ Jv.T)
+    uw = ca.vertcat(model.u, model.w)
+    F = ca.substitute(
+        facts.force, ca.vertcat(model.x, uw), ca.densify(ca.vertcat(x_v, ca.SX(uw.numel(), 1)))
+    )
+    return ca.Function("law", [v, model.p], [F, ca.jacobian(F, v)])
 
 
-def equivalent_damping(model: Model, sigma_v: float, *, n_nodes: int = 80) -> float:
-    """Statistically linearised damping -E[F(v) v] / σ_v² of a quarter car's damper.
+def equivalent_damping(
+    model: Model, sigma_v: float, *, n_nodes: int = 80, damper: str | None = None
+) -> float:
+    """Statistically linearised damping -E[F(v) v] / σ_v² of a vehicle's damper.
 
     Parameters
     ----------
     model : Model
-        A quarter car whose damper law depends on the relative velocity only.
+        A vehicle whose damper (:attr:`Model.dampers`) has a law of the relative velocity.
     sigma_v : float
         RMS relative velocity [m/s], > 0.
     n_nodes : int
         Gauss-Hermite nodes, >= 10.
+    damper : str, optional
+        Which damper (its label, e.g. ``"FL"``); needed when the model has several.
 
     Returns
     -------
@@ -238,14 +313,124 @@ def equivalent_damping(model: Model, sigma_v: float, *, n_nodes: int = 80) -> fl
     >>> round(equivalent_damping(car, 0.2), 6)
     2000.0
     """
+    where = "equivalent_damping"
     s = float(sigma_v)
     if not (math.isfinite(s) and s > 0):
+        raise ValueError(f"{where}: sigma_v must be finite and > 0 [m/s]; got {sigma_v!r}.")
+    if isinstance(n_nodes, bool) or not isinstance(n_nodes, int) or n_nodes < 10:
+        raise ValueError(f"{where}: n_nodes must be an integer >= 10; got {n_nodes!r}.")
+    _, facts = _only_damper(model, damper, where)
+    law = _velocity_law(model, facts, where)
+    return _gauss_damping(law, model.param_values(), s, n_nodes)
+
+
+def _gauss_damping(law: ca.Function, p: np.ndarray, sigma: float, n_nodes: int) -> float:
+    x, w = np.polynomial.hermite_e.hermegauss(n_nodes)
+    F = np.asarray(law.map(len(x))(sigma * x[None, :], p)[0]).ravel()
+    return float(-np.sum(w * F * sigma * x) / math.sqrt(2 * math.pi) / sigma**2)
+
+
+def _free(unit: str, doc: str, lower: float = -math.inf) -> ParamInfo:
+    return ParamInfo(unit, doc, lower, False)
+
+
+def _equivalent_model(model: Model, kinds: Mapping) -> tuple[Model, dict]:
+    """The vehicle with each damper's law replaced by its equivalent linear one.
+
+    Viscous: the force becomes -c_eq v (parameter ``c_eq[<label>]``), put in the damper's
+    place in the model's dynamics with free damper forces (:class:`FreeForces`). Bouc-Wen:
+    the rate law of z becomes z' = -Ce q' - Ke z (parameters ``Ce[<label>]``,
+    ``Ke[<label>]``); its force is linear already. Returns the model and, by label, the
+    names of its new parameters.
+    """
+    new_p, names, info, values = [], {}, {}, {}
+    free = next(iter(model.dampers.values())).free
+    syms, exact, smooth = [], [], []
+    rows = {}
+    facts_new = {}
+    for label, f in model.dampers.items():
+        sfx = _suffix(label)
+        syms.append(free.symbols[label])
+        kind = kinds[label]
+        if kind == "viscous":
+            n = f"c_eq{sfx}"
+            c = ca.SX.sym(n)
+            new_p.append(c)
+            names[label] = {"c": n}
+            info[n] = _free("N s/m", "equivalent viscous damping coefficient")
+            values[n] = 1.0
+            F_new = -c * f.vel
+            exact.append(F_new)
+            smooth.append(F_new)
+            facts_new[label] = dataclasses.replace(
+                f,
+                component=dampers.Linear(c=1.0),
+                force=F_new,
+                force_smooth=F_new,
+                params={"c": n},
+            )
+            continue
+        exact.append(f.force)
+        smooth.append(f.force_smooth)
+        facts_new[label] = f
+        if kind == "bouc_wen":
+            nC, nK = f"Ce{sfx}", f"Ke{sfx}"
+            Ce, Ke = ca.SX.sym(nC), ca.SX.sym(nK)
+            new_p += [Ce, Ke]
+            names[label] = {"Ce": nC, "Ke": nK}
+            info[nC] = _free("N/m", "equivalent velocity coefficient of z")
+            info[nK] = _free("1/s", "equivalent decay rate of z", 0.0)
+            values[nC], values[nK] = 0.0, 1.0
+            iz = model.state_names.index(f.states["z_bw"])
+            rows[iz] = -Ce * f.vel - Ke * model.x[iz]
+            kp = {k: float(model.params[f.params[k]]) for k in ("alpha", "c0", "k0")}
+            facts_new[label] = dataclasses.replace(
+                f,
+                component=_LinearisedBoucWen(0.0, 1.0, kp["alpha"], kp["c0"], kp["k0"]),
+                params={**{k: f.params[k] for k in ("alpha", "c0", "k0")}, "Ce": nC, "Ke": nK},
+            )
+    clash = [n for n in info if n in model.param_names]
+    if clash:
         raise ValueError(
-            f"equivalent_damping: sigma_v must be finite and > 0 [m/s]; got {sigma_v!r}."
+            f"{_WHERE}: {model.name!r} already has parameters {', '.join(clash)}, the names "
+            "of the equivalent coefficients."
         )
-    x, w = np.polynomial.hermite_e.hermegauss(int(n_nodes))
-    F = _law(model)(s * x)
-    return float(-np.sum(w * F * s * x) / math.sqrt(2 * math.pi) / s**2)
+    S = ca.vertcat(*syms)
+    xdot, y = ca.substitute([free.xdot, free.y], [S], [ca.vertcat(*exact)])
+    xdot_s = y_s = None
+    if model.xdot_smooth is not None and free.xdot_smooth is not None:
+        xdot_s, y_s = ca.substitute([free.xdot_smooth, free.y_smooth], [S], [ca.vertcat(*smooth)])
+    if rows:
+        xdot = ca.vertcat(*[rows.get(i, xdot[i]) for i in range(model.nx)])
+        if xdot_s is not None:
+            xdot_s = ca.vertcat(*[rows.get(i, xdot_s[i]) for i in range(model.nx)])
+    free_new = free
+    if rows:  # the Bouc-Wen rows replaced in the free form too
+        fx = ca.vertcat(*[rows.get(i, free.xdot[i]) for i in range(model.nx)])
+        fxs = free.xdot_smooth
+        if fxs is not None:
+            fxs = ca.vertcat(*[rows.get(i, fxs[i]) for i in range(model.nx)])
+        free_new = dataclasses.replace(free, xdot=fx, xdot_smooth=fxs)
+    facts_new = {k: dataclasses.replace(f, free=free_new) for k, f in facts_new.items()}
+    corners = {
+        k: dataclasses.replace(c, damper=facts_new.get(k) if c.damper is not None else None)
+        for k, c in model.corner_table.items()
+    }
+    eq = dataclasses.replace(
+        model,
+        p=ca.vertcat(model.p, *new_p),
+        xdot=xdot,
+        y=y,
+        xdot_smooth=xdot_s,
+        y_smooth=y_s,
+        smoothing=model.smoothing if xdot_s is not None else "",
+        param_names=(*model.param_names, *info),
+        params={**model.params, **values},
+        param_info={**model.param_info, **info},
+        dampers=facts_new,
+        corner_table=corners,
+    )
+    return eq, names
 
 
 def equivalent_linearisation(
@@ -258,15 +443,23 @@ def equivalent_linearisation(
     max_iter: int = 100,
     **road,
 ) -> EquivalentLinearisation:
-    """Statistical linearisation of a quarter car's nonlinear damper on an ISO 8608 road.
+    """Statistical linearisation of a vehicle's nonlinear dampers on an ISO 8608 road.
+
+    Every damper the vehicle declares (:attr:`Model.dampers`: each corner's, the half
+    truck's fifth wheel) is replaced by its equivalent linear law for the response at its
+    own place: a law of the relative velocity (``Coulomb``, ``Asymmetric``, ``Custom``, a
+    component of one's own without states) by the viscous c_eq = -E[F(v) v] / σ_v², a
+    ``BoucWen`` damper of exponent n = 1 by Wen's linear rate law (the model keeps its
+    state ``z_bw``); a linear law with states (``Maxwell``) is kept. All coefficients are
+    iterated together to the fixed point where each σ_v (and each Bouc-Wen moment) is that
+    of the equivalent linear vehicle on the road, wheelbase delays and tracks included.
 
     Parameters
     ----------
     model : Model
-        A quarter car (:func:`suspopt.models.quarter_car`) with a damper law of the relative
-        velocity (``Coulomb``, ``Asymmetric``, a smooth custom law), or with a
-        ``BoucWen`` damper of exponent n = 1 (Wen's closed form; the result then has
-        ``bouc_wen`` set and its model the state ``z_bw``).
+        A vehicle whose dampers are passive (quarter, half, full car, half truck, or one's
+        own built with :class:`~suspopt.models.ModelBuilder` that declares its dampers and
+        wheel layout).
     road_class : str, optional
         ISO 8608 class (or give ``Gd0=``).
     speed_mps : float
@@ -274,22 +467,27 @@ def equivalent_linearisation(
     weighting : dict, optional
         ISO 2631-1 weightings for the RMS, e.g. ``{"body_acc": "Wk"}``.
     tol : float
-        Relative change of c_eq (of Ce and Ke for Bouc-Wen) that ends the iteration, > 0.
+        Relative change of every coefficient that ends the iteration, > 0.
     max_iter : int
         Most iterations, >= 1.
     **road
-        Further road arguments of :func:`suspopt.linear.rms` (``level``, ``Gd0``...).
+        Further arguments of :func:`suspopt.linear.rms` (``level``, ``Gd0``, ``w``,
+        ``band``, ``n_freq``, ``layout``, ``params``...).
 
     Returns
     -------
     EquivalentLinearisation
+        For a model with one damper ``c_eq``, ``sigma_v`` and ``bouc_wen`` are that
+        damper's; with several they are dicts by damper label (``bouc_wen``: of the
+        Bouc-Wen dampers only).
 
     Raises
     ------
     SolverError
         The fixed-point iteration did not converge.
     ValueError
-        A Bouc-Wen damper with n != 1 (only n = 1 has the closed form).
+        A Bouc-Wen damper with n != 1 (only n = 1 has the closed form), a semi-active
+        damper, a model that declares no dampers.
 
     Examples
     --------
@@ -307,127 +505,162 @@ def equivalent_linearisation(
     """
     from ..errors import SolverError
 
-    if model.name != "quarter_car":
-        raise ValueError(
-            f"equivalent_linearisation: needs a quarter car (one damper); got {model.name!r}."
-        )
-    base = {k: model.params[k] for k in ("ms", "mu", "ks", "kt", "ct", "g")}
-    if "z_bw" in model.state_names:
-        return _bouc_wen_linearisation(
-            model, base, road_class, speed_mps, weighting, tol, max_iter, road
-        )
-
-    def linear(c: float) -> Model:
-        return quarter_car(
-            base["ms"],
-            base["mu"],
-            base["ks"],
-            base["kt"],
-            dampers.Linear(c=c),
-            ct=base["ct"],
-            g=base["g"],
-        )
-
-    A0 = np.array(
-        model.jacobians(
-            np.zeros(model.nx), np.zeros(model.nu), np.zeros(model.nw), model.param_values()
-        )[0]
+    where = _WHERE
+    tol = real_scalar(where, "tol", tol, unit="-")
+    if not tol > 0:
+        raise ValueError(f"{where}: tol must be finite and > 0 [-]; got {tol!r}.")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+        raise ValueError(f"{where}: max_iter must be an integer >= 1; got {max_iter!r}.")
+    road = dict(road)
+    if road.get("params"):
+        model = model.with_params(**road.pop("params"))
+    road.pop("params", None)
+    if not model.dampers:
+        _only_damper(model, None, where)
+    kinds = {label: _kind(model, label, f) for label, f in model.dampers.items()}
+    p0 = model.param_values()
+    laws, bw = {}, {}
+    for label, kind in kinds.items():
+        f = model.dampers[label]
+        if kind == "viscous":
+            laws[label] = _velocity_law(model, f, where)
+        elif kind == "bouc_wen":
+            bw[label] = _bouc_wen_params(model, label, f)
+    eq_model, names = _equivalent_model(model, kinds)
+    layout = road.pop("layout", None) or wheel_layout(model)
+    cov_keys = ("level", "Gd0", "w", "band", "n_freq")
+    cov_road = {k: road[k] for k in cov_keys if k in road}
+    motion = ca.Function(
+        "motion",
+        [eq_model.p],
+        [
+            ca.vertcat(*[ca.jacobian(f.vel, eq_model.x) for f in eq_model.dampers.values()]),
+            ca.vertcat(*[ca.jacobian(f.force, eq_model.x) for f in eq_model.dampers.values()]),
+        ],
     )
-    c = max(float(-A0[1, 1] * base["ms"]), 1.0)  # the slope at rest, as a start
+    labels = list(eq_model.dampers)
+
+    def moments(values):
+        pp = eq_model.param_values(values, where=where)
+        ss = eq_model.linearize(params=values)
+        P = state_covariance(ss, road_class, speed_mps, layout=layout, **cov_road)
+        Jv, Jf = (np.asarray(m, dtype=float) for m in motion(pp))
+        return P, Jv, Jf
+
+    # starting values: the slope of each law at rest; Bouc-Wen as a viscous c0 + 1000 N s/m
+    values = {}
+    for label, law in laws.items():
+        slope = -float(law(0.0, p0)[1])
+        values[names[label]["c"]] = max(slope, 1.0)
+    for label, b in bw.items():
+        values[names[label]["Ce"]] = -b["A"]
+        values[names[label]["Ke"]] = b["alpha"] * b["A"] / 1000.0 if b["alpha"] > 0 else 1.0
+    if bw:
+        P, Jv, _ = moments(values)
+        for label, b in bw.items():
+            i = labels.index(label)
+            sv0 = math.sqrt(max(Jv[i] @ P @ Jv[i], 1e-30))
+            values[names[label]["Ke"]] = _SQRT_2_PI * (abs(b["gamma"]) + abs(b["nu"])) * sv0
     for it in range(1, max_iter + 1):
-        r = rms(linear(c), road_class, speed_mps, outputs=["damper_vel"], **road)
-        sigma = r["damper_vel"]
-        c_new = equivalent_damping(model, sigma)
-        if abs(c_new - c) <= tol * max(c, 1.0):
-            lin = linear(c_new)
-            full = rms(lin, road_class, speed_mps, weighting=weighting, **road)
-            return EquivalentLinearisation(c_new, full["damper_vel"], full, lin, it)
-        c = 0.5 * (c + c_new)  # damped update: the map can overshoot for dry friction
-    raise SolverError(
-        f"equivalent_linearisation: no fixed point after {max_iter} iterations "
-        f"(last c_eq = {c:g} N s/m)."
-    )
-
-
-def _bouc_wen_linearisation(model, base, road_class, speed_mps, weighting, tol, max_iter, road):
-    """Wen's equivalent linearisation of a quarter car with an n = 1 Bouc-Wen damper."""
-    from ..errors import SolverError
-
-    where = "equivalent_linearisation"
-    p = model.params
-    gamma, nu, A, n = (float(p[k]) for k in ("gamma", "nu", "A", "n"))
-    alpha, c0, k0 = (float(p[k]) for k in ("alpha", "c0", "k0"))
-    if n != 1.0:
-        raise ValueError(
-            f"{where}: the Bouc-Wen exponent n must be 1 [-] (only n = 1 has the closed "
-            f"form of Wen 1980); got n = {n!r}."
-        )
-    if gamma == 0.0 and nu == 0.0:
-        raise ValueError(
-            f"{where}: the Bouc-Wen law needs gamma or nu != 0 [1/m] (with both zero z = A q "
-            "is a spring, no hysteresis to linearise); got gamma = nu = 0.0."
-        )
-    cov_road = {
-        "level": road.get("level", "mean"),
-        "Gd0": road.get("Gd0"),
-        "w": road.get("w", 2.0),
-        "band": road.get("band", DEFAULT_BAND),
-    }
-
-    def linear(Ce: float, Ke: float) -> Model:
-        return quarter_car(
-            base["ms"],
-            base["mu"],
-            base["ks"],
-            base["kt"],
-            _LinearisedBoucWen(Ce, Ke, alpha, c0, k0),
-            ct=base["ct"],
-            g=base["g"],
-        )
-
-    def moments(lin: Model):
-        ss = lin.linearize()
-        band = tuple(float(b) for b in cov_road["band"])
-        lay = wheel_layout(lin)
-        level, Gd0, w = cov_road["level"], cov_road["Gd0"], cov_road["w"]
-        P, _ = _stationary_covariance(ss, lay, road_class, level, Gd0, w, speed_mps, band, None)
-        names = lin.state_names
-        ev = np.zeros(P.shape[0])
-        ev[names.index("zs_dot")], ev[names.index("zu_dot")] = 1.0, -1.0
-        ex = np.zeros(P.shape[0])
-        ex[names.index("zs")], ex[names.index("zu")] = 1.0, -1.0
-        iz = names.index("z_bw")
-        return float(ev @ P @ ev), float(P[iz, iz]), float(ev @ P[:, iz]), float(ev @ P @ ex)
-
-    # a start only: the velocity RMS of a viscous car with c0 + 1000 N s/m, z uncorrelated
-    start = quarter_car(
-        base["ms"],
-        base["mu"],
-        base["ks"],
-        base["kt"],
-        dampers.Linear(c=c0 + 1000.0),
-        ct=base["ct"],
-        g=base["g"],
-    )
-    sv0 = rms(start, road_class, speed_mps, outputs=["damper_vel"], **cov_road)["damper_vel"]
-    Ce, Ke = -A, _SQRT_2_PI * (abs(gamma) + abs(nu)) * sv0
-    for it in range(1, max_iter + 1):
-        sv2, sz2, cvz, _ = moments(linear(Ce, Ke))
-        Ce_new, Ke_new = bouc_wen_coefficients(math.sqrt(sv2), math.sqrt(sz2), cvz, gamma, nu, A)
-        if not Ke_new > 0:
-            raise SolverError(
-                f"{where}: the equivalent decay rate Ke = {Ke_new:g} 1/s is not > 0, so the "
-                "equivalent linear model has no stationary response (gamma >= |nu| avoids it)."
+        P, Jv, _ = moments(values)
+        new, done = {}, True
+        for label, law in laws.items():
+            i = labels.index(label)
+            sigma = math.sqrt(max(Jv[i] @ P @ Jv[i], 0.0))
+            if not sigma > 0:
+                raise SolverError(f"{where}: the damper at {label!r} does not move on this road.")
+            n = names[label]["c"]
+            new[n] = _gauss_damping(law, p0, sigma, 80)
+            done &= abs(new[n] - values[n]) <= tol * max(abs(values[n]), 1.0)
+        for label, b in bw.items():
+            i = labels.index(label)
+            iz = eq_model.state_names.index(eq_model.dampers[label].states["z_bw"])
+            sv2, sz2, cvz = Jv[i] @ P @ Jv[i], P[iz, iz], Jv[i] @ P[:, iz]
+            Ce_new, Ke_new = bouc_wen_coefficients(
+                math.sqrt(sv2), math.sqrt(sz2), cvz, b["gamma"], b["nu"], b["A"]
             )
-        if abs(Ce_new - Ce) <= tol * abs(Ce_new) + 1e-300 and abs(Ke_new - Ke) <= tol * Ke_new:
-            lin = linear(Ce_new, Ke_new)
-            sv2, sz2, cvz, cvx = moments(lin)
-            full = rms(lin, road_class, speed_mps, weighting=weighting, method="covariance", **road)
-            c_eq = c0 + (alpha * cvz + k0 * cvx) / sv2  # -E[F q'] / σ_q'²
-            bw = BoucWenEquivalent(Ce_new, Ke_new, math.sqrt(sz2), cvz)
-            return EquivalentLinearisation(c_eq, math.sqrt(sv2), full, lin, it, bw)
-        Ce, Ke = 0.5 * (Ce + Ce_new), 0.5 * (Ke + Ke_new)  # damped, as for the viscous case
-    raise SolverError(
-        f"{where}: no Bouc-Wen fixed point after {max_iter} iterations "
-        f"(last Ce = {Ce:g} N/m, Ke = {Ke:g} 1/s)."
-    )
+            if not Ke_new > 0:
+                raise SolverError(
+                    f"{where}: the equivalent decay rate Ke = {Ke_new:g} 1/s is not > 0, so "
+                    "the equivalent linear model has no stationary response (gamma >= |nu| "
+                    "avoids it)."
+                )
+            nC, nK = names[label]["Ce"], names[label]["Ke"]
+            done &= abs(Ce_new - values[nC]) <= tol * abs(Ce_new) + 1e-300
+            done &= abs(Ke_new - values[nK]) <= tol * Ke_new
+            new[nC], new[nK] = Ce_new, Ke_new
+        if done:
+            lin = eq_model.with_params(**new)
+            return _result(
+                lin,
+                new,
+                it,
+                bw,
+                labels,
+                road_class,
+                speed_mps,
+                weighting,
+                road,
+                layout,
+                cov_road,
+                moments,
+                len(model.dampers) == 1,
+            )
+        values = {k: 0.5 * (values[k] + new[k]) for k in new}  # damped: dry friction overshoots
+    last = ", ".join(f"{k} = {v:g}" for k, v in values.items())
+    raise SolverError(f"{where}: no fixed point after {max_iter} iterations (last {last}).")
+
+
+def _bouc_wen_params(model: Model, label, facts: DamperFacts) -> dict:
+    """The n = 1 Bouc-Wen law's coefficients at a damper, checked."""
+    p = {k: float(model.params[v]) for k, v in facts.params.items()}
+    at = "" if label is None else f" at {label}"
+    if p["n"] != 1.0:
+        raise ValueError(
+            f"{_WHERE}: the Bouc-Wen exponent n{at} must be 1 [-] (only n = 1 has the closed "
+            f"form of Wen 1980); got n = {p['n']!r}."
+        )
+    if p["gamma"] == 0.0 and p["nu"] == 0.0:
+        raise ValueError(
+            f"{_WHERE}: the Bouc-Wen law{at} needs gamma or nu != 0 [1/m] (with both zero "
+            "z = A q is a spring, no hysteresis to linearise); got gamma = nu = 0.0."
+        )
+    return p
+
+
+def _result(
+    lin,
+    values,
+    it,
+    bw,
+    labels,
+    road_class,
+    speed_mps,
+    weighting,
+    road,
+    layout,
+    cov_road,
+    moments,
+    single,
+):
+    """The EquivalentLinearisation of the converged equivalent model ``lin``."""
+    full = rms(lin, road_class, speed_mps, weighting=weighting, layout=layout, **road)
+    P, Jv, Jf = moments(values)
+    c_eq, sigma_v, bouc = {}, {}, {}
+    for i, label in enumerate(labels):
+        sv2 = float(Jv[i] @ P @ Jv[i])
+        sigma_v[label] = math.sqrt(sv2)
+        c_eq[label] = -float(Jf[i] @ P @ Jv[i]) / sv2 if sv2 > 0 else math.nan
+        if label in bw:
+            f = lin.dampers[label]
+            iz = lin.state_names.index(f.states["z_bw"])
+            bouc[label] = BoucWenEquivalent(
+                float(lin.params[f.params["Ce"]]),
+                float(lin.params[f.params["Ke"]]),
+                math.sqrt(P[iz, iz]),
+                float(Jv[i] @ P[:, iz]),
+            )
+    if single:
+        (label,) = labels
+        return EquivalentLinearisation(c_eq[label], sigma_v[label], full, lin, it, bouc.get(label))
+    return EquivalentLinearisation(c_eq, sigma_v, full, lin, it, bouc)

@@ -491,16 +491,19 @@ def state_covariance(
         )
     n = ss.A.shape[0]
     if len(lay.labels) == 1:
-        P, _ = _stationary_covariance(
-            ss, lay, road_class, level, Gd0, w, speed_mps, (lo, hi), None
-        )
+        P, _ = _stationary_covariance(ss, lay, road_class, level, Gd0, w, speed_mps, (lo, hi), None)
         return P[:n, :n]
     if isinstance(n_freq, bool) or not isinstance(n_freq, int) or n_freq < 100:
         raise ValueError(f"state_covariance: n_freq must be an integer >= 100; got {n_freq!r}.")
     V, G, _ = _road_spectrum(road_class, level, Gd0, w, speed_mps)
     f, wts = psd_quadrature((lo, hi), V, n_freq, w)
     states = StateSpace(
-        ss.A, ss.B, np.eye(n), np.zeros((n, ss.B.shape[1])), ss.state_names, ss.input_names,
+        ss.A,
+        ss.B,
+        np.eye(n),
+        np.zeros((n, ss.B.shape[1])),
+        ss.state_names,
+        ss.input_names,
         ss.state_names,
     )
     h = _wheel_response(states, lay, f)  # (n, n_wheel, n_f)

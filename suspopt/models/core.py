@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .._validation import known_keys, real_scalar
-from .facts import Corner, DamperFacts, WheelLayout
+from .facts import Corner, DamperFacts, FreeForces, WheelLayout
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..linear.statespace import StateSpace
@@ -701,8 +701,9 @@ class ModelBuilder:
         """Attach a damper as :meth:`attach` does and declare it (:attr:`Model.dampers`).
 
         The damper is labelled ``corner`` (None in a single-corner model). The returned
-        attachment's force carries a marker that :meth:`build` uses to find how the force
-        enters the equations (``DamperFacts.gain_x``) and then removes.
+        attachment's force is a symbol that :meth:`build` replaces by the damper's force,
+        keeping the dynamics with the symbol too (``DamperFacts.free``), so that an
+        analysis can put another law in the damper's place.
         """
         if corner in self._dampers:
             raise ValueError(f"{self.name}: a damper labelled {corner!r} is declared twice.")
@@ -726,7 +727,7 @@ class ModelBuilder:
         )
         states = {s.name() for s, _ in self._comp_states[n_x:]}
         inputs = [n for n, _ in self._inputs[n_u:]]
-        probe = ca.SX.sym(f"damper_force_probe[{corner}]")
+        symbol = ca.SX.sym(f"damper_force{'' if corner is None else f'[{corner}]'}")
         smooth = att.force if att.force_smooth is None else att.force_smooth
         self._dampers[corner] = {
             "component": component,
@@ -734,15 +735,13 @@ class ModelBuilder:
             "vel": vel,
             "force": att.force,
             "force_smooth": smooth,
-            "probe": probe,
+            "symbol": symbol,
             "params": {k: v for k, v in used.items() if v in self._params},
             "states": {k: v for k, v in used.items() if v in states},
             "input": inputs[0] if inputs else None,
         }
         return dataclasses.replace(
-            att,
-            force=att.force + probe,
-            force_smooth=None if att.force_smooth is None else att.force_smooth + probe,
+            att, force=symbol, force_smooth=None if att.force_smooth is None else symbol
         )
 
     def attach(
@@ -815,12 +814,25 @@ class ModelBuilder:
         w = ca.vertcat(*[s for _, s in self._dist]) if self._dist else ca.SX(0, 1)
         constraints = tuple(self._constraints)
         recs = list(self._dampers.values())
+        free = None
+        if recs:  # the damper forces are symbols so far: keep that form, then put them in
+            syms = ca.vertcat(*[r["symbol"] for r in recs])
+            exact = ca.vertcat(*[r["force"] for r in recs])
+            free = [xdot, y, xdot_s, y_s]
+            xdot, y = ca.substitute([xdot, y], [syms], [exact])
+            if xdot_s is not None:
+                smooth = ca.vertcat(*[r["force_smooth"] for r in recs])
+                xdot_s, y_s = ca.substitute([xdot_s, y_s], [syms], [smooth])
         forces = [r[k] for r in recs for k in ("force", "force_smooth")]
         if self._accels:
             a = ca.vertcat(*[s for s, _, _ in self._accels])
             a_star = self._resolve_accelerations(x, u, w, xdot)
             exprs = [xdot, y] + [c.expr for c in constraints] + forces
+            if free is not None:
+                exprs += free[:2]
             exprs = ca.substitute(exprs, [a], [a_star])
+            if free is not None:
+                free[:2], exprs = exprs[-2:], exprs[:-2]
             xdot, y = exprs[0], exprs[1]
             constraints = tuple(
                 Constraint(c.name, e, c.lower, c.upper)
@@ -830,25 +842,13 @@ class ModelBuilder:
             if xdot_s is not None:
                 a_s = self._resolve_accelerations(x, u, w, xdot_s)
                 xdot_s, y_s = ca.substitute([xdot_s, y_s], [a], [a_s])
+                if free is not None:
+                    free[2:] = ca.substitute(free[2:], [a], [a_s])
+                    smooth = [r["force_smooth"] for r in recs]
+                    forces[1::2] = ca.substitute(smooth, [a], [a_s])
         dampers = {}
-        if recs:  # how each damper's force enters, then the markers removed
-            probes = ca.vertcat(*[r["probe"] for r in recs])
-            gains = [ca.jacobian(e, r["probe"]) for r in recs for e in (xdot, y)]
-            zero = ca.SX.zeros(probes.numel())
-            exprs = [xdot, y, *[c.expr for c in constraints], *forces, *gains]
-            if xdot_s is not None:
-                exprs += [xdot_s, y_s]
-            exprs = ca.substitute(exprs, [probes], [zero])
-            xdot, y = exprs[0], exprs[1]
-            k = 2 + len(constraints)
-            constraints = tuple(
-                Constraint(c.name, e, c.lower, c.upper)
-                for c, e in zip(constraints, exprs[2:k], strict=True)
-            )
-            forces, gains = exprs[k : k + len(forces)], exprs[k + len(forces) :]
-            if xdot_s is not None:
-                xdot_s, y_s = gains[-2:]
-                gains = gains[:-2]
+        if free is not None:
+            slots = FreeForces({k: r["symbol"] for k, r in self._dampers.items()}, *free)
             for i, (label, r) in enumerate(self._dampers.items()):
                 dampers[label] = DamperFacts(
                     r["component"],
@@ -856,8 +856,7 @@ class ModelBuilder:
                     r["vel"],
                     forces[2 * i],
                     forces[2 * i + 1],
-                    gains[2 * i],
-                    gains[2 * i + 1],
+                    slots,
                     r["params"],
                     r["states"],
                     r["input"],
@@ -899,9 +898,7 @@ class ModelBuilder:
         def of_params(what: str, expr) -> None:
             syms = [v[0] for v in self._params.values()]
             others = [
-                s.name()
-                for s in ca.symvar(ca.SX(expr))
-                if not any(ca.is_equal(s, q) for q in syms)
+                s.name() for s in ca.symvar(ca.SX(expr)) if not any(ca.is_equal(s, q) for q in syms)
             ]
             if others:
                 raise ValueError(

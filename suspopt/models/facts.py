@@ -10,8 +10,9 @@ declared by the builder that knows it (no module looks a vehicle up by its name)
 * :class:`Corner`: per corner, its suspension spring and tyre parameters, its unsprung
   mass, the key of its static tyre load and its damper;
 * :class:`DamperFacts`: per damper, the component, its relative displacement, velocity
-  and force as expressions of the model's ``(x, u, w, p)``, the gains with which its force
-  enters ``xdot`` and ``y``, and the model names of its parameters, states and input.
+  and force as expressions of the model's ``(x, u, w, p)``, the model's dynamics with the
+  dampers' forces as free symbols (:class:`FreeForces`), and the model names of its
+  parameters, states and input.
 
 :class:`~suspopt.models.core.ModelBuilder` collects them (``wheels``, ``corner``,
 ``damper``) and checks them when it builds the Model.
@@ -29,7 +30,7 @@ import casadi as ca
 if TYPE_CHECKING:  # pragma: no cover
     from .core import Component
 
-__all__ = ["Corner", "DamperFacts", "WheelLayout"]
+__all__ = ["Corner", "DamperFacts", "FreeForces", "WheelLayout"]
 
 
 @dataclass(frozen=True)
@@ -122,10 +123,9 @@ class DamperFacts:
         one of ``xdot_smooth``, equal to ``force`` when the law needs none).
     force_smooth : casadi.SX
         See ``force``.
-    gain_x, gain_y : casadi.SX
-        ∂xdot/∂F and ∂y/∂F: how a change of the damper's force changes the dynamics and
-        the outputs (columns of size nx and ny; forces enter the equations of motion
-        linearly, so these depend on ``p`` only in the shipped vehicles).
+    free : FreeForces
+        The model's dynamics with every declared damper's force a free symbol (shared by
+        the dampers of a model): put another law in a damper's place by substituting it.
     params : Mapping[str, str]
         The component's parameters: local name -> model name (``"c_bump"`` ->
         ``"c_bump[front]"``).
@@ -141,8 +141,7 @@ class DamperFacts:
     vel: ca.SX
     force: ca.SX
     force_smooth: ca.SX
-    gain_x: ca.SX
-    gain_y: ca.SX
+    free: FreeForces
     params: Mapping[str, str] = field(default_factory=dict)
     states: Mapping[str, str] = field(default_factory=dict)
     input: str | None = None
@@ -150,3 +149,31 @@ class DamperFacts:
     def __post_init__(self) -> None:
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
         object.__setattr__(self, "states", MappingProxyType(dict(self.states)))
+
+
+@dataclass(frozen=True, eq=False)
+class FreeForces:
+    """A model's dynamics with each declared damper's force a free symbol.
+
+    Substituting each symbol by the damper's ``force`` (``force_smooth``) gives the
+    model's ``xdot`` and ``y`` (``xdot_smooth`` and ``y_smooth``); substituting another
+    law gives the vehicle with that law in the damper's place, exactly.
+
+    Attributes
+    ----------
+    symbols : Mapping[str or None, casadi.SX]
+        The force symbol of each damper by label [N].
+    xdot, y : casadi.SX
+        State derivative and outputs, expressions of ``(x, u, w, p)`` and the symbols.
+    xdot_smooth, y_smooth : casadi.SX or None
+        The same of the regularised dynamics (None when the model has none).
+    """
+
+    symbols: Mapping[str | None, ca.SX]
+    xdot: ca.SX
+    y: ca.SX
+    xdot_smooth: ca.SX | None = None
+    y_smooth: ca.SX | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "symbols", MappingProxyType(dict(self.symbols)))
