@@ -8,7 +8,15 @@ from .equivalent import (
     equivalent_linearisation,
 )
 from .invariant import InvariantPoint, find_invariant_points, invariant_points
-from .spectra import WheelLayout, output_psd, rms, road_damage, wheel_layout
+from .spectra import (
+    WheelLayout,
+    layout_parameters,
+    output_psd,
+    rms,
+    road_damage,
+    state_covariance,
+    wheel_layout,
+)
 from .statespace import Mode, StateSpace, discretize, linearize
 from .weighting import WEIGHTINGS, comfort_reaction, vdv, weight_time_history, weighting
 
@@ -22,9 +30,11 @@ __all__ = [
     "WheelLayout",
     "comfort_reaction",
     "find_invariant_points",
+    "layout_parameters",
     "output_psd",
     "rms",
     "road_damage",
+    "state_covariance",
     "vdv",
     "weight_time_history",
     "weighting",

@@ -321,12 +321,14 @@ def equivalent_damping(
         raise ValueError(f"{where}: n_nodes must be an integer >= 10; got {n_nodes!r}.")
     _, facts = _only_damper(model, damper, where)
     law = _velocity_law(model, facts, where)
-    return _gauss_damping(law, model.param_values(), s, n_nodes)
+    nodes = np.polynomial.hermite_e.hermegauss(n_nodes)
+    return _gauss_damping(law.map(n_nodes), model.param_values(), s, nodes)
 
 
-def _gauss_damping(law: ca.Function, p: np.ndarray, sigma: float, n_nodes: int) -> float:
-    x, w = np.polynomial.hermite_e.hermegauss(n_nodes)
-    F = np.asarray(law.map(len(x))(sigma * x[None, :], p)[0]).ravel()
+def _gauss_damping(law: ca.Function, p: np.ndarray, sigma: float, nodes) -> float:
+    """-E[F(v) v] / σ² for v ~ N(0, σ²): Gauss-Hermite with ``nodes`` (x, w), ``law`` mapped."""
+    x, w = nodes
+    F = np.asarray(law(sigma * x[None, :], p)[0]).ravel()
     return float(-np.sum(w * F * sigma * x) / math.sqrt(2 * math.pi) / sigma**2)
 
 
@@ -458,7 +460,7 @@ def equivalent_linearisation(
     ----------
     model : Model
         A vehicle whose dampers are passive (quarter, half, full car, half truck, or one's
-        own built with :class:`~suspopt.models.ModelBuilder` that declares its dampers and
+        own built with :class:`~suspopt.models.core.ModelBuilder` that declares its dampers and
         wheel layout).
     road_class : str, optional
         ISO 8608 class (or give ``Gd0=``).
@@ -526,6 +528,8 @@ def equivalent_linearisation(
             laws[label] = _velocity_law(model, f, where)
         elif kind == "bouc_wen":
             bw[label] = _bouc_wen_params(model, label, f)
+    nodes = np.polynomial.hermite_e.hermegauss(80)
+    mapped = {label: law.map(80) for label, law in laws.items()}
     eq_model, names = _equivalent_model(model, kinds)
     layout = road.pop("layout", None) or wheel_layout(model)
     cov_keys = ("level", "Gd0", "w", "band", "n_freq")
@@ -564,13 +568,13 @@ def equivalent_linearisation(
     for it in range(1, max_iter + 1):
         P, Jv, _ = moments(values)
         new, done = {}, True
-        for label, law in laws.items():
+        for label in laws:
             i = labels.index(label)
             sigma = math.sqrt(max(Jv[i] @ P @ Jv[i], 0.0))
             if not sigma > 0:
                 raise SolverError(f"{where}: the damper at {label!r} does not move on this road.")
             n = names[label]["c"]
-            new[n] = _gauss_damping(law, p0, sigma, 80)
+            new[n] = _gauss_damping(mapped[label], p0, sigma, nodes)
             done &= abs(new[n] - values[n]) <= tol * max(abs(values[n]), 1.0)
         for label, b in bw.items():
             i = labels.index(label)

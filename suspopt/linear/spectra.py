@@ -60,7 +60,7 @@ def wheel_layout(model: Model, params: Mapping[str, float] | None = None) -> Whe
     right on two tracks a + b apart (roll); full car: FL, FR at 0, RL, RR at a + b, left
     wheels on track 0, right on track 1, 2 d1 apart; half truck: front, rear at l1 + l2,
     trailer at l1 + l4 + l5 + l6, one track. A vehicle of one's own declares its layout
-    with :meth:`suspopt.models.ModelBuilder.wheels`.
+    with :meth:`suspopt.models.core.ModelBuilder.wheels`.
 
     Parameters
     ----------
@@ -512,7 +512,8 @@ def state_covariance(
     same = tr[:, None] == tr[None, :]
     rho = np.sqrt(isotropic_coherence(f / V, lay.track_m, w)) if not same.all() else np.ones_like(f)
     K = np.where(same[:, :, None], 1.0, rho[None, None, :])
-    P = np.einsum("aif,ijf,bjf,f->ab", hp, K, hp.conj(), wts * G(f)).real
+    T = np.einsum("aif,ijf->ajf", hp, K) * (wts * G(f))[None, None, :]
+    P = (T.reshape(n, -1) @ hp.conj().reshape(n, -1).T).real
     return 0.5 * (P + P.T)
 
 

@@ -55,7 +55,8 @@ def test_equivalent_rms_against_a_long_nonlinear_simulation(damper, tol):
 
 
 def test_bad_input():
-    with pytest.raises(ValueError, match="needs a quarter car"):
+    # a damper on the road: its velocity RMS is infinite on the ISO road without upper limit
+    with pytest.raises(ValueError, match="follows the road velocity directly"):
         equivalent_linearisation(so.single_dof(m=1.0, k=1.0, damper=dampers.Linear(c=1.0)))
     car = quarter_car(**P, damper=dampers.Linear(c=1.0))
     with pytest.raises(ValueError, match=r"sigma_v must be finite and > 0 \[m/s\]"):
