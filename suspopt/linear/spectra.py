@@ -478,7 +478,7 @@ def state_covariance(
     >>> from suspopt.models import quarter_car, dampers
     >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
     >>> P = state_covariance(car, "C", 20.0)
-    >>> abs(P[0, 0] ** 0.5 / rms(car, "C", 20.0)["body_pos"] - 1) < 1e-9
+    >>> bool(abs(P[0, 0] ** 0.5 / rms(car, "C", 20.0)["body_pos"] - 1) < 1e-9)
     True
     """
     ss, lay = _prepare(model_or_ss, params, layout, "state_covariance", linearisation)

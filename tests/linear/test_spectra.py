@@ -297,3 +297,27 @@ def test_1dof_on_the_low_cut_road_closed_forms(method):
     r0 = rms(so.single_dof(m=m, k=k, damper=dampers.Linear(c=c)), "C", V, band=(1e-6, 10.0),
              method=method)  # fmt: skip
     assert r0["body_vel"] == pytest.approx(np.sqrt(phi / 4 * (k / c + c / m)), rel=1e-4)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    l1=st.floats(0.5, 2.0),
+    l2=st.floats(2.0, 4.0),
+    frac=st.floats(0.0, 1.0),
+    l5=st.floats(3.0, 8.0),
+    l6=st.floats(2.0, 6.0),
+)
+def test_half_truck_layout_follows_its_geometry(l1, l2, frac, l5, l6):
+    """The declared layout is evaluated at the overrides: axles at 0, l1 + l2 and
+    l1 + l4 + l5 + l6 behind the front one (the fifth wheel at l4 between the axles)."""
+    from suspopt.linear import layout_parameters
+    from suspopt.models import presets
+
+    truck = so.half_truck(**presets.TRACTOR_SEMITRAILER, dampers=dampers.Linear(c=1e4))
+    l4 = -l1 + 1e-3 + frac * (l2 + l1 - 1e-3)
+    over = dict(l1=l1, l2=l2, l4=l4, l5=l5, l6=l6)
+    lay = wheel_layout(truck, over)
+    assert lay.labels == ("front", "rear", "trailer") and lay.tracks == (0, 0, 0)
+    expected = (0.0, l1 + l2, l1 + l4 + l5 + l6)
+    assert lay.offsets_m == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    assert layout_parameters(truck) == ("l1", "l2", "l4", "l5", "l6")
