@@ -1,4 +1,4 @@
-"""Equivalent (statistical) linearisation of a nonlinear damper on a random road.
+"""Equivalent (statistical) linearisation of a vehicle's nonlinear dampers on a random road.
 
 A memoryless damper law F(v) (Coulomb, asymmetric, any smooth law of the relative
 velocity) is replaced by the viscous coefficient that minimises the mean square error
@@ -21,9 +21,14 @@ the closed forms of Wen (1980), Roberts and Spanos (1990, §6.5):
     Ce = sqrt(2/π) [gamma E(q' z)/σ_q' + nu σ_z] - A,
     Ke = sqrt(2/π) [gamma σ_q' + nu E(q' z)/σ_z].
 
-The second moments come from the stationary covariance of the equivalent linear quarter
-car (state z added, force -(alpha z + c0 q' + k0 q)), and Ce, Ke are iterated to a
-fixed point.
+The second moments come from the stationary covariance of the equivalent linear vehicle
+(state z kept, force -(alpha z + c0 q' + k0 q)), and Ce, Ke are iterated to a fixed point.
+
+Every damper a vehicle declares (:attr:`suspopt.models.Model.dampers`) is linearised at
+its own place, all coefficients iterated together: the equivalent vehicle is the model's
+dynamics with free damper forces (``DamperFacts.free``) with each equivalent law
+substituted, and its state covariance on the road (wheelbase delays and the two tracks'
+coherence included, :func:`suspopt.linear.state_covariance`) gives every damper's moments.
 
 References
 ----------
@@ -88,28 +93,31 @@ class EquivalentLinearisation:
 
     Attributes
     ----------
-    c_eq : float
-        Equivalent viscous damping [N s/m].
-    sigma_v : float
-        RMS relative velocity of the damper at the fixed point [m/s].
+    c_eq : float or dict
+        Equivalent viscous damping, -E[F v] / σ_v² of the equivalent force [N s/m]; for a
+        model with several dampers a dict by damper label (``"FL"``, ``"fifth_wheel"``).
+    sigma_v : float or dict
+        RMS relative velocity of the damper at the fixed point [m/s] (a dict likewise).
     rms : dict
         RMS of every output of the equivalent linear model (SI units).
     model : Model
-        The equivalent linear quarter car.
+        The equivalent linear vehicle: the model with each damper's equivalent law in its
+        place (parameters ``c_eq[<label>]``, ``Ce[<label>]``, ``Ke[<label>]`` added).
     iterations : int
         Fixed-point iterations used.
-    bouc_wen : BoucWenEquivalent or None
-        For a Bouc-Wen damper, its linearised rate law and moments; None otherwise. Its
-        ``c_eq`` is then the least-squares viscous equivalent of the whole damper force,
+    bouc_wen : BoucWenEquivalent or None or dict
+        For a Bouc-Wen damper, its linearised rate law and moments; None otherwise (with
+        several dampers: a dict of the Bouc-Wen ones by label). Its ``c_eq`` is then the
+        least-squares viscous equivalent of the whole damper force,
         -E[F q'] / σ_q'² = c0 + alpha E(q' z) / σ_q'² [N s/m].
     """
 
-    c_eq: float
-    sigma_v: float
+    c_eq: float | Mapping[str | None, float]
+    sigma_v: float | Mapping[str | None, float]
     rms: Mapping[str, float]
     model: Model
     iterations: int
-    bouc_wen: BoucWenEquivalent | None = None
+    bouc_wen: BoucWenEquivalent | None | Mapping[str | None, BoucWenEquivalent] = None
 
 
 @dataclass(frozen=True)
