@@ -14,6 +14,7 @@ the static spring and tyre preloads and drops out of the equations of motion.
 from __future__ import annotations
 
 import abc
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -25,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .._validation import known_keys, real_scalar
+from .facts import Corner, DamperFacts, FreeForces, WheelLayout
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..linear.statespace import StateSpace
@@ -150,6 +152,14 @@ class Model:
     static : Mapping[str, casadi.SX]
         Static quantities as expressions of ``p``: each tyre's static load [N], keyed by
         its ``tyre_force`` output name (see :meth:`static_loads`).
+    layout : WheelLayout or None
+        Where the wheels run on the road, offsets and track as expressions of ``p``
+        (:func:`suspopt.linear.wheel_layout` evaluates it); None when not declared.
+    corner_table : Mapping[str or None, Corner]
+        Each corner's spring, tyre, unsprung mass, static-load key and damper (key None
+        in a single-corner model); empty when not declared.
+    dampers : Mapping[str or None, DamperFacts]
+        Each damper the builder declared, by label (its corner, or ``"fifth_wheel"``).
     """
 
     name: str
@@ -173,6 +183,9 @@ class Model:
     smoothing: str = ""
     corners: tuple[str, ...] = field(default=())
     static: Mapping[str, ca.SX] = field(default_factory=dict)
+    layout: WheelLayout | None = None
+    corner_table: Mapping[str | None, Corner] = field(default_factory=dict)
+    dampers: Mapping[str | None, DamperFacts] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         sizes = {
@@ -197,7 +210,8 @@ class Model:
             raise ValueError("Model: params and param_info must list exactly param_names.")
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
         object.__setattr__(self, "param_info", MappingProxyType(dict(self.param_info)))
-        object.__setattr__(self, "static", MappingProxyType(dict(self.static)))
+        for f in ("static", "corner_table", "dampers"):
+            object.__setattr__(self, f, MappingProxyType(dict(getattr(self, f))))
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -739,6 +753,9 @@ class ModelBuilder:
         self._static: dict[str, ca.SX] = {}
         self._accels: list[tuple[ca.SX, ca.SX, str]] = []
         self._channels: list[tuple[ActuatorChannel, str | None]] = []
+        self._layout: WheelLayout | None = None
+        self._corner_table: dict[str | None, Corner] = {}
+        self._dampers: dict[str | None, dict] = {}  # label -> what DamperFacts needs
 
     def param(self, name: str, value: float, info: ParamInfo) -> ca.SX:
         """Declare a parameter (validated against ``info``) and return its symbol.
@@ -844,6 +861,137 @@ class ModelBuilder:
             The quantity as an expression of the parameters only [SI units].
         """
         self._static[name] = expr
+
+    def wheels(
+        self,
+        labels: tuple[str | None, ...],
+        offsets_m: tuple[ca.SX | float, ...],
+        tracks: tuple[int, ...] | None = None,
+        track_m: ca.SX | float = 1.5,
+    ) -> None:
+        """Declare where the wheels run (:attr:`Model.layout`).
+
+        Parameters
+        ----------
+        labels : tuple of str or None
+            Each wheel's road-input label (``"FL"`` for ``zr[FL]``, None for plain ``zr``).
+        offsets_m : tuple of float or casadi.SX
+            Each wheel's distance behind the first axle [m], a number or an expression of
+            the parameters.
+        tracks : tuple of int, optional
+            Each wheel's track, 0 left or 1 right (default all 0).
+        track_m : float or casadi.SX
+            The distance between the two tracks [m] (default 1.5), a number or an
+            expression of the parameters.
+        """
+        tracks = (0,) * len(labels) if tracks is None else tracks
+        self._layout = WheelLayout(tuple(labels), tuple(offsets_m), tuple(tracks), track_m)
+
+    def corner(
+        self,
+        label: str | None,
+        *,
+        spring: str,
+        tyre: str,
+        unsprung_mass: ca.SX | float,
+        static_load: str,
+    ) -> None:
+        """Declare a corner's suspension facts (:attr:`Model.corner_table`).
+
+        The damper declared with :meth:`damper` under the same label is the corner's damper.
+
+        Parameters
+        ----------
+        label : str or None
+            The corner (None in a single-corner model).
+        spring : str
+            Name of the corner's suspension-spring stiffness parameter [N/m].
+        tyre : str
+            Name of its tyre-stiffness parameter [N/m].
+        unsprung_mass : float or casadi.SX
+            The corner's unsprung mass [kg], a number or an expression of the parameters.
+        static_load : str
+            The key of its tyre's static load, declared with :meth:`static`.
+        """
+        self._corner_table[label] = Corner(spring, tyre, ca.SX(unsprung_mass), static_load)
+
+    def damper(
+        self,
+        component: Component,
+        defl: ca.SX,
+        vel: ca.SX,
+        rename: Callable[[str], str],
+        *,
+        corner: str | None = None,
+        state_rename: Callable[[str], str] | None = None,
+    ) -> Attachment:
+        """Attach a damper as :meth:`attach` does and declare it (:attr:`Model.dampers`).
+
+        The returned attachment's force is a symbol that :meth:`build` replaces by the
+        damper's force, keeping the dynamics with the symbol too (``DamperFacts.free``), so
+        that an analysis can put another law in the damper's place.
+
+        Parameters
+        ----------
+        component : Component
+            The damper law.
+        defl, vel : casadi.SX
+            Relative displacement [m] and velocity [m/s] across it, positive in extension.
+        rename : callable
+            Maps the component's local parameter and input names to model names.
+        corner : str or None
+            The damper's label (None in a single-corner model); declared once per label.
+        state_rename : callable, optional
+            Maps its local state names to model names (default ``rename``).
+
+        Returns
+        -------
+        Attachment
+            The component's attachment, its force replaced by the damper's force symbol.
+
+        Raises
+        ------
+        ValueError
+            A damper with this label was declared already.
+        """
+        if corner in self._dampers:
+            raise ValueError(f"{self.name}: a damper labelled {corner!r} is declared twice.")
+        used: dict[str, str] = {}
+
+        def recorded(fn: Callable[[str], str]) -> Callable[[str], str]:
+            def name(local: str) -> str:
+                used[local] = fn(local)
+                return used[local]
+
+            return name
+
+        n_x, n_u = len(self._comp_states), len(self._inputs)
+        att = self.attach(
+            component,
+            defl,
+            vel,
+            recorded(rename),
+            corner=corner,
+            state_rename=recorded(state_rename or rename),
+        )
+        states = {s.name() for s, _ in self._comp_states[n_x:]}
+        inputs = [n for n, _ in self._inputs[n_u:]]
+        symbol = ca.SX.sym(f"damper_force{'' if corner is None else f'[{corner}]'}")
+        smooth = att.force if att.force_smooth is None else att.force_smooth
+        self._dampers[corner] = {
+            "component": component,
+            "defl": defl,
+            "vel": vel,
+            "force": att.force,
+            "force_smooth": smooth,
+            "symbol": symbol,
+            "params": {k: v for k, v in used.items() if v in self._params},
+            "states": {k: v for k, v in used.items() if v in states},
+            "input": inputs[0] if inputs else None,
+        }
+        return dataclasses.replace(
+            att, force=symbol, force_smooth=None if att.force_smooth is None else symbol
+        )
 
     def attach(
         self,
@@ -960,6 +1108,17 @@ class ModelBuilder:
         u = ca.vertcat(*[s for _, s in self._inputs]) if self._inputs else ca.SX(0, 1)
         w = ca.vertcat(*[s for _, s in self._dist]) if self._dist else ca.SX(0, 1)
         constraints = tuple(self._constraints)
+        recs = list(self._dampers.values())
+        free = None
+        if recs:  # the damper forces are symbols so far: keep that form, then put them in
+            syms = ca.vertcat(*[r["symbol"] for r in recs])
+            exact = ca.vertcat(*[r["force"] for r in recs])
+            free = [xdot, y, xdot_s, y_s]
+            xdot, y = ca.substitute([xdot, y], [syms], [exact])
+            if xdot_s is not None:
+                smooth = ca.vertcat(*[r["force_smooth"] for r in recs])
+                xdot_s, y_s = ca.substitute([xdot_s, y_s], [syms], [smooth])
+        forces = [r[k] for r in recs for k in ("force", "force_smooth")]
         resolve = None
         if self._accels:
             a = ca.vertcat(*[s for s, _, _ in self._accels])
@@ -968,16 +1127,40 @@ class ModelBuilder:
             def resolve(e, a=a, a_star=a_star):
                 return ca.substitute(ca.SX(e), a, a_star)
 
-            exprs = [xdot, y] + [c.expr for c in constraints]
+            exprs = [xdot, y] + [c.expr for c in constraints] + forces
+            if free is not None:
+                exprs += free[:2]
             exprs = ca.substitute(exprs, [a], [a_star])
+            if free is not None:
+                free[:2], exprs = exprs[-2:], exprs[:-2]
             xdot, y = exprs[0], exprs[1]
             constraints = tuple(
                 Constraint(c.name, e, c.lower, c.upper)
-                for c, e in zip(constraints, exprs[2:], strict=True)
+                for c, e in zip(constraints, exprs[2 : 2 + len(constraints)], strict=True)
             )
+            forces = exprs[2 + len(constraints) :]
             if xdot_s is not None:
                 a_s = self._resolve_accelerations(x, u, w, xdot_s)
                 xdot_s, y_s = ca.substitute([xdot_s, y_s], [a], [a_s])
+                if free is not None:
+                    free[2:] = ca.substitute(free[2:], [a], [a_s])
+                    smooth = [r["force_smooth"] for r in recs]
+                    forces[1::2] = ca.substitute(smooth, [a], [a_s])
+        dampers = {}
+        if free is not None:
+            slots = FreeForces({k: r["symbol"] for k, r in self._dampers.items()}, *free)
+            for i, (label, r) in enumerate(self._dampers.items()):
+                dampers[label] = DamperFacts(
+                    r["component"],
+                    r["defl"],
+                    r["vel"],
+                    forces[2 * i],
+                    forces[2 * i + 1],
+                    slots,
+                    r["params"],
+                    r["states"],
+                    r["input"],
+                )
         inputs = [n for n, _ in self._inputs]
         channels = tuple(
             sorted(
@@ -985,6 +1168,7 @@ class ModelBuilder:
                 key=lambda ch: inputs.index(ch.input),
             )
         )
+        self._check_facts()
         return Model(
             name=self.name,
             x=x,
@@ -1007,7 +1191,57 @@ class ModelBuilder:
             smoothing="; ".join(self._smoothing),
             corners=corners,
             static=dict(self._static),
+            layout=self._layout,
+            corner_table={
+                k: dataclasses.replace(c, damper=dampers.get(k))
+                for k, c in self._corner_table.items()
+            },
+            dampers=dampers,
         )
+
+    def _check_facts(self) -> None:
+        """The declared layout and corners name what the model has (clear errors if not)."""
+        where = self.name
+
+        def of_params(what: str, expr) -> None:
+            syms = [v[0] for v in self._params.values()]
+            others = [
+                s.name() for s in ca.symvar(ca.SX(expr)) if not any(ca.is_equal(s, q) for q in syms)
+            ]
+            if others:
+                raise ValueError(
+                    f"{where}: {what} must be an expression of the parameters only; it "
+                    f"depends on {', '.join(others)}."
+                )
+
+        lay = self._layout
+        if lay is not None:
+            dist = [n for n, _ in self._dist]
+            for lab in lay.labels:
+                sfx = "" if lab is None else f"[{lab}]"
+                missing = [n for n in (f"zr{sfx}", f"zr_dot{sfx}") if n not in dist]
+                if missing:
+                    raise ValueError(
+                        f"{where}: the wheel layout names wheel {lab!r}, but the model has no "
+                        f"road input {', '.join(missing)} (declare it with disturbance)."
+                    )
+            for i, off in enumerate(lay.offsets_m):
+                of_params(f"wheel {lay.labels[i]!r}'s offset", off)
+            of_params("the track distance", lay.track_m)
+        for label, c in self._corner_table.items():
+            for role, name in (("spring", c.spring), ("tyre", c.tyre)):
+                if name not in self._params:
+                    raise ValueError(
+                        f"{where}: corner {label!r}: {role} {name!r} is not a parameter; "
+                        f"declared: {', '.join(self._params)}."
+                    )
+            if c.static_load not in self._static:
+                raise ValueError(
+                    f"{where}: corner {label!r}: static_load {c.static_load!r} is not a "
+                    f"static quantity (declare it with static); declared: "
+                    f"{', '.join(self._static) or 'none'}."
+                )
+            of_params(f"corner {label!r}'s unsprung_mass", c.unsprung_mass)
 
     #: Newton steps for relative accelerations that enter the equations nonlinearly.
     NEWTON_STEPS = 8
