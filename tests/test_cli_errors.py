@@ -508,9 +508,15 @@ def test_written_files_are_whole_and_not_private(tmp_path, capsys):
     assert leftovers(tmp_path) == []
 
 
-def test_long_simulation_in_pieces_is_the_one_piece_result(tmp_path, capsys, monkeypatch):
-    """Long simulation in pieces is the one piece result."""
-    argv = ["simulate", "--vehicle", str(EXAMPLE), "--duration-s", "2", "--step-at-s", "0.5"]
+@pytest.mark.parametrize("at_s", ["0.5", "0.333", "0.334", "0.666"])
+def test_long_simulation_in_pieces_is_the_one_piece_result(tmp_path, capsys, monkeypatch, at_s):
+    """Long simulation in pieces is the one piece result, a step at a boundary included.
+
+    With pieces of 333 intervals of 1 ms, a step at 0.333 s or 0.666 s rises between the
+    last sample of one piece and the first of the next; the road velocity there is the
+    central difference of the whole grid (numpy.gradient), not a one-sided one per piece.
+    """
+    argv = ["simulate", "--vehicle", str(EXAMPLE), "--duration-s", "2", "--step-at-s", at_s]
     assert main([*argv, "--out", str(tmp_path / "one.csv")]) == 0
     monkeypatch.setattr(cli_simulate, "SIM_CHUNK", 333)
     assert main([*argv, "--out", str(tmp_path / "pieces.csv")]) == 0

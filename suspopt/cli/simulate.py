@@ -111,8 +111,18 @@ def step_chunks(
     while i0 < n:
         i1 = min(n, i0 + chunk)
         t = np.arange(i0, i1 + 1) * dt_s
+        # the road velocity as numpy.gradient gives it on the whole grid: central
+        # differences with the neighbours beyond the piece's ends, one-sided only at the
+        # run's own ends, so a piece boundary changes nothing
+        j0, j1 = max(i0 - 1, 0), min(i1 + 1, n)
+        t_ext = np.arange(j0, j1 + 1) * dt_s
+        zr_ext = height_m * (t_ext > at_s)
+        zr_dot = np.gradient(zr_ext, t_ext)[i0 - j0 : i0 - j0 + t.size]
+        w = {"zr": zr_ext[i0 - j0 : i0 - j0 + t.size]}
+        if "zr_dot" in spec.model.disturbance_names:
+            w["zr_dot"] = zr_dot
         try:
-            traj = simulate(spec.model, t, w={"zr": height_m * (t > at_s)}, x0=x0)
+            traj = simulate(spec.model, t, w=w, x0=x0)
         except ValueError as exc:  # pragma: no cover - the flags are checked first
             raise CLIError(str(exc)) from None
         except SuspoptError as exc:  # the RK4 step (--dt-s) too long for the damper law
