@@ -1,18 +1,33 @@
 """Symbolic vehicle and damper models (CasADi); they know nothing of solvers or plots."""
 
 from . import dampers, presets, tyres
-from .core import Attachment, Component, ComponentContext, Constraint, Model, ParamInfo
+from .channels import ActuatorChannel, Lag
+from .core import (
+    Attachment,
+    Component,
+    ComponentContext,
+    Constraint,
+    Model,
+    ModelBuilder,
+    ParamInfo,
+)
+from .facts import Corner, DamperFacts, WheelLayout
 from .full_car import full_car
 from .half_car import half_car
 from .half_truck import half_truck
 from .quarter_car import quarter_car, single_dof
 
 __all__ = [
+    "ActuatorChannel",
     "Attachment",
     "Component",
     "ComponentContext",
     "Constraint",
+    "Corner",
+    "DamperFacts",
+    "Lag",
     "Model",
+    "ModelBuilder",
     "ParamInfo",
     "dampers",
     "full_car",
@@ -22,4 +37,5 @@ __all__ = [
     "quarter_car",
     "single_dof",
     "tyres",
+    "WheelLayout",
 ]
