@@ -4,13 +4,14 @@ Controllers (:mod:`.laws`) are frozen settings with a sample time; bound to a
 :class:`Plant` they return one command per semi-active damper from measured signals.
 :func:`evaluate` runs them on the nonlinear model over the same roads and tabulates
 ride, travel, tyre-load, energy and timing figures; every realised force is admissible
-because the damper component projects every command. :class:`Observed` puts a
-Kalman filter (:class:`KalmanObserver`) in front of any controller, for runs with
-sensor noise.
+because the damper component projects every command. :class:`Observed` (:mod:`.observed`)
+puts a Kalman filter (:class:`KalmanObserver`, :mod:`.observer`; its algebra in
+:mod:`.kalman`) in front of any controller, for runs with sensor noise.
 """
 
 from .cost import Weights
 from .evaluate import ClosedLoopRun, Evaluation, evaluate, format_table, interval_function
+from .kalman import KalmanFilter, ObserverDesign
 from .laws import (
     ADD,
     ClippedLQR,
@@ -23,14 +24,8 @@ from .laws import (
     Skyhook,
     lqr_design,
 )
-from .observer import (
-    KalmanFilter,
-    KalmanObserver,
-    Observed,
-    ObserverDesign,
-    admissible_sensors,
-    iso8608_velocity_psd,
-)
+from .observed import Observed
+from .observer import KalmanObserver, admissible_sensors, iso8608_velocity_psd
 from .plant import Plant
 
 __all__ = [

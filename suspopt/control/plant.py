@@ -343,6 +343,33 @@ class Plant:
         """
         return self.force_model().state_names
 
+    @cached_property
+    def measurement_state_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The measurement Jacobian on the mechanical states at rest; the state-only rows.
+
+        ``(J, state_only)``: J = d measure / d x at x = 0, u = 0, w = 0 restricted to
+        :attr:`mechanical_states`, shape (n_meas, n_mech) [signal unit per state unit];
+        ``state_only`` is True for the entries that depend structurally on those states
+        alone (no command, road or valve lag state), shape (n_meas,). Both read-only. The
+        observer's rows for state-only derived sensors (``sprung_vel``, ``unsprung_vel``).
+        """
+        m = self.model
+        expr = self.measure(m.x, m.u, m.w, m.p)
+        lag = [m.x[m.state_names.index(c.lag_state)] for c in self.channels if c.lag_state]
+        others = ca.vertcat(m.u, m.w, *lag)
+        only = np.array(
+            [not ca.depends_on(expr[i], others) for i in range(expr.numel())], dtype=bool
+        )
+        fn = ca.Function("meas_jac", [m.x, m.u, m.w, m.p], [ca.densify(ca.jacobian(expr, m.x))])
+        n = len(self.measurement_names)
+        Jx = np.array(
+            fn(np.zeros(m.nx), np.zeros(m.nu), np.zeros(m.nw), self.p), dtype=float
+        ).reshape(n, m.nx)
+        keep = [m.state_names.index(s) for s in self.mechanical_states]
+        J = Jx[:, keep]
+        J.flags.writeable = only.flags.writeable = False
+        return J, only
+
     def _candidate_states(self) -> list[int]:
         lag = {c.lag_state for c in self.channels if c.lag_state}
         return [i for i, n in enumerate(self.model.state_names) if n not in lag]

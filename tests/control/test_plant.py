@@ -106,3 +106,33 @@ def test_plant_refuses_passive_models():
         Plant(quarter_car(ms=MS, mu=MU, ks=KS, kt=KT, damper=dampers.Linear(c=1.0)))
     with pytest.raises(ValueError, match="c_max"):
         Plant(qc(), params={"c_max": 100.0})
+
+
+def test_measurement_state_rows_are_the_quarter_car_sensor_rows():
+    """Rows of eq. 2.7's signals on (zs, zs', zu, zu'); state-only where no command or road
+    enters (the valve lag state counts as a command)."""
+    ct = 120.0
+    car = quarter_car(
+        ms=MS, mu=MU, ks=KS, kt=KT, ct=ct, damper=SemiActive(c_min=300.0, c_max=4000.0, tau=0.01)
+    )
+    pl = Plant(car)
+    J, state_only = pl.measurement_state_rows
+    assert J.shape == (len(pl.measurement_names), 4) and state_only.shape == (J.shape[0],)
+    rows = dict(zip(pl.measurement_names, J, strict=True))
+    only = dict(zip(pl.measurement_names, state_only, strict=True))
+    expected = {
+        "susp_defl": ([1.0, 0.0, -1.0, 0.0], True),
+        "damper_vel": ([0.0, 1.0, 0.0, -1.0], True),
+        "body_pos": ([1.0, 0.0, 0.0, 0.0], True),
+        "wheel_pos": ([0.0, 0.0, 1.0, 0.0], True),
+        "sprung_vel": ([0.0, 1.0, 0.0, 0.0], True),
+        "unsprung_vel": ([0.0, 0.0, 0.0, 1.0], True),
+        "tyre_force": ([0.0, 0.0, -KT, -ct], False),  # the road enters
+    }
+    for name, (row, alone) in expected.items():
+        np.testing.assert_allclose(rows[name], row, atol=1e-9 * KT, err_msg=name)
+        assert only[name] == alone, name
+    for name in ("body_acc", "damper_force", "sprung_acc"):  # through the valve state
+        assert not only[name], name
+    with pytest.raises(ValueError, match="read-only"):
+        J[0, 0] = 1.0
