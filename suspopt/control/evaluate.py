@@ -20,7 +20,6 @@ state unless wrapped in :class:`~suspopt.control.observer.Observed`.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -29,6 +28,7 @@ from types import MappingProxyType
 import casadi as ca
 import numpy as np
 
+from .._integrators import MAX_SUBSTEPS, check_along, choose_substeps, rk4_step
 from .._resources import check_memory
 from .._validation import positive
 from .._validation import seed as checked_seed
@@ -38,7 +38,7 @@ from ..linear.weighting import weight_time_history
 from ..models.core import Model
 from ..models.semiactive import SemiActiveChannel, admissibility_violation
 from ..road.profile import RoadProfile
-from ..simulate import RK4_LIMIT, Trajectory, _rk4_step, fastest_mode_along
+from ..simulate import Trajectory
 from .cost import Weights
 from .laws import Controller
 from .observer import resolve_signals
@@ -224,7 +224,7 @@ def interval_function(plant: Plant, m: int, substeps: int) -> ca.Function:
     if key in cache:
         return cache[key]
     model = plant.model
-    step = _rk4_step(model, substeps)
+    step = rk4_step(model, substeps)
     x = ca.SX.sym("x", model.nx)
     W = ca.SX.sym("W", model.nw, m + 1)
     h = ca.SX.sym("h")
@@ -242,55 +242,6 @@ def interval_function(plant: Plant, m: int, substeps: int) -> ca.Function:
     )
     cache[key] = fn
     return fn
-
-
-#: Most RK4 substeps per grid step: the step is unrolled symbolically, so more means a
-#: model too stiff for a fixed step (a valve lag or a mass far below any real one).
-MAX_SUBSTEPS = 1000
-
-
-def _substeps_for(plant: Plant, h: float) -> int:
-    """RK4 substeps so that |λ| h_sub <= 1 for the fastest mode at rest (>= 1).
-
-    Raises ``ValueError`` when that is more than :data:`MAX_SUBSTEPS`.
-    """
-    m = plant.model
-    try:
-        A = np.array(
-            m.jacobians(np.zeros(m.nx), np.zeros(m.nu), np.zeros(m.nw), plant.p)[0], dtype=float
-        ).reshape(m.nx, m.nx)
-        fastest = float(np.max(np.abs(np.linalg.eigvals(A))))
-    except (RuntimeError, np.linalg.LinAlgError):  # pragma: no cover - defensive
-        return 1
-    if not math.isfinite(fastest):  # pragma: no cover - defensive
-        return 1
-    n = max(1, math.ceil(fastest * h / 1.0))
-    if n > MAX_SUBSTEPS:
-        raise ValueError(
-            f"evaluate: the plant's fastest mode at rest (|λ| = {fastest:.3g} 1/s) needs {n} "
-            f"RK4 steps per record_dt = {h:g} s, more than {MAX_SUBSTEPS}: the model is too "
-            "stiff for a fixed step (a valve lag tau or a mass far below a real one?); "
-            "shorten record_dt or check the parameters."
-        )
-    return n
-
-
-def _check_stability(plant: Plant, X, U, W, h: float, substeps: int, where: str, name: str):
-    """Raise when a recorded state had a mode too fast for the RK4 step.
-
-    The Jacobian at rest can miss what only motion excites (an MR damper's hysteretic
-    state stiffens as it saturates), so the fastest mode is checked along the run; a
-    run past RK4's limit is numerically wrong even while finite.
-    """
-    h_sub = h / substeps
-    fastest = fastest_mode_along(plant.model, plant.p, X, U, W, samples=64)
-    if fastest * h_sub > RK4_LIMIT:
-        raise SolverError(
-            f"{where}: under {name} the plant reached a mode of |λ| = {fastest:.3g} 1/s, too "
-            f"fast for the RK4 step {h_sub:.3g} s (|λ| h = {fastest * h_sub:.2f} > "
-            f"{RK4_LIMIT}); the run is not valid. Pass substeps >= "
-            f"{math.ceil(fastest * h)} (|λ| h <= 1) or a smaller record_dt."
-        )
 
 
 def _rest_state(plant: Plant, w0: np.ndarray) -> np.ndarray:
@@ -549,7 +500,7 @@ def evaluate(
     if not roads or not all(isinstance(r, RoadProfile) for r in roads):
         raise TypeError(f"{where}: road must be a RoadProfile or a sequence of them.")
     if substeps is None:
-        substeps = _substeps_for(plant, h)
+        substeps = choose_substeps(where, model, plant.p, h, step="record_dt")
     elif (
         isinstance(substeps, bool)
         or not isinstance(substeps, int)
@@ -666,7 +617,19 @@ def evaluate(
             U[:, n_rec] = u
             YT[n_rec] = np.asarray(model.out(x, u, W[:, n_rec], plant.p)).ravel()
             X, Y = XT.T, YT.T
-            _check_stability(plant, X, U, W, h, substeps, where, name)
+            check_along(
+                where,
+                f"under {name} the plant reached",
+                model,
+                plant.p,
+                X,
+                U,
+                W,
+                h,
+                substeps,
+                samples=64,
+                remedies=" or a smaller record_dt",
+            )
             hold = np.repeat(cmds, m, axis=1)
             hold = np.hstack([hold, hold[:, -1:]])
             req = hold if pol.kind == "force" else Y[r_out]

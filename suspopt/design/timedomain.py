@@ -36,9 +36,9 @@ from types import MappingProxyType
 import casadi as ca
 import numpy as np
 
+from .._integrators import rk4_step, signals, time_grid
 from ..errors import SolverError
 from ..models.core import Model, _replace
-from ..simulate import _rk4_step, _signals, _time_grid
 from ._analysis import quantity_unit
 from .problem import _IPOPT_DEFAULTS, ConstraintValue, _check_ipopt_options
 
@@ -290,7 +290,7 @@ def optimize_time_domain(
     settle = float(settle_s)
     if not (math.isfinite(settle) and settle >= 0):
         raise ValueError(f"{_WHERE}: settle_s must be finite and >= 0 [s]; got {settle_s!r}.")
-    tt = _time_grid(t)
+    tt = time_grid(t, _WHERE)
     H = np.diff(tt)
     h = float(H.mean())
     if np.ptp(H) > 1e-9 * h:
@@ -299,7 +299,7 @@ def optimize_time_domain(
             f"{_WHERE}: t must be uniform (one step for every shooting interval) [s]; got "
             f"steps from {H.min():.6g} to {H.max():.6g} s (t[{k + 1}] - t[{k}] = {H[k]:.6g})."
         )
-    W = _signals("w", model.disturbance_names, road, tt)
+    W = signals("w", model.disturbance_names, road, tt, _WHERE)
     mask = (tt - tt[0] >= settle - 1e-12 * h).astype(float)
     if mask.sum() < 2:
         raise ValueError(
@@ -333,7 +333,7 @@ def optimize_time_domain(
     nx, nw = model.nx, model.nw
     sel = [model.output_names.index(k) for k in dict.fromkeys([*weights, *limits])]
     N = tt.size - 1
-    step = _rk4_step(nlp_model, substeps)
+    step = rk4_step(nlp_model, substeps)
     out = nlp_model.out
     u0 = np.zeros(model.nu)
 

@@ -3,8 +3,9 @@
 Identification evaluates one model output over a whole measured record for many
 parameter vectors (a population of the global search) and, in the refinement, together
 with its exact derivatives with respect to the free parameters and initial states. Both
-are fixed-step RK4 loops over the record (the model's own ``ode``; disturbances linear
-between samples), generated to C and compiled once per model structure by
+are fixed-step RK4 loops over the record (the integration kernel's
+:func:`~suspopt._integrators.rk4_advance` on the model's own ``ode``; disturbances
+linear between samples), generated to C and compiled once per model structure by
 :func:`suspopt._compile.compiled_loop` (CasADi's virtual machine without a compiler).
 
 The derivatives are the exact sensitivities of the discrete RK4 map: the augmented
@@ -28,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from .._compile import compiled_loop
+from .._integrators import rk4_advance
 from ..models.core import Model
 
 _WORKERS = max(
@@ -90,23 +92,7 @@ class RecordSimulator:
         nx, ns = m.nx, self.ns
         w0, w1, h = ca.SX.sym("w0", m.nw), ca.SX.sym("w1", m.nw), ca.SX.sym("h")
         x = ca.SX.sym("x", nx)
-
-        def w_at(s):
-            w = w0 + s * (w1 - w0)
-            for iv, iq in rate:
-                w[iv] = (w1[iq] - w0[iq]) / h
-            return w
-
-        dt = h / substeps
-        xk = x
-        for j in range(substeps):
-            a, b = j / substeps, (j + 0.5) / substeps
-            c = (j + 1) / substeps
-            k1 = m.ode(xk, m.u, w_at(a), m.p)
-            k2 = m.ode(xk + dt / 2 * k1, m.u, w_at(b), m.p)
-            k3 = m.ode(xk + dt / 2 * k2, m.u, w_at(b), m.p)
-            k4 = m.ode(xk + dt * k3, m.u, w_at(c), m.p)
-            xk = xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xk = rk4_advance(m.ode, x, m.u, w0, w1, h, m.p, substeps, rate)
         y = m.y[self.iy]
         if not sens:
             step = ca.Function("so_step", [x, m.u, w0, w1, h, m.p], [ca.densify(xk)])

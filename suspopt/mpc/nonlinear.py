@@ -55,6 +55,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
+from .._integrators import radau_residuals, rk4_step
 from .._resources import check_memory
 from .._validation import one_of
 from ..control.laws import Policy, lqr_design
@@ -62,7 +63,6 @@ from ..control.observer import iso8608_velocity_psd
 from ..control.plant import Plant, command_bounds
 from ..errors import SolverError
 from ..models.core import Constraint, Model
-from ..simulate import _rk4_step
 from .controller import _HorizonSettings, _Predictive
 
 __all__ = ["INTEGRATORS", "METHODS", "QP_SOLVERS", "NMPCConfig", "NMPCPlan", "NonlinearMPC"]
@@ -306,10 +306,6 @@ def _planning_view(model: Model, plant: Plant) -> Model:
     return dataclasses.replace(model, u=u_new, xdot=xdot, y=y, constraints=tuple(cons + extra))
 
 
-#: Butcher matrix of the two-stage Radau IIA method (c = 1/3, 1; b = its last row).
-_RADAU_A = ((5.0 / 12.0, -1.0 / 12.0), (3.0 / 4.0, 1.0 / 4.0))
-
-
 class _Transcription:
     """The multiple-shooting NLP of :class:`NonlinearMPC`, built once."""
 
@@ -374,7 +370,7 @@ class _Transcription:
         x0 = ca.SX.sym("x0", nx)
         W = ca.SX.sym("W", nw, N + 1)
         theta = ca.vertcat(x0, ca.vec(W))
-        step = _rk4_step(m, cfg.substeps)
+        step = rk4_step(m, cfg.substeps)
         out = m.out
         wv = cfg.weights.vector(names, where="NonlinearMPC")
         wz = np.flatnonzero(wv > 0)
@@ -387,12 +383,10 @@ class _Transcription:
         h = cfg.dt
         for k in range(N):
             if radau:  # stiffly accurate: the last stage is the next state
-                w1 = W[:, k] + (W[:, k + 1] - W[:, k]) / 3.0
-                f1 = f(Xc[:, k], U[:, k], w1, p)
-                f2 = f(X[:, k + 1], U[:, k], W[:, k + 1], p)
-                a = _RADAU_A
-                eq.append((Xc[:, k] - X[:, k] - h * (a[0][0] * f1 + a[0][1] * f2)) * inv_xs)
-                eq.append((X[:, k + 1] - X[:, k] - h * (a[1][0] * f1 + a[1][1] * f2)) * inv_xs)
+                stages = radau_residuals(
+                    f, X[:, k], Xc[:, k], X[:, k + 1], U[:, k], W[:, k], W[:, k + 1], h, p
+                )
+                eq += [r * inv_xs for r in stages]
             else:
                 x_next = step(X[:, k], U[:, k], W[:, k], W[:, k + 1], h, p)
                 eq.append((X[:, k + 1] - x_next) * inv_xs)
