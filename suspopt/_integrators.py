@@ -282,8 +282,9 @@ def rk4_step(model: Model, substeps: int) -> ca.Function:
     --------
     >>> from suspopt.models import quarter_car, dampers
     >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1e3))
-    >>> rk4_step(car, 2).name_in()
-    ['x', 'u', 'w0', 'w1', 'h', 'p']
+    >>> step = rk4_step(car, 2)  # (x, u, w0, w1, h, p) -> x_next
+    >>> step.n_in(), step.size1_out(0)
+    (6, 4)
     """
     w0, w1, h = _step_syms(model)
     x = ca.SX.sym("x", model.nx)
