@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..._integrators import MAX_SUBSTEPS
 from ...models.semiactive import SemiActive
 from .schema import (
     ROAD_CLASS,
@@ -69,8 +70,6 @@ CONTROLLERS = (
 C_MIN, C_MAX = 300.0, 4000.0
 #: The recording step of the closed loop and the classic laws' sample time [s].
 RECORD_DT = 1e-3
-#: Most RK4 substeps per recording step the closed loop may need (|λ| h <= 1 each).
-_MAX_SUBSTEPS = 1000
 #: Memory of the closed loop per recorded sample and run [bytes] (states, outputs,
 #: inputs, road, forces, bands: about 30 signals of the semi-active quarter car), with
 #: one more run's worth of working arrays.
@@ -346,12 +345,12 @@ def check_mpc(config: Mapping[str, Any], where: str) -> MpcPlan:
     )
     # the integrator
     lam = _fastest_mode(v)
-    if not lam * RECORD_DT <= _MAX_SUBSTEPS:
+    if not lam * RECORD_DT <= MAX_SUBSTEPS:
         wrote = [k for k in ("ms", "mu", "ks", "kt", "ct", "c_max", "tau") if k in gv]
         keys = ", ".join(f"{k} = {show(gv[k])}" for k in wrote) or "the defaults"
         raise CLIError(
             f"{where}: [vehicle] {keys}: the car's fastest mode (|λ| = {lam:.3g} 1/s, with "
-            f"c_max and tau) needs more than {_MAX_SUBSTEPS} RK4 substeps per "
+            f"c_max and tau) needs more than {MAX_SUBSTEPS} RK4 substeps per "
             f"{RECORD_DT:g} s recording step; check the masses, stiffnesses, c_max and tau"
         )
     return MpcPlan(where, t, given, dts, length)
