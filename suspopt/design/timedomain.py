@@ -39,7 +39,7 @@ import numpy as np
 
 from .._integrators import rk4_step, signals, time_grid
 from ..errors import SolverError
-from ..models.core import Model, _replace
+from ..models.core import Model
 from .config import IPOPT_DEFAULTS, check_ipopt_options
 from .quantities import OutputStatistics, parse_spec
 from .results import ConstraintValue
@@ -249,18 +249,8 @@ def optimize_time_domain(
     opts = dict(solver_options or {})
     check_ipopt_options(_WHERE, opts)
 
-    nlp_model = model
-    smoothing = ""
-    if smooth and model.xdot_smooth is not None:
-        nlp_model = _replace(
-            model,
-            xdot=model.xdot_smooth,
-            y=model.y_smooth if model.y_smooth is not None else model.y,
-            xdot_smooth=None,
-            y_smooth=None,
-            smoothing="",
-        )
-        smoothing = model.smoothing
+    nlp_model = model.smoothed() if smooth else model
+    smoothing = model.smoothing if nlp_model is not model else ""
     names = list(box)
     idx = [model.param_names.index(n) for n in names]
     lo = np.array([box[n][0] for n in names])

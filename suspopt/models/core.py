@@ -344,6 +344,36 @@ class Model:
             new[k] = _checked_param(f"{self.name}.with_params", k, v, self.param_info[k])
         return _replace(self, params=new)
 
+    def smoothed(self) -> Model:
+        """The model whose dynamics are its regularised ones (itself when it has none).
+
+        ``xdot_smooth`` / ``y_smooth`` become ``xdot`` / ``y``, for a consumer that wants
+        the smooth law throughout (a gradient-based optimiser over a simulated record);
+        the result has no further smooth form and keeps everything else.
+
+        Returns
+        -------
+        Model
+
+        Examples
+        --------
+        >>> from suspopt.models import quarter_car, dampers
+        >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+        ...                   damper=dampers.Coulomb(F0=200.0, v_eps=0.0))
+        >>> car.xdot_smooth is not None, car.smoothed().xdot_smooth is None
+        (True, True)
+        """
+        if self.xdot_smooth is None:
+            return self
+        return _replace(
+            self,
+            xdot=self.xdot_smooth,
+            y=self.y if self.y_smooth is None else self.y_smooth,
+            xdot_smooth=None,
+            y_smooth=None,
+            smoothing="",
+        )
+
     def static_loads(self, params: Mapping[str, float] | None = None) -> dict[str, float]:
         """Static load of each tyre [N], by its ``tyre_force`` output name.
 
