@@ -25,20 +25,18 @@ and :attr:`Policy.fallbacks` counts the failed steps.
 
 from __future__ import annotations
 
-import abc
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
+from functools import cached_property
 
 import numpy as np
 
-from .._validation import nonnegative, one_of, positive
-from ..control.cost import Weights
-from ..control.laws import Controller, Policy
+from .._validation import nonnegative, one_of
 from ..control.plant import Plant
 from ..errors import SolverError
 from ..models.core import Model
+from .predictive import HorizonSettings, PredictiveController, PredictivePolicy
 from .qp import CondensedQP
 
 __all__ = ["MPCConfig", "MPCPlan", "SemiActiveMPC"]
@@ -67,47 +65,7 @@ OSQP_DEFAULTS = {
 
 
 @dataclass(frozen=True, kw_only=True)
-class _HorizonSettings:
-    """The settings both MPCs take (documented by each of them)."""
-
-    dt: float = 0.005
-    horizon: int = 20
-    weights: Weights = field(default_factory=Weights)
-    travel_max: float = 0.05  # m: assumed free travel of a car corner before its stops
-    travel_weight: float = 1e4  # 1 cm over the limit adds 120, ~100 samples of stage cost
-    preview: bool = True
-    terminal: bool = True
-    passive_c: float | None = None
-    solver_options: Mapping[str, object] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        w = type(self).__name__
-        object.__setattr__(self, "dt", positive(w, "dt", self.dt, unit="s"))
-        if isinstance(self.horizon, bool) or not isinstance(self.horizon, (int, np.integer)):
-            raise TypeError(f"{w}: horizon must be an integer >= 1 [steps]; got {self.horizon!r}.")
-        if self.horizon < 1:
-            raise ValueError(f"{w}: horizon must be an integer >= 1 [steps]; got {self.horizon!r}.")
-        object.__setattr__(self, "horizon", int(self.horizon))
-        if not isinstance(self.weights, Weights):
-            raise TypeError(f"{w}: weights must be a suspopt.control.Weights.")
-        object.__setattr__(self, "travel_max", positive(w, "travel_max", self.travel_max, unit="m"))
-        object.__setattr__(
-            self, "travel_weight", nonnegative(w, "travel_weight", self.travel_weight, unit="1/m")
-        )
-        for name in ("preview", "terminal"):
-            if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"{w}: {name} must be True or False; got {getattr(self, name)!r}.")
-        if self.passive_c is not None:
-            object.__setattr__(
-                self, "passive_c", nonnegative(w, "passive_c", self.passive_c, unit="N s/m")
-            )
-        if not isinstance(self.solver_options, Mapping):
-            raise TypeError(f"{w}: solver_options must be a dict of solver options.")
-        object.__setattr__(self, "solver_options", MappingProxyType(dict(self.solver_options)))
-
-
-@dataclass(frozen=True, kw_only=True)
-class MPCConfig(_HorizonSettings):
+class MPCConfig(HorizonSettings):
     """Settings of :class:`SemiActiveMPC`.
 
     Parameters
@@ -333,86 +291,7 @@ class _CvxpyBackend:
 
 
 @dataclass(frozen=True, eq=False)
-class _Predictive(Controller):
-    """What the two MPCs share: prediction model, settings, parameters and policies."""
-
-    model: Model
-    config: object = None
-    params: Mapping[str, float] | None = None
-    _CONFIG = object
-
-    def __post_init__(self) -> None:
-        name = type(self).__name__
-        if not isinstance(self.model, Model):
-            raise TypeError(
-                f"{name}: model must be a suspopt Model; got {type(self.model).__name__}."
-            )
-        if not isinstance(self.config, self._CONFIG):
-            raise TypeError(f"{name}: config must be an {self._CONFIG.__name__}.")
-
-    @property
-    def dt(self) -> float:
-        """Sample time [s]."""
-        return self.config.dt
-
-    @property
-    def plant(self) -> Plant:
-        """The prediction model bound to its parameters."""
-        cached = self.__dict__.get("_plant")
-        if cached is None:
-            cached = Plant(self.model, self.params)
-            object.__setattr__(self, "_plant", cached)
-        return cached
-
-    @abc.abstractmethod
-    def _policy_class(self) -> type:
-        """The policy class this controller binds (defined by each MPC)."""
-
-    def bind(self, plant: Plant):
-        """A real-time policy for ``plant`` (states, inputs and roads matched by name).
-
-        Parameters
-        ----------
-        plant : Plant
-            The vehicle the policy runs on (the one simulated). It must have the
-            prediction model's states (the mechanical states for the QP form) and road
-            inputs, matched by name, and the same semi-active dampers; it may have more
-            states (a more detailed model than the one the controller plans with).
-
-        Returns
-        -------
-        Policy
-            Commands every ``config.dt`` seconds; with ``config.preview`` it asks for
-            the road over the horizon (``preview_steps = config.horizon``).
-
-        Raises
-        ------
-        ValueError
-            The plant lacks a state or road input of the prediction model, or its
-            semi-active dampers differ.
-        """
-        return self._policy_class()(self, plant)
-
-    def policy(self):
-        """A policy on the prediction model itself."""
-        return self._policy_class()(self, self.plant)
-
-    def _plan_inputs(self, x, w_ahead) -> tuple[np.ndarray, np.ndarray]:
-        """The state and the road over the horizon given to :meth:`plan`, checked."""
-        where = f"{type(self).__name__}.plan"
-        xx = self.model.vector("x", x, where=where)
-        N = self.config.horizon
-        W = np.zeros((self.model.nw, N + 1)) if w_ahead is None else np.asarray(w_ahead, float)
-        if W.shape != (self.model.nw, N + 1):
-            raise ValueError(
-                f"{where}: w_ahead must have shape ({self.model.nw}, {N + 1}) "
-                f"(road inputs by samples over the horizon); got {W.shape}."
-            )
-        return xx, W
-
-
-@dataclass(frozen=True, eq=False)
-class SemiActiveMPC(_Predictive):
+class SemiActiveMPC(PredictiveController):
     """Model predictive control of the semi-active dampers of ``model`` (QP form).
 
     Parameters
@@ -457,26 +336,22 @@ class SemiActiveMPC(_Predictive):
         c = self.config
         return f"MPC ({c.backend}, N={c.horizon}{', preview' if c.preview else ''})"
 
-    @property
+    @cached_property
     def qp(self) -> CondensedQP:
         """The condensed QP (built once)."""
-        cached = self.__dict__.get("_qp")
-        if cached is None:
-            c = self.config
-            cached = CondensedQP.build(
-                self.plant,
-                dt=c.dt,
-                horizon=c.horizon,
-                weights=c.weights,
-                travel_max=c.travel_max,
-                travel_weight=c.travel_weight,
-                band_weight=c.band_weight,
-                terminal=c.terminal,
-                band=c.band,
-                lag=c.lag,
-            )
-            object.__setattr__(self, "_qp", cached)
-        return cached
+        c = self.config
+        return CondensedQP.build(
+            self.plant,
+            dt=c.dt,
+            horizon=c.horizon,
+            weights=c.weights,
+            travel_max=c.travel_max,
+            travel_weight=c.travel_weight,
+            band_weight=c.band_weight,
+            terminal=c.terminal,
+            band=c.band,
+            lag=c.lag,
+        )
 
     def _policy_class(self) -> type:
         return _MPCPolicy
@@ -509,35 +384,15 @@ class SemiActiveMPC(_Predictive):
         return res
 
 
-class _MPCPolicy(Policy):
-    """The MPC's real-time loop: vectors, warm start, solve, fallback, projection."""
+class _MPCPolicy(PredictivePolicy):
+    """The MPC's real-time loop: vectors, warm start, solve, projection onto the band."""
 
     def __init__(self, mpc: SemiActiveMPC, plant: Plant) -> None:
         cfg = mpc.config
-        super().__init__("force", cfg.dt)
-        self.mpc = mpc
-        self.qp = qp = mpc.qp
         pred = mpc.plant
-        self.preview_steps = cfg.horizon if cfg.preview else 0
-        self.preview = cfg.preview
-        # map the plant's signals onto the prediction model's
-        try:
-            self.ix = np.array([plant.model.state_names.index(s) for s in pred.mechanical_states])
-            self.iw = np.array(
-                [plant.model.disturbance_names.index(s) for s in pred.model.disturbance_names]
-            )
-        except ValueError:
-            raise ValueError(
-                "SemiActiveMPC: the plant must have the prediction model's mechanical states "
-                f"({', '.join(pred.mechanical_states)}) and road inputs "
-                f"({', '.join(pred.model.disturbance_names)})."
-            ) from None
-        if [c.input for c in plant.channels] != [c.input for c in pred.channels]:
-            raise ValueError(
-                "SemiActiveMPC: the plant's semi-active dampers "
-                f"({', '.join(c.input for c in plant.channels)}) differ from the prediction "
-                f"model's ({', '.join(c.input for c in pred.channels)})."
-            )
+        super().__init__(mpc, plant, pred.mechanical_states)
+        self.qp = qp = mpc.qp
+        self.N, self.nd = qp.N, qp.nd
         self.iv = plant.velocity_index
         self.isoft = plant.index([c.soft for c in plant.channels])
         self.ihard = plant.index([c.hard for c in plant.channels])
@@ -549,31 +404,21 @@ class _MPCPolicy(Policy):
         )
         self.out, self.p_plant = plant.model.out, plant.p
         self.u_zero = np.zeros(plant.model.nu)
-        c_pas = cfg.passive_c
-        if c_pas is not None:
-            plant.check_coefficient("SemiActiveMPC", "passive_c", c_pas)
+        c_pas = self.passive_c
         self.c_passive = (
             0.5 * (self.c_min + self.c_max) if c_pas is None else np.full(plant.n_channels, c_pas)
         )
-        self.zr_rows = np.array([i for i, _ in pred.road_pairs()])
-        self.rate_rows = np.array([j for _, j in pred.road_pairs() if j is not None], dtype=int)
         settings = cfg.osqp_settings()
         self.backend = (_OSQPBackend if cfg.backend == "osqp" else _CvxpyBackend)(qp, settings)
-        self.last_status = ""
-        self.last_plan: MPCPlan | None = None
-        self.solve_times: list[float] = []
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous plan, the solver's warm start and the counters."""
         super().reset()
         self.backend.reset()
-        self.z_prev = None
         self.F_plan = None
-        self.plan_age = 0
-        self.solve_times = []
         self.last_solve_time = 0.0
-        self._zeros = np.zeros(self.qp.N * self.qp.nd)
+        self._zeros = np.zeros(self.N * self.nd)
 
     def _x_pred(self, x_full: np.ndarray, w0: np.ndarray) -> np.ndarray:
         """The prediction's state: mechanical states, then each lagged damper's force.
@@ -587,26 +432,16 @@ class _MPCPolicy(Policy):
         y = np.asarray(self.out(x_full, self.u_zero, w0, self.p_plant), dtype=float).ravel()
         return np.concatenate([x_m, y[self.f_lag]])
 
-    def _theta(self, x_mech: np.ndarray, W: np.ndarray) -> np.ndarray:
-        if not self.preview:
-            w0 = W[:, :1].copy()
-            w0[self.rate_rows] = 0.0  # level road ahead at the current height
-            W = np.repeat(w0, self.qp.N + 1, axis=1)
-        return np.concatenate([x_mech, W.T.ravel()])
-
     def _solve_forces(self, x_full: np.ndarray, W: np.ndarray):
-        """(forces F_0..F_{N-1} [N] stage-major, theta) or (None, theta) on failure."""
+        """(forces F_0..F_{N-1} [N] stage-major, theta) or (None, theta) on failure.
+
+        A success makes the forces the nominal of the next step's linearisation.
+        """
         qp = self.qp
-        N, nd = qp.N, qp.nd
-        x_m = self._x_pred(x_full, W[:, 0])
-        Wm = W[self.iw]
-        if Wm.shape[1] < N + 1:
-            Wm = np.hstack([Wm, np.repeat(Wm[:, -1:], N + 1 - Wm.shape[1], axis=1)])
-        theta = self._theta(x_m, Wm[:, : N + 1])
-        if self.F_plan is not None:
-            F_nom = np.concatenate([self.F_plan[nd:], self.F_plan[-nd:]])
-        else:
-            F_nom = self._zeros
+        nd = self.nd
+        theta = self._theta(self._x_pred(x_full, W[:, 0]), W)
+        F_plan = self.F_plan
+        F_nom = self._zeros if F_plan is None else np.concatenate([F_plan[nd:], F_plan[-nd:]])
         q, lb, ub = qp.vectors(theta, F_nom)
         z_warm = None if self.z_prev is None else qp.shift(self.z_prev)
         z, ok, status, t_solve = self.backend.solve(q, lb, ub, z_warm)
@@ -616,7 +451,8 @@ class _MPCPolicy(Policy):
         if not ok or z is None or not np.all(np.isfinite(z)):
             return None, theta
         self.z_prev = z
-        return qp.forces(z), theta
+        self.F_plan = F = qp.forces(z)
+        return F, theta
 
     def solve(self, x_full: np.ndarray, W: np.ndarray) -> MPCPlan | None:
         """Solve from the plant state ``x_full`` and road ``W`` (n_dist, >= 1 column).
@@ -624,11 +460,10 @@ class _MPCPolicy(Policy):
         Returns the plan (forces, predicted states and velocities) or None on failure.
         """
         qp = self.qp
-        N, nd = qp.N, qp.nd
+        N, nd = self.N, self.nd
         F, theta = self._solve_forces(x_full, W)
         if F is None:
             return None
-        self.F_plan = F
         X = qp.Xn @ np.concatenate([theta, F])
         v = qp.G[N * nd : 2 * N * nd] @ theta + qp.Vu @ F
         plan = MPCPlan(
@@ -641,24 +476,18 @@ class _MPCPolicy(Policy):
         self.last_plan = plan
         return plan
 
-    def __call__(self, t, y, x, w):
-        """The force to request now [N], shape (n_channels,)."""
-        v0 = y[self.iv]
-        soft, hard = y[self.isoft], y[self.ihard]
-        nd = self.qp.nd
+    def _solve_stages(self, x, w):
         F, _ = self._solve_forces(x, w)
-        if F is not None:
-            self.F_plan = F
-            self.plan_age = 0
-            F0 = F[:nd]
-            self.last_fallback = False
-        else:
-            self.fallbacks += 1
-            self.last_fallback = True
-            self.plan_age += 1
-            if self.F_plan is not None and self.plan_age < self.qp.N:
-                F0 = self.F_plan[self.plan_age * nd : (self.plan_age + 1) * nd]
-            else:  # the passive force; a curve damper: the middle of its band
-                F0 = np.where(self.band, -self.c_passive * v0, 0.5 * (soft + hard))
+        return None if F is None else F.reshape(self.N, self.nd)
+
+    def _passive(self, y):
+        """The passive force -c_passive v; a curve damper: the middle of its band."""
+        return np.where(
+            self.band, -self.c_passive * y[self.iv], 0.5 * (y[self.isoft] + y[self.ihard])
+        )
+
+    def _command(self, stage, y):
+        """The planned force projected onto the band between the measured soft and hard."""
+        soft, hard = y[self.isoft], y[self.ihard]
         lo, hi = np.minimum(soft, hard), np.maximum(soft, hard)
-        return np.minimum(np.maximum(F0, lo), hi)
+        return np.minimum(np.maximum(stage, lo), hi)

@@ -50,6 +50,7 @@ import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -58,13 +59,13 @@ import scipy.linalg
 from .._resources import check_memory
 from .._validation import one_of
 from ..control.commands import request, symbolic_input
-from ..control.laws import Policy, lqr_design
+from ..control.laws import lqr_design
 from ..control.observer import iso8608_velocity_psd
 from ..control.plant import Plant, command_bounds
 from ..errors import SolverError
 from ..models.core import Constraint, Model
 from ..simulate import _rk4_step
-from .controller import _HorizonSettings, _Predictive
+from .predictive import HorizonSettings, PredictiveController, PredictivePolicy
 
 __all__ = ["INTEGRATORS", "METHODS", "QP_SOLVERS", "NMPCConfig", "NMPCPlan", "NonlinearMPC"]
 
@@ -107,7 +108,7 @@ QP_DEFAULTS = {
 
 
 @dataclass(frozen=True, kw_only=True)
-class NMPCConfig(_HorizonSettings):
+class NMPCConfig(HorizonSettings):
     """Settings of :class:`NonlinearMPC`.
 
     Parameters
@@ -596,7 +597,7 @@ class _RTISolver:
 
 
 @dataclass(frozen=True, eq=False)
-class NonlinearMPC(_Predictive):
+class NonlinearMPC(PredictiveController):
     """Nonlinear model predictive control of the semi-active dampers of ``model``.
 
     Parameters
@@ -652,14 +653,10 @@ class NonlinearMPC(_Predictive):
         how = f"rti/{c.qp_solver}" if c.method == "rti" else "ipopt"
         return f"NMPC ({how}, N={c.horizon}{', preview' if c.preview else ''})"
 
-    @property
+    @cached_property
     def transcription(self) -> _Transcription:
         """The NLP (built once)."""
-        cached = self.__dict__.get("_tr")
-        if cached is None:
-            cached = _Transcription(self)
-            object.__setattr__(self, "_tr", cached)
-        return cached
+        return _Transcription(self)
 
     def _policy_class(self) -> type:
         return _NMPCPolicy
@@ -702,43 +699,18 @@ class NonlinearMPC(_Predictive):
         return plan
 
 
-class _NMPCPolicy(Policy):
-    """The nonlinear MPC's loop: parameters, warm start, solve, fallback."""
+class _NMPCPolicy(PredictivePolicy):
+    """The nonlinear MPC's loop: parameters, warm start, solve, force requests."""
 
     def __init__(self, mpc: NonlinearMPC, plant: Plant) -> None:
         cfg = mpc.config
-        super().__init__(mpc.kind, cfg.dt)
-        self.mpc = mpc
+        super().__init__(mpc, plant, mpc.model.state_names)
         self.tr = tr = mpc.transcription
-        pred = mpc.model
-        self.preview_steps = cfg.horizon if cfg.preview else 0
-        try:
-            self.ix = np.array([plant.model.state_names.index(s) for s in pred.state_names])
-            self.iw = np.array(
-                [plant.model.disturbance_names.index(s) for s in pred.disturbance_names]
-            )
-        except ValueError:
-            raise ValueError(
-                "NonlinearMPC: the plant must have the prediction model's states "
-                f"({', '.join(pred.state_names)}) and road inputs "
-                f"({', '.join(pred.disturbance_names)})."
-            ) from None
-        pchan = mpc.plant.channels
-        if [c.input for c in plant.channels] != [c.input for c in pchan]:
-            raise ValueError(
-                "NonlinearMPC: the plant's semi-active dampers "
-                f"({', '.join(c.input for c in plant.channels)}) differ from the prediction "
-                f"model's ({', '.join(c.input for c in pchan)})."
-            )
-        self.rate_rows = np.array(
-            [j for _, j in mpc.plant.road_pairs() if j is not None], dtype=int
-        )
         lo = tr.lb_u[tr.in_idx]
         hi = tr.ub_u[tr.in_idx]
-        band = np.array([c.coefficient_band for c in pchan])
-        if cfg.passive_c is not None:  # a coefficient: for the coefficient bands only
-            plant.check_coefficient("NonlinearMPC", "passive_c", cfg.passive_c)
-            self.u_passive = np.where(band, cfg.passive_c, 0.5 * (lo + hi))
+        if self.passive_c is not None:  # a coefficient: for the coefficient bands only
+            band = np.array([c.coefficient_band for c in mpc.plant.channels])
+            self.u_passive = np.where(band, self.passive_c, 0.5 * (lo + hi))
         else:
             self.u_passive = 0.5 * (lo + hi)
         # force-commanded dampers: planned as a position in the band (planned_kind)
@@ -752,29 +724,12 @@ class _NMPCPolicy(Policy):
             self.solver = _IpoptSolver(tr, opts)
         else:
             self.solver = _RTISolver(tr, cfg.qp_solver, opts, cfg.rti_iterations)
-        self.last_plan: NMPCPlan | None = None
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous solution, the QP solver's state and the counters."""
         super().reset()
         self.solver.reset()
-        self.z_prev = None
-        self.U_plan = None
-        self.plan_age = 0
-        self.solve_times: list[float] = []
-        self.last_status = ""
-
-    def _theta(self, x: np.ndarray, W: np.ndarray) -> np.ndarray:
-        N = self.tr.N
-        Wm = W[self.iw]
-        if not self.mpc.config.preview:
-            w0 = Wm[:, :1].copy()
-            w0[self.rate_rows] = 0.0
-            Wm = np.repeat(w0, N + 1, axis=1)
-        elif Wm.shape[1] < N + 1:
-            Wm = np.hstack([Wm, np.repeat(Wm[:, -1:], N + 1 - Wm.shape[1], axis=1)])
-        return np.concatenate([x, Wm[:, : N + 1].T.ravel()])
 
     def solve(self, x_full: np.ndarray, W: np.ndarray) -> NMPCPlan:
         """Solve from the plant state and the road (n_dist, >= 1 column); never raises."""
@@ -810,24 +765,17 @@ class _NMPCPolicy(Policy):
         self.last_plan = plan
         return plan
 
-    def __call__(self, t, y, x, w):
-        """Each damper's input now, shape (n_channels,)."""
+    def _solve_stages(self, x, w):
         plan = self.solve(x, w)
-        if plan.success:
-            self.U_plan = plan.commands
-            self.plan_age = 0
-            self.last_fallback = False
-            return self._inputs(plan.commands[:, 0], y)
-        self.fallbacks += 1
-        self.last_fallback = True
-        self.plan_age += 1
-        if self.U_plan is not None and self.plan_age < self.tr.N:
-            return self._inputs(self.U_plan[:, self.plan_age], y)
-        return self._inputs(self.u_passive, y)
+        return plan.commands.T if plan.success else None
 
-    def _inputs(self, cmd: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def _passive(self, y):
+        """The passive command ``u_passive`` (the same at every measurement)."""
+        return self.u_passive
+
+    def _command(self, stage, y):
         """The inputs from planned commands: force requests at the measured band."""
-        u = np.array(cmd, dtype=float)
+        u = np.array(stage, dtype=float)
         for k, kind, iv, isoft, ihard in self.by_force:
-            u[k] = request(kind, cmd[k], y[iv], y[isoft], y[ihard])
+            u[k] = request(kind, stage[k], y[iv], y[isoft], y[ihard])
         return u

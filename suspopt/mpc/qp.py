@@ -29,6 +29,7 @@ Soft travel limit: |susp_defl_k| <= travel_max + s_k, k = 1 ... N.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -467,17 +468,15 @@ class CondensedQP:
         up[nb + 2 * ns :] = self.u_bounds
         return q, lo, up
 
-    @property
+    @cached_property
     def _neg_cmin_s(self) -> np.ndarray:
-        return self.__dict__["_ncmin"]
+        """-c_min in units of ``F_scale`` per m/s: the soft end of the band per velocity."""
+        return -self.c_min / self.F_scale
 
-    @property
+    @cached_property
     def _neg_cmax_s(self) -> np.ndarray:
-        return self.__dict__["_ncmax"]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_ncmin", -self.c_min / self.F_scale)
-        object.__setattr__(self, "_ncmax", -self.c_max / self.F_scale)
+        """-c_max in units of ``F_scale`` per m/s: the hard end of the band per velocity."""
+        return -self.c_max / self.F_scale
 
     def forces(self, z: np.ndarray) -> np.ndarray:
         """The forces F_0 ... F_{N-1} [N] of a (scaled) solution, stage-major.
