@@ -16,11 +16,13 @@ Back ends, one formulation:
     The same QP as a cvxpy problem with Parameters (DPP: canonicalised once), solved by
     OSQP through cvxpy with warm start; readable, slower per step.
 
-Fallback: when the solver does not report success, the policy applies the previous plan
-shifted by one step (while it lasts), else the passive force -c_passive v (the middle of
-the band for a measured-curve damper); every applied force is projected onto the exact
-band between the measured soft and hard forces, so it is admissible whatever happened,
-and :attr:`Policy.fallbacks` counts the failed steps.
+Fallback (the loop shared with the nonlinear MPC,
+:class:`~suspopt.mpc.predictive.PredictivePolicy`): when the solver does not report
+success, the policy applies the previous plan shifted by one step (while it lasts), else
+the passive force -c_passive v (the middle of the band for a measured-curve damper);
+every applied force is projected onto the exact band between the measured soft and hard
+forces, so it is admissible whatever happened, and :attr:`Policy.fallbacks` counts the
+failed steps.
 """
 
 from __future__ import annotations

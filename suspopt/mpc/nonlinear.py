@@ -30,10 +30,12 @@ Solvers, one transcription:
     Gauss-Newton SQP steps from the shifted previous solution, each one QP solved by a
     CasADi conic solver (OSQP, qpOASES or qrqp).
 
-Fallback: a step whose solver does not report success applies the previous plan
-shifted (while it lasts), else the passive command ``passive_c``; the damper projects
-every command onto its admissible set, so the realised force is admissible whatever
-happened, and :attr:`Policy.fallbacks` counts the failed steps.
+Fallback (the loop shared with the QP form,
+:class:`~suspopt.mpc.predictive.PredictivePolicy`): a step whose solver does not report
+success applies the previous plan shifted (while it lasts), else the passive command
+``passive_c``; the damper projects every command onto its admissible set, so the
+realised force is admissible whatever happened, and :attr:`Policy.fallbacks` counts
+the failed steps.
 
 References
 ----------
