@@ -147,3 +147,29 @@ def test_matplotlib_only_in_plotting():
             if any(n.split(".")[0] == "matplotlib" for n in names):
                 users.append(_module_name(f))
     assert set(users) <= {"suspopt.plotting"}
+
+
+def test_no_private_name_crosses_a_module():
+    """``from .x import _name`` is refused; importing a private *module* (``_resources``,
+    ``_integrators``) is how the package's private services are used."""
+    files = sorted(ROOT.rglob("*.py"))
+    modules = {_module_name(f) for f in files}
+    found = []
+    for f in files:
+        name = _module_name(f)
+        package = name if f.name == "__init__.py" else name.rpartition(".")[0]
+        for node in ast.walk(ast.parse(f.read_text())):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                stem = ".".join(base + ([node.module] if node.module else []))
+            else:
+                stem = node.module or ""
+            if not stem.startswith("suspopt"):
+                continue
+            for alias in node.names:
+                private = alias.name.startswith("_") and not alias.name.startswith("__")
+                if private and f"{stem}.{alias.name}" not in modules:
+                    found.append(f"{name}: {stem}.{alias.name}")
+    assert found == []
