@@ -38,7 +38,8 @@ import numpy as np
 from .._validation import one_of, positive
 from .._validation import seed as checked_seed
 from ..errors import SolverError
-from ..models.core import Model, ModelBuilder
+from ..models.builder import ModelBuilder
+from ..models.core import Model
 from ..models.dampers import BoucWen
 from ._optimise import BAD_COST, global_search, refine
 from ._record import RecordSimulator

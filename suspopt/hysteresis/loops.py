@@ -27,7 +27,9 @@ from types import MappingProxyType
 import numpy as np
 
 from .._validation import positive
-from ..models.core import Component, Model, ModelBuilder, ParamInfo
+from ..models.builder import ModelBuilder
+from ..models.component import Component
+from ..models.core import Model, ParamInfo
 from ..simulate import simulate
 
 __all__ = ["HysteresisLoop", "energy_per_cycle", "loop", "loss_function", "nrmse"]

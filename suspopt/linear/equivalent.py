@@ -50,7 +50,8 @@ import numpy as np
 
 from .._validation import nonnegative, real_scalar
 from ..models import dampers
-from ..models.core import Attachment, Component, ComponentContext, Model, ParamInfo
+from ..models.component import Attachment, Component, ComponentContext
+from ..models.core import Model, ParamInfo
 from ..models.facts import DamperFacts
 from .spectra import rms, state_covariance, wheel_layout
 
@@ -468,7 +469,7 @@ def equivalent_linearisation(
     ----------
     model : Model
         A vehicle whose dampers are passive (quarter, half, full car, half truck, or one's
-        own built with :class:`~suspopt.models.core.ModelBuilder` that declares its dampers and
+        own built with :class:`~suspopt.models.builder.ModelBuilder` that declares its dampers and
         wheel layout).
     road_class : str, optional
         ISO 8608 class (or give ``Gd0=``).

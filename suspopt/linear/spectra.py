@@ -60,7 +60,7 @@ def wheel_layout(model: Model, params: Mapping[str, float] | None = None) -> Whe
     right on two tracks a + b apart (roll); full car: FL, FR at 0, RL, RR at a + b, left
     wheels on track 0, right on track 1, 2 d1 apart; half truck: front, rear at l1 + l2,
     trailer at l1 + l4 + l5 + l6, one track. A vehicle of one's own declares its layout
-    with :meth:`suspopt.models.core.ModelBuilder.wheels`.
+    with :meth:`suspopt.models.builder.ModelBuilder.wheels`.
 
     Parameters
     ----------

@@ -1,16 +1,10 @@
 """Symbolic vehicle and damper models (CasADi); they know nothing of solvers or plots."""
 
 from . import dampers, presets, tyres
+from .builder import ModelBuilder
 from .channels import ActuatorChannel, Lag
-from .core import (
-    Attachment,
-    Component,
-    ComponentContext,
-    Constraint,
-    Model,
-    ModelBuilder,
-    ParamInfo,
-)
+from .component import Attachment, Component, ComponentContext
+from .core import Constraint, Model, ParamInfo
 from .facts import Corner, DamperFacts, WheelLayout
 from .full_car import full_car
 from .half_car import half_car

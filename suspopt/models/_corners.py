@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 
-from .core import Component
+from .component import Component
 
 
 def per_corner(

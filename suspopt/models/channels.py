@@ -1,8 +1,8 @@
 """The declared actuator channel of a semi-active component: one description, every consumer.
 
 A semi-active damper (a valve, an MR or ER damper, an on-off damper) is one component
-class. Its :meth:`~suspopt.models.core.Component.attach` returns, beside its force, an
-:class:`ActuatorChannel` in :attr:`Attachment.channel <suspopt.models.core.Attachment>`
+class. Its :meth:`~suspopt.models.component.Component.attach` returns, beside its force, an
+:class:`ActuatorChannel` in :attr:`Attachment.channel <suspopt.models.component.Attachment>`
 that says everything a controller, an observer or an MPC needs, and nothing they must
 guess from names:
 
@@ -30,7 +30,7 @@ guess from names:
 channel: the force and the outputs ``damper_force_req``, ``damper_force_soft``,
 ``damper_force_hard`` (the laws at the attached velocity) and the constraints
 ``semi_active[<input>].<command>.lower|upper`` (the range, or the band for a force
-request). :meth:`ModelBuilder.build <suspopt.models.core.ModelBuilder.build>` collects
+request). :meth:`ModelBuilder.build <suspopt.models.builder.ModelBuilder.build>` collects
 the channels into :attr:`Model.channels`, in input order, with the corner and the model's
 output names of the damper's signals filled in (:meth:`ActuatorChannel.resolved`).
 """
@@ -44,7 +44,8 @@ from types import MappingProxyType
 
 import casadi as ca
 
-from .core import Attachment, Constraint
+from .component import Attachment
+from .core import Constraint
 
 __all__ = [
     "HARD",

@@ -24,7 +24,8 @@ from types import MappingProxyType
 import casadi as ca
 
 from .._validation import nonnegative, positive, real_scalar
-from .core import Attachment, Component, ComponentContext, ParamInfo
+from .component import Attachment, Component, ComponentContext
+from .core import ParamInfo
 
 __all__ = [
     "Linear",

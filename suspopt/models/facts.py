@@ -14,7 +14,7 @@ declared by the builder that knows it (no module looks a vehicle up by its name)
   dampers' forces as free symbols (:class:`FreeForces`), and the model names of its
   parameters, states and input.
 
-:class:`~suspopt.models.core.ModelBuilder` collects them (``wheels``, ``corner``,
+:class:`~suspopt.models.builder.ModelBuilder` collects them (``wheels``, ``corner``,
 ``damper``) and checks them when it builds the Model.
 """
 
@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .core import Component
+    from .component import Component
 
 __all__ = ["Corner", "DamperFacts", "FreeForces", "WheelLayout"]
 

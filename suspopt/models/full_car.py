@@ -21,7 +21,9 @@ import casadi as ca
 
 from .._validation import one_of
 from ._corners import axle_namer, per_corner
-from .core import Component, Model, ModelBuilder, ParamInfo
+from .builder import ModelBuilder
+from .component import Component
+from .core import Model, ParamInfo
 from .quarter_car import GRAVITY, G
 from .tyres import PointContact
 

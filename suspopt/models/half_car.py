@@ -9,7 +9,9 @@ from __future__ import annotations
 
 from .._validation import one_of
 from ._corners import namer, per_corner
-from .core import Component, Model, ModelBuilder, ParamInfo
+from .builder import ModelBuilder
+from .component import Component
+from .core import Model, ParamInfo
 from .quarter_car import GRAVITY, G
 from .tyres import PointContact
 

@@ -21,7 +21,9 @@ import casadi as ca
 
 from .._validation import nonnegative, positive
 from ._corners import namer, per_corner
-from .core import Attachment, Component, Model, ModelBuilder, ParamInfo
+from .builder import ModelBuilder
+from .component import Attachment, Component
+from .core import Model, ParamInfo
 from .dampers import Linear
 from .quarter_car import GRAVITY, G
 from .tyres import PointContact

@@ -35,7 +35,8 @@ import casadi as ca
 
 from .._validation import nonnegative, positive, real_scalar
 from .channels import HARD, REQUEST, SOFT, VELOCITY, ActuatorChannel, Lag
-from .core import Attachment, Component, ComponentContext, ParamInfo
+from .component import Attachment, Component, ComponentContext
+from .core import ParamInfo
 
 __all__ = ["MRDamper"]
 

@@ -14,7 +14,9 @@ from __future__ import annotations
 import casadi as ca
 
 from .._validation import one_of
-from .core import Component, Model, ModelBuilder, ParamInfo
+from .builder import ModelBuilder
+from .component import Component
+from .core import Model, ParamInfo
 from .tyres import PointContact
 
 __all__ = ["quarter_car", "single_dof"]

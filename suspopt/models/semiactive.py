@@ -43,7 +43,8 @@ import numpy as np
 
 from .._validation import nonnegative, one_of, positive
 from .channels import HARD, REQUEST, SOFT, V_GUARD, VELOCITY, ActuatorChannel, Lag
-from .core import Attachment, Component, ComponentContext, Model, ParamInfo
+from .component import Attachment, Component, ComponentContext
+from .core import Model, ParamInfo
 
 __all__ = [
     "COMMANDS",

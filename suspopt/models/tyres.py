@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import casadi as ca
 
 from .._validation import nonnegative, positive
-from .core import Attachment, Component, ComponentContext, ParamInfo
+from .component import Attachment, Component, ComponentContext
+from .core import ParamInfo
 
 __all__ = ["PointContact"]
 

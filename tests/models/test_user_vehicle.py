@@ -14,7 +14,7 @@ import suspopt as so
 from suspopt import design
 from suspopt.linear import equivalent_linearisation, layout_parameters, rms, wheel_layout
 from suspopt.models import ParamInfo, dampers
-from suspopt.models.core import ModelBuilder
+from suspopt.models.builder import ModelBuilder
 from suspopt.models.tyres import PointContact
 
 G = 9.80665
