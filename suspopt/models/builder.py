@@ -144,6 +144,27 @@ class ModelBuilder:
         self._dist.append((name, s))
         return s
 
+    def relative_acceleration(self, vel: ca.SX, name: str) -> ca.SX:
+        """Declare a symbol for the rate of ``vel``, resolved when the model is built.
+
+        Parameters
+        ----------
+        vel : casadi.SX
+            A relative velocity [m/s], an expression of the model's states only.
+        name : str
+            The symbol's model name (``"acc"``, ``"acc[FL]"``).
+
+        Returns
+        -------
+        casadi.SX
+            The acceleration symbol [m/s²]; :meth:`build` replaces it everywhere by
+            d(vel)/dt from the model's own equations (see
+            :meth:`ComponentContext.relative_acceleration`).
+        """
+        a = ca.SX.sym(name)
+        self._accels.append((a, vel, name))
+        return a
+
     def static(self, name: str, expr: ca.SX) -> None:
         """Declare a static quantity, an expression of the parameters (a tyre's load).
 

@@ -193,10 +193,7 @@ class ComponentContext:
                 f"{self._builder.name}: this component needs its relative acceleration, "
                 "which the builder did not provide (attach it with ModelBuilder.attach)."
             )
-        name = self._state_rename("acc")
-        a = ca.SX.sym(name)
-        self._builder._accels.append((a, self._vel, name))
-        return a
+        return self._builder.relative_acceleration(self._vel, self._state_rename("acc"))
 
 
 class Component(abc.ABC):
