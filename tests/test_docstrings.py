@@ -210,7 +210,21 @@ def test_docstring_documents_the_signature(qualname, obj, kind):
 
 
 def _constructor_signature(cls) -> inspect.Signature:
-    """The signature of ``cls(...)``; a builtin constructor (an exception's) takes ``*args``."""
+    """The signature of ``cls(...)``; a builtin constructor (an exception's) takes ``*args``.
+
+    A constructor inherited unchanged from outside the package (``argparse.ArgumentParser``)
+    takes ``*args, **kwargs``: its parameters are its owner's, and change with its version.
+    """
+    own = [base for base in cls.__mro__ if _own(base)]
+    if not any("__init__" in vars(b) or "__new__" in vars(b) for b in own):
+        outside = [b for b in cls.__mro__ if not _own(b) and b is not object]
+        if outside and any("__init__" in vars(b) for b in outside):
+            return inspect.Signature(
+                [
+                    inspect.Parameter("args", inspect.Parameter.VAR_POSITIONAL),
+                    inspect.Parameter("kwargs", inspect.Parameter.VAR_KEYWORD),
+                ]
+            )
     try:
         return inspect.signature(cls)
     except ValueError:

@@ -57,34 +57,9 @@ class Parser(argparse.ArgumentParser):
 
     Parameters
     ----------
-    prog : str, optional
-        The program's name in the usage and the messages (``"suspopt"``); None takes
-        it from ``sys.argv[0]``.
-    usage : str, optional
-        The usage line; None: generated from the arguments.
-    description : str, optional
-        Text shown by ``--help`` before the arguments.
-    epilog : str, optional
-        Text shown by ``--help`` after the arguments (:data:`GLOBAL_EPILOG`).
-    parents : list of argparse.ArgumentParser, default []
-        Parsers whose arguments are copied into this one.
-    formatter_class : type, default argparse.HelpFormatter
-        The class that lays out ``--help``.
-    prefix_chars : str, default "-"
-        The characters that start an option.
-    fromfile_prefix_chars : str, optional
-        Characters that mark an argument as a file of further arguments; None: none.
-    argument_default : object, optional
-        The default of every argument that sets none.
-    conflict_handler : {"error", "resolve"}, default "error"
-        What two options with the same name do.
-    add_help : bool, default True
-        Add ``-h``/``--help``.
-    allow_abbrev : bool, default True
-        Accept an unambiguous prefix of a long option.
-    exit_on_error : bool, default True
-        Exit through :meth:`error` on a usage error (False: raise
-        :class:`argparse.ArgumentError` where argparse does).
+    *args, **kwargs
+        :class:`argparse.ArgumentParser`'s parameters, as that Python version has them
+        (``prog``, ``usage``, ``description``, ``epilog``, ``formatter_class``, ...).
     """
 
     def error(self, message: str):
