@@ -8,6 +8,7 @@ from .deterministic import SMOOTH_HIGHWAY, flat, multi_harmonic, sine, square, s
 from .envelopment import contact_length, moving_average, radial_spring, spring_deflections
 from .events import Event, bump, pothole, ramp, step
 from .iri import GOLDEN_CAR, IRI_SPEED_MPS, iri, iri_response
+from .measured import read_profile_csv
 from .profile import RoadInput, RoadProfile
 from .spectral import (
     ISO8608_CLASSES,
@@ -36,6 +37,7 @@ __all__ = [
     "isotropic_coherence",
     "psd",
     "radial_spring",
+    "read_profile_csv",
     "spatial_to_temporal",
     "spring_deflections",
     "two_tracks",
