@@ -28,10 +28,6 @@ from numpydoc.docscrape import NumpyDocString
 
 import suspopt
 
-# Deliberate exemptions: (qualified name, reason). Keep this list short; every entry says why
-# the rule does not apply.
-EXEMPT: dict[str, str] = {}
-
 # Methods that must carry a runnable example besides every public function (below).
 NEED_EXAMPLES = ("suspopt.mpc.nonlinear.NonlinearMPC.plan",)
 
@@ -169,15 +165,12 @@ def test_the_walk_finds_the_public_api():
     ):
         assert expected in names, expected
     assert len(CALLABLES) > 200
-    assert set(EXEMPT) <= names, set(EXEMPT) - names
 
 
 @pytest.mark.parametrize(
     ("qualname", "obj", "kind"), CALLABLES, ids=[qual for qual, _, _ in CALLABLES]
 )
 def test_docstring_documents_the_signature(qualname, obj, kind):
-    if qualname in EXEMPT:
-        pytest.skip(EXEMPT[qualname])
     doc = _parse(obj)
     documented = _names(doc["Parameters"]) + _names(doc["Other Parameters"])
     if kind == "property":
