@@ -27,15 +27,12 @@ from .core import Model, ParamInfo
 from .quarter_car import GRAVITY, G
 from .tyres import PointContact
 
-__all__ = ["full_car", "CORNERS"]
+__all__ = ["full_car", "AXLES", "CORNERS"]
 
 CORNERS = ("FL", "FR", "RL", "RR")
-_AXLES = {
-    "FL": ("front", ("FL", "FR")),
-    "FR": ("front", ("FL", "FR")),
-    "RL": ("rear", ("RL", "RR")),
-    "RR": ("rear", ("RL", "RR")),
-}
+#: The corners of each axle (axle parameters ``k1``, ``c1`` ... are the front's).
+AXLES = {"front": ("FL", "FR"), "rear": ("RL", "RR")}
+_AXLE_OF = {c: (name, corners) for name, corners in AXLES.items() for c in corners}
 
 
 def full_car(
@@ -218,7 +215,7 @@ def full_car(
 
     atts = {}
     for c in CORNERS:
-        axle_name, axle = _AXLES[c]
+        axle_name, axle = _AXLE_OF[c]
         i = 1 if axle_name == "front" else 2
         defl, vel = body[c][0] - wheel[c][0], body[c][1] - wheel[c][1]
         d = bld.damper(

@@ -30,6 +30,7 @@ from typing import Any
 
 from ...models import Model, ParamInfo, dampers, full_car, half_car, presets, quarter_car
 from ...models import single_dof as _single_dof_builder
+from ...models.full_car import AXLES, CORNERS
 from ...models.half_truck import half_truck
 from .dampers import (
     DAMPER_KEYS,
@@ -331,8 +332,6 @@ _TRUCK = (
     "mc", "Jc", "mt", "Jt", "mu1", "mu2", "mu3", "kf", "kr", "kt", "k5",
     "ktf", "ktr", "ktt", "l1", "l2", "l4", "l5", "l6", "ctf", "ctr", "ctt",
 )  # fmt: skip
-_CORNERS = ("FL", "FR", "RL", "RR")
-_CAR_AXLES = {"front": ("FL", "FR"), "rear": ("RL", "RR")}
 _TRUCK_DAMPING = {"front": 1.0e4, "rear": 2.0e4, "trailer": 2.0e4}
 
 #: The vehicle models a file can name (``model = "<name>"``).
@@ -362,11 +361,11 @@ VEHICLES: Mapping[str, VehicleKind] = MappingProxyType(
         "full_car": VehicleKind(
             full_car,
             {
-                "rigid": Variant("midsize_car", _FULL, DamperLayout(_CORNERS, _CAR_AXLES)),
+                "rigid": Variant("midsize_car", _FULL, DamperLayout(CORNERS, AXLES)),
                 "independent": Variant(
                     "midsize_car_independent",
                     tuple(k for k in _FULL if k not in ("J_beta2", "E")),
-                    DamperLayout(_CORNERS, _CAR_AXLES),
+                    DamperLayout(CORNERS, AXLES),
                 ),
             },
             "rear",
