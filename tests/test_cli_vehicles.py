@@ -25,7 +25,8 @@ from suspopt.cli import main
 from suspopt.cli.config.schema import CLIError
 from suspopt.cli.config.vehicle import check_vehicle, vehicle_spec
 from suspopt.cli.config.vehicle_schema import json_schema, json_schema_text
-from suspopt.cli.report import coordinates, mode_table, participation
+from suspopt.cli.report import mode_table
+from suspopt.linear.statespace import coordinates, participation
 from suspopt.models import dampers, full_car, half_car, presets, quarter_car, single_dof
 from suspopt.models.half_truck import half_truck
 from suspopt.models.semiactive import SemiActive, SemiActiveCurves

@@ -5,32 +5,16 @@
   frequency, damping ratio and **dominant co-ordinate**.
 * :func:`static_loads`: the static tyre load of each wheel (or axle) [N].
 
-The dominant co-ordinate is defined by participation factors (Pérez-Arriaga, Verghese
-and Schweppe, 1982), which do not depend on the units of the states. With A = V Λ V⁻¹,
-φ_k the k-th column of V (right eigenvector) and ψ_k the k-th row of V⁻¹ (left
-eigenvector, ψ_k φ_k = 1), state i takes part in mode k by
-
-    p_ik = |φ_ik ψ_ki| / Σ_j |φ_jk ψ_kj|,
-
-a share in [0, 1] that sums to 1 over the states and is unchanged when a state is
-rescaled (metres to millimetres, radians to degrees). A co-ordinate is a position state
-q together with its rate ``q_dot`` (``zu[FL]`` and ``zu_dot[FL]``), or a first-order
-state alone (a damper's ``z_bw``, a valve lag ``c_sa``); its participation is the sum
-of its states'. The dominant co-ordinate of a mode is the one with the largest
-participation (within a relative 1e-6 of the largest, the first in state order). For
-an undamped mechanical system with a diagonal mass matrix M, K u = ω² M u, the
-participation of co-ordinate j is m_j u_j² / Σ m_i u_i², the share of the mode's kinetic
-energy that co-ordinate carries.
+The dominant co-ordinate and the participation factors are
+:meth:`StateSpace.modes <suspopt.linear.StateSpace.modes>`'s
+(:func:`suspopt.linear.statespace.participation`: independent of the states' units).
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 
-from .._numeric import dominant_index
-from ..linear.statespace import rate_name
 from .io import say
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -38,10 +22,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..models import Model
 
 __all__ = [
-    "coordinates",
     "mode_table",
     "parameter_rows",
-    "participation",
     "print_modes",
     "print_parameters",
     "print_static_loads",
@@ -49,70 +31,12 @@ __all__ = [
 ]
 
 
-def coordinates(state_names: tuple[str, ...]) -> list[tuple[str, tuple[int, ...]]]:
-    """The co-ordinates of a model: each position state with its rate, or a state alone.
-
-    Parameters
-    ----------
-    state_names : tuple of str
-        The model's states in order.
-
-    Returns
-    -------
-    list of (str, tuple of int)
-        Each co-ordinate's name (the position state's) and the indices of its states,
-        in state order.
-
-    Examples
-    --------
-    >>> coordinates(("zs", "zs_dot", "zu", "zu_dot", "z_bw"))
-    [('zs', (0, 1)), ('zu', (2, 3)), ('z_bw', (4,))]
-    """
-    index = {n: i for i, n in enumerate(state_names)}
-    rates = {rate_name(n) for n in state_names if rate_name(n) in index}
-    out = []
-    for i, n in enumerate(state_names):
-        if n in rates:
-            continue
-        r = rate_name(n)
-        out.append((n, (i, index[r]) if r in index else (i,)))
-    return out
-
-
-def participation(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues of A and the participation factor of every state in every mode.
-
-    Parameters
-    ----------
-    A : ndarray
-        The state matrix, shape (n, n).
-
-    Returns
-    -------
-    lam : ndarray
-        Eigenvalues [1/s], shape (n,).
-    P : ndarray
-        ``P[i, k]`` = |φ_ik ψ_ki| / Σ_j |φ_jk ψ_kj| (module docstring), shape (n, n);
-        each column sums to 1.
-
-    Examples
-    --------
-    >>> lam, P = participation(np.array([[-1.0, 0.0], [0.0, -2.0]]))
-    >>> P.tolist()
-    [[1.0, 0.0], [0.0, 1.0]]
-    """
-    lam, V = np.linalg.eig(np.asarray(A, dtype=float))
-    W = np.linalg.inv(V)
-    P = np.abs(V * W.T)
-    return lam, P / P.sum(axis=0, keepdims=True)
-
-
 def mode_table(ss: StateSpace) -> list[dict[str, Any]]:
     """The modes of a linear model: frequency, damping ratio, dominant co-ordinate.
 
     One row per conjugate pair or real pole, in the order of
-    :meth:`StateSpace.natural_frequencies <suspopt.linear.StateSpace.natural_frequencies>`
-    (by |λ|, a real pole counting as a first-order mode with damping ratio 1).
+    :meth:`StateSpace.modes <suspopt.linear.StateSpace.modes>` (by natural frequency, a
+    real pole counting as a first-order mode with damping ratio 1).
 
     Parameters
     ----------
@@ -133,24 +57,15 @@ def mode_table(ss: StateSpace) -> list[dict[str, Any]]:
     >>> [m["dominant"] for m in mode_table(car.linearize())]
     ['zs', 'zu']
     """
-    lam, P = participation(ss.A)
-    keep = np.flatnonzero(lam.imag >= -1e-12 * np.maximum(1.0, np.abs(lam)))
-    keep = keep[np.lexsort((lam[keep].imag, np.abs(lam[keep])))]
-    coords = coordinates(tuple(ss.state_names))
-    rows = []
-    for k in keep:
-        share = np.array([P[list(ix), k].sum() for _, ix in coords])
-        mag = abs(lam[k])
-        order = np.argsort(-share, kind="stable")
-        rows.append(
-            {
-                "f_hz": float(mag / (2 * np.pi)),
-                "damping_ratio": float(-lam[k].real / mag) if mag > 0 else 1.0,
-                "dominant": coords[dominant_index(share)][0],
-                "participation": {coords[j][0]: float(share[j]) for j in order if share[j] >= 0.01},
-            }
-        )
-    return rows
+    return [
+        {
+            "f_hz": m.f_hz,
+            "damping_ratio": m.damping_ratio,
+            "dominant": m.dominant,
+            "participation": dict(m.participation),
+        }
+        for m in ss.modes()
+    ]
 
 
 def static_loads(model: Model) -> dict[str, float]:

@@ -16,7 +16,15 @@ from .validity import kinks
 if TYPE_CHECKING:  # annotations only: linear/ needs no runtime import of models/
     from ..models.core import Model
 
-__all__ = ["Mode", "StateSpace", "discretize", "linearize", "rate_name"]
+__all__ = [
+    "Mode",
+    "StateSpace",
+    "coordinates",
+    "discretize",
+    "linearize",
+    "participation",
+    "rate_name",
+]
 
 
 @dataclass(frozen=True)
@@ -35,8 +43,11 @@ class Mode:
         Eigenvector entries of the position co-ordinates (states ``q`` that have a
         ``q_dot``), scaled so the largest has magnitude 1 and phase 0.
     dominant : str
-        The co-ordinate with the largest entry (angles in rad count as metres at 1 m
-        lever arm).
+        The co-ordinate with the largest participation (within a relative 1e-6 of the
+        largest, the first in state order); see :func:`participation`.
+    participation : Mapping[str, float]
+        Each co-ordinate's participation factor in the mode [-], those of at least 1 %,
+        largest first (:func:`coordinates`, :func:`participation`).
     """
 
     f_hz: float
@@ -44,6 +55,7 @@ class Mode:
     pole: complex
     shape: Mapping[str, complex]
     dominant: str
+    participation: Mapping[str, float]
 
 
 def rate_name(state: str) -> str:
@@ -66,6 +78,85 @@ def rate_name(state: str) -> str:
     """
     base, bracket, rest = state.partition("[")
     return f"{base}_dot{bracket}{rest}"
+
+
+def coordinates(state_names: Sequence[str]) -> list[tuple[str, tuple[int, ...]]]:
+    """The co-ordinates of a model: each position state with its rate, or a state alone.
+
+    A position state ``q`` with its rate ``q_dot`` (:func:`rate_name`) is one
+    co-ordinate (``zu[FL]`` with ``zu_dot[FL]``); a first-order state (a damper's
+    ``z_bw``, a valve lag ``c_sa``) is one on its own.
+
+    Parameters
+    ----------
+    state_names : sequence of str
+        The model's states in order.
+
+    Returns
+    -------
+    list of (str, tuple of int)
+        Each co-ordinate's name (the position state's) and the indices of its states,
+        in state order.
+
+    Examples
+    --------
+    >>> coordinates(("zs", "zs_dot", "zu", "zu_dot", "z_bw"))
+    [('zs', (0, 1)), ('zu', (2, 3)), ('z_bw', (4,))]
+    """
+    index = {n: i for i, n in enumerate(state_names)}
+    rates = {rate_name(n) for n in state_names if rate_name(n) in index}
+    out = []
+    for i, n in enumerate(state_names):
+        if n in rates:
+            continue
+        r = rate_name(n)
+        out.append((n, (i, index[r]) if r in index else (i,)))
+    return out
+
+
+def participation(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues of A and the participation factor of every state in every mode.
+
+    Participation factors (Pérez-Arriaga, Verghese and Schweppe, 1982) do not depend on
+    the units of the states. With A = V Λ V⁻¹, φ_k the k-th column of V (right
+    eigenvector) and ψ_k the k-th row of V⁻¹ (left eigenvector, ψ_k φ_k = 1), state i
+    takes part in mode k by
+
+        p_ik = |φ_ik ψ_ki| / Σ_j |φ_jk ψ_kj|,
+
+    a share in [0, 1] that sums to 1 over the states and is unchanged when a state is
+    rescaled (metres to millimetres, radians to degrees). For an undamped mechanical
+    system with a diagonal mass matrix M, K u = ω² M u, the participation of a
+    co-ordinate (a position with its rate, summed) is m_j u_j² / Σ m_i u_i², the share
+    of the mode's kinetic energy it carries.
+
+    Parameters
+    ----------
+    A : ndarray
+        The state matrix, shape (n, n).
+
+    Returns
+    -------
+    lam : ndarray
+        Eigenvalues [1/s], shape (n,).
+    P : ndarray
+        ``P[i, k]`` = |φ_ik ψ_ki| / Σ_j |φ_jk ψ_kj|, shape (n, n); each column sums to 1.
+
+    Examples
+    --------
+    >>> lam, P = participation(np.array([[-1.0, 0.0], [0.0, -2.0]]))
+    >>> P.tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    """
+    lam, _, P = _eig_participation(A)
+    return lam, P
+
+
+def _eig_participation(A) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eigenvalues, right eigenvectors and participation factors of A."""
+    lam, V = np.linalg.eig(np.asarray(A, dtype=float))
+    P = np.abs(V * np.linalg.inv(V).T)
+    return lam, V, P / P.sum(axis=0, keepdims=True)
 
 
 def series_siso(sections) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -289,9 +380,9 @@ class StateSpace:
         Returns
         -------
         list of Mode
-            Natural frequency, damping ratio and shape of each; the shape lists the
-            position co-ordinates (states ``q`` with a matching ``q_dot``, or all states
-            when there are none).
+            Natural frequency, damping ratio, shape, dominant co-ordinate and
+            participation factors of each; the shape lists the position co-ordinates
+            (states ``q`` with a matching ``q_dot``, or all states when there are none).
 
         Examples
         --------
@@ -300,9 +391,10 @@ class StateSpace:
         >>> [m.dominant for m in car.linearize().modes()]
         ['zs', 'zu']
         """
-        lam, vec = np.linalg.eig(self.A)
+        lam, vec, P = _eig_participation(self.A)
         keep = lam.imag >= -1e-12 * np.maximum(1.0, np.abs(lam))
         names = self.state_names
+        coords = coordinates(names)
         pos = [i for i, n in enumerate(names) if rate_name(n) in names]
         pos = pos or list(range(len(names)))
         out = []
@@ -310,6 +402,8 @@ class StateSpace:
             v = vec[pos, k]
             j = dominant_index(v)
             v = v / v[j] if abs(v[j]) > 0 else v
+            share = np.array([P[list(ix), k].sum() for _, ix in coords])
+            order = np.argsort(-share, kind="stable")
             mag = abs(lam[k])
             out.append(
                 Mode(
@@ -317,7 +411,8 @@ class StateSpace:
                     float(-lam[k].real / mag) if mag else 1.0,
                     complex(lam[k]),
                     {names[i]: complex(x) for i, x in zip(pos, v, strict=True)},
-                    names[pos[j]],
+                    coords[dominant_index(share)][0],
+                    {coords[i][0]: float(share[i]) for i in order if share[i] >= 0.01},
                 )
             )
         return sorted(out, key=lambda m: (m.f_hz, m.dominant))
