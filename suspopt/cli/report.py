@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-
 from .io import say
 
 if TYPE_CHECKING:  # pragma: no cover
