@@ -249,6 +249,49 @@ def test_bad_road_flags_are_one_line(tmp_path, capsys, extra, needles):
     assert not out.parent.exists()
 
 
+def test_a_road_file_in_mm_is_the_same_road(tmp_path, road_file):
+    """--units mm: the same profile written in millimetres gives the CSV of the one in m."""
+    path, prof = road_file
+    mm = tmp_path / "road_mm.csv"
+    with mm.open("w") as fh:
+        fh.write("x,z_left,z_right\n")
+        for x, zl, zr in zip(prof.x, prof.z[0], prof.z[1], strict=True):
+            fh.write(f"{1e3 * float(x)!r},{1e3 * float(zl)!r},{1e3 * float(zr)!r}\n")
+    base = ["simulate", "--vehicle", str(EXAMPLE), "--duration-s", "1", "--dt-s", "2e-3"]
+    out_m, out_mm = tmp_path / "m.csv", tmp_path / "mm.csv"
+    assert main([*base, "--road", str(path), "--out", str(out_m)]) == 0
+    assert main([*base, "--road", str(mm), "--units", "mm", "--out", str(out_mm)]) == 0
+    (h_m, d_m), (h_mm, d_mm) = read_csv(out_m), read_csv(out_mm)
+    assert h_m == h_mm
+    scale = np.max(np.abs(d_m), axis=0) + 1e-300
+    np.testing.assert_allclose(d_mm / scale, d_m / scale, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("extra", "needles"),
+    [
+        (["--units", "mm"], ["--units = mm", "is a flag of --road a road file", "--road step"]),
+        (["--units", "km"], ["--units = km", "m", "mm"]),
+    ],
+)
+def test_units_belong_to_a_csv_road_file(tmp_path, capsys, extra, needles):
+    """--units without a road file, or with a bad value: one line naming the flag."""
+    code = main(["simulate", "--vehicle", str(EXAMPLE), *extra, "--out", str(tmp_path / "s.csv")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
+    for n in needles:
+        assert n in err, (n, err)
+
+
+def test_units_of_a_crg_road_file_are_refused(tmp_path, capsys):
+    """--units with an OpenCRG file: refused (the file states its units)."""
+    crg = Path(__file__).parent.parent / "examples" / "road_profile.crg"
+    argv = ["simulate", "--vehicle", str(EXAMPLE), "--road", str(crg), "--units", "mm"]
+    assert main([*argv, "--out", str(tmp_path / "s.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "--units = mm" in err and "OpenCRG" in err and err.count("\n") == 1
+
+
 def test_a_road_file_shorter_than_the_run(tmp_path, capsys, use_vehicle, road_file):
     """A road shorter than speed x duration plus the wheelbase: exit 2 naming the flags."""
     use_vehicle(half_car_pitch())

@@ -154,6 +154,9 @@ ROAD_INPUT_FLAGS: Mapping[str, Key] = MappingProxyType(
             "isotropic",
             "left/right coherence of --road iso on a two-track vehicle (none: independent)",
         ),
+        "--units": Key(
+            Choice(("m", "mm")), "m", "units of a CSV road file's distance and height columns"
+        ),
     }
 )
 
@@ -173,6 +176,7 @@ ROAD_METAVARS: Mapping[str, str] = MappingProxyType(
         "--pothole-shape": "rectangular|half_sine",
         "--class": "A-H",
         "--seed": "N",
+        "--units": "m|mm",
         "--dx-m": "M",
         "--coherence": "isotropic|none",
     }
@@ -185,7 +189,7 @@ KIND_FLAGS: Mapping[str, tuple[str, ...]] = MappingProxyType(
         "bump": ("--bump-mm", "--bump-length-m", "--bump-at-s"),
         "pothole": ("--pothole-mm", "--pothole-length-m", "--pothole-at-s", "--pothole-shape"),
         "iso": ("--class", "--seed", "--dx-m", "--coherence"),
-        "file": (),
+        "file": ("--units",),
     }
 )
 
@@ -218,6 +222,8 @@ class RoadChoice:
         ``"isotropic"`` or ``"none"`` (``iso`` on two tracks).
     path : Path or None
         The road file of ``file``.
+    units : str
+        Units of a CSV road file's columns, ``"m"`` or ``"mm"`` (``file`` only).
     """
 
     kind: str
@@ -231,6 +237,7 @@ class RoadChoice:
     dx_m: float = 0.05
     coherence: str = "isotropic"
     path: Path | None = None
+    units: str = "m"
 
     @property
     def flag(self) -> str:
@@ -392,7 +399,7 @@ class RoadChoice:
         try:
             if self.path.suffix.lower() == ".csv":
                 x, z = profile_columns(self.path)
-                profile = read_profile(self.path, x=x, z=z)
+                profile = read_profile(self.path, x=x, z=z, x_unit=self.units, z_unit=self.units)
             else:  # OpenCRG: the wheel tracks half the vehicle's track either side
                 two = 1 in lay.tracks
                 profile = read_profile(self.path, **({"track_m": lay.track_m} if two else {}))
@@ -483,7 +490,13 @@ def road_choice(args: argparse.Namespace, f: Mapping[str, object], duration_s: f
             dx_m=float(f["--dx-m"]),  # type: ignore[arg-type]
             coherence=str(f["--coherence"]),
         )
-    return RoadChoice("file", v, path=road)  # type: ignore[arg-type]
+    units = str(f["--units"])
+    if given(args, "--units") and road.suffix.lower() != ".csv":  # type: ignore[union-attr]
+        raise CLIError(
+            f"--units = {units}: is a flag of a CSV road file; {road} is an OpenCRG file, "
+            "which states its own units."
+        )
+    return RoadChoice("file", v, path=road, units=units)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True, eq=False)
