@@ -492,6 +492,7 @@ SIMULATE_FLAGS = {
         st.floats(max_value=0.0), st.floats(0.25, 1e300, exclude_min=True), not_finite
     ),
     "--coherence": choice_bad(["isotropic", "none"]).map(str),
+    "--units": choice_bad(["m", "mm"]).map(str),
 }
 IDENTIFY_FLAGS = {
     "--seed": ROAD_FLAGS["--seed"],
@@ -763,8 +764,11 @@ def test_simulate_flags_fuzz(case, capsys):
         value = "square"
     if flag == "--coherence" and value in ("isotropic", "none"):
         value = "full"
+    if flag == "--units" and value in ("m", "mm"):
+        value = "km"
     kind = next((k for k, fl in cli_roads.KIND_FLAGS.items() if flag in fl), None)
-    extra = ["--road", kind] if kind not in (None, "step") else []
+    road = str(EXAMPLE.parent / "road_profile.csv") if kind == "file" else kind
+    extra = ["--road", road] if kind not in (None, "step") else []
     out = TMP / "never-sim" / "s.csv"
     code, o, e = run(
         ["simulate", "--vehicle", str(EXAMPLE), *extra, f"{flag}={value}", "--out", str(out)],
