@@ -25,7 +25,7 @@ import pytest
 from suspopt import simulate
 from suspopt.cli import main
 from suspopt.cli.config.vehicle import load_vehicle
-from suspopt.cli.demo import DEMO_FACTORS
+from suspopt.cli.demo import DEMO_FACTORS, DEMO_FILES, DEMO_SPEED_MPS
 from suspopt.linear import wheel_layout
 from suspopt.road import two_tracks
 
@@ -85,18 +85,38 @@ def test_simulate_on_a_measured_road_is_the_python_api(tmp_path, road_file, path
         np.testing.assert_allclose(data[:, header.index(n)], traj[n], rtol=0, atol=1e-8 * scale)
 
 
+def closed_form_offsets(model) -> dict[str, float]:
+    """Each wheel's distance behind the first [m], from the builders' geometry.
+
+    a + b for the rear axle of a half car in pitch and a full car; l1 + l2 and
+    l1 + l4 + l5 + l6 for the truck's rear and trailer axles; 0 for a wheel beside another.
+    """
+    p = model.params
+    labels = wheel_layout(model).labels
+    if "l1" in p:  # the tractor-semitrailer
+        behind = {"rear": p["l1"] + p["l2"], "trailer": p["l1"] + p["l4"] + p["l5"] + p["l6"]}
+    elif "a" in p and "b" in p:
+        behind = {lab: p["a"] + p["b"] for lab in ("rear", "RL", "RR")}
+    else:
+        behind = {}
+    return {f"zr[{lab}]" if lab else "zr": behind.get(lab, 0.0) for lab in labels}
+
+
 @pytest.mark.parametrize("path", VEHICLE_FILES, ids=lambda p: p.stem)
 def test_demo_transfer_functions_are_python_controls(tmp_path, path):
-    """The demo's 1x-damping magnitudes equal python-control's |G(j 2 pi f)|."""
+    """The demo's 1x-damping magnitudes equal python-control's |G(j 2 pi f)|; each
+    wheel's delay is its closed-form offset over the demo's speed; the modes are A's."""
     out = tmp_path / "demo"
     assert main(["demo", "--vehicle", str(path), "--out", str(out), "--quiet"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(DEMO_FILES)
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["model"] == load_vehicle(path).model.name
+    model = load_vehicle(path).model
+    assert summary["model"] == model.name
     header, data = read_csv(out / "bode.csv")
     tags = list(dict.fromkeys(h.split("@", 1)[1] for h in header[1:]))
     assert len(tags) == len(DEMO_FACTORS)
     nominal = tags[DEMO_FACTORS.index(1.0)]
-    ss = load_vehicle(path).model.linearize()
+    ss = model.linearize()
     sys = control.ss(ss.A, ss.B, ss.C, ss.D)
     rows = slice(0, None, 97)  # a few frequencies across 0.1-100 Hz
     f = data[rows, 0]
@@ -108,6 +128,18 @@ def test_demo_transfer_functions_are_python_controls(tmp_path, path):
         i_in = list(ss.input_names).index(in_name)
         g = np.abs(np.ravel(sys[i_out, i_in](2j * np.pi * f)))
         np.testing.assert_allclose(data[rows, j], g, rtol=1e-8)
+    if model.layout is not None:
+        delays = {k: off / DEMO_SPEED_MPS for k, off in closed_form_offsets(model).items()}
+        assert summary["wheel_delays_s"] == pytest.approx(delays, rel=1e-12)
+    if model.name != "quarter_car":
+        assert summary["invariant_points"] == []
+        assert "needs a quarter car" in summary["invariant_points_note"]
+    # the modes: the eigenvalues of A, by numpy
+    lam = np.linalg.eigvals(ss.A)
+    lam = lam[lam.imag > 0]
+    got = np.asarray(summary["natural_frequencies_hz"])
+    for want in np.abs(lam) / (2 * np.pi):
+        assert np.min(np.abs(got - want)) <= 1e-9 * want, (want, got)
 
 
 MPC_FILE = """\

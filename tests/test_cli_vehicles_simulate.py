@@ -1,19 +1,17 @@
-"""``suspopt simulate`` and ``suspopt demo`` on vehicles other than the quarter car.
+"""``suspopt simulate`` on vehicles other than the quarter car.
 
-The vehicles are built in Python and handed to the sub-commands in place of the vehicle
+The vehicles are built in Python and handed to the sub-command in place of the vehicle
 file (``use_vehicle``). Oracles: ``suspopt.simulate`` of the same model on the road a
 user builds with ``RoadProfile.at_speed`` from the same profile; the road under each
 wheel by ``numpy.interp`` of the profile at ``start + v t - offset`` with the offsets of
 the builders' closed forms (a + b; l1 + l2 and l1 + l4 + l5 + l6 for the truck); the
-step under each wheel at ``at + offset / v``; python-control's frequency response of
-the same (A, B, C, D) for the demo's transfer functions.
+step under each wheel at ``at + offset / v``. ``suspopt demo`` runs on every example
+vehicle file in ``tests/test_cli_examples.py``, with the same oracles.
 """
 
 from __future__ import annotations
 
 import csv
-import json
-import math
 import types
 from pathlib import Path
 
@@ -21,12 +19,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import control
 import numpy as np
 import pytest
 
 from suspopt import simulate
-from suspopt.cli import demo as cli_demo
 from suspopt.cli import main
 from suspopt.cli import simulate as cli_simulate
 from suspopt.cli.config.vehicle import VehicleSpec
@@ -44,13 +40,12 @@ def spec_of(model, source="python"):
 
 @pytest.fixture
 def use_vehicle(monkeypatch):
-    """Make simulate and demo drive ``model`` whatever --vehicle names."""
+    """Make simulate drive ``model`` whatever --vehicle names."""
 
     def use(model):
         spec = spec_of(model)
         checked = types.SimpleNamespace(build=lambda source=None: spec)
-        for mod in (cli_simulate, cli_demo):
-            monkeypatch.setattr(mod, "read_vehicle_file", lambda path: checked)
+        monkeypatch.setattr(cli_simulate, "read_vehicle_file", lambda path: checked)
         return spec
 
     return use
@@ -307,46 +302,3 @@ def test_plot_cannot_be_the_csv(tmp_path, capsys):
     out = tmp_path / "s.csv"
     assert main(["simulate", "--vehicle", str(EXAMPLE), "--out", str(out), "--plot", str(out)]) == 2
     assert "--plot" in capsys.readouterr().err and not out.exists()
-
-
-# ------------------------------------------------------------------------- demo
-def _control_mag(ss, inp, out, f_hz):
-    """|G(j 2 pi f)| of one channel by python-control, from the same A, B, C, D."""
-    i, j = ss.input_names.index(inp), ss.output_names.index(out)
-    sys = control.ss(ss.A, ss.B[:, [i]], ss.C[[j], :], ss.D[[j]][:, [i]])
-    resp = control.frequency_response(sys, 2 * np.pi * np.asarray(f_hz))
-    return np.abs(np.asarray(resp.complex).ravel())
-
-
-@pytest.mark.parametrize("name", list(VEHICLES))
-def test_demo_transfer_functions_match_python_control(tmp_path, use_vehicle, name):
-    """bode.csv at the nominal damping equals python-control's |G| of the linearisation."""
-    build, offsets = VEHICLES[name]
-    model = build()
-    spec = use_vehicle(model)
-    out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--vehicle", str(EXAMPLE)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == sorted(cli_demo.DEMO_FILES)
-    header, data = read_csv(out / "bode.csv")
-    f = data[:, 0]
-    params = spec.scaled_damping(1.0)
-    tag = ";".join(f"{k}={v:g}" for k, v in params.items())
-    ss = model.linearize()
-    picks = [0, 120, 250, 399]  # 0.1 Hz ... 100 Hz
-    for lab in model.layout.labels:
-        corner = model.corner_table[lab]
-        for output in ("body_acc", f"susp_defl[{lab}]", corner.static_load):
-            col = f"{output}/zr[{lab}]@{tag}"
-            got = data[picks, header.index(col)]
-            want = _control_mag(ss, f"zr[{lab}]", output, f[picks])
-            np.testing.assert_allclose(got, want, rtol=1e-8)
-    s = json.loads((out / "summary.json").read_text())
-    assert s["invariant_points"] == [] and "needs a quarter car" in s["invariant_points_note"]
-    delays = {k: off / cli_demo.DEMO_SPEED_MPS for k, off in offsets.items()}
-    assert s["wheel_delays_s"] == pytest.approx(delays, rel=1e-12)
-    # the modes: the eigenvalues of A, by numpy
-    lam = np.linalg.eigvals(ss.A)
-    lam = lam[lam.imag > 0]
-    got = np.sort(s["natural_frequencies_hz"])
-    want = np.sort(np.abs(lam) / (2 * math.pi))
-    assert set(np.round(want, 6)) <= set(np.round(got, 6))
