@@ -40,7 +40,7 @@ from ..linear.weighting import weighting as weighting_filter
 from ..models.core import Model
 from ..road.spectral import DEFAULT_BAND, N0, iso8608_psd, isotropic_coherence
 
-__all__ = ["Channel", "Road", "DEFAULT_WEIGHTING"]
+__all__ = ["Channel", "Road", "DEFAULT_WEIGHTING", "white_feedthrough"]
 
 #: ISO 2631-1 weightings used for ``<output>_w`` unless ``weighting=`` says otherwise:
 #: Wk for vertical acceleration, We for rotational (Table A.2, §8.2).
@@ -232,12 +232,11 @@ def covariance_variances(
     Gall[n] = 1.0
     Ca = ca.horzcat(C, D[:, iz] - wc * D[:, iv])  # rows over [x, r]
     Da = D[:, iv]
-    rows, feeds = {}, {}
+    rows = {}
     for ch in channels:
         o = model.output_names.index(ch.output)
         c = ca.horzcat(Ca[o, :], ca.SX.zeros(1, m - n - 1))
         rows[ch.name] = c
-        feeds[ch.name] = Da[o]
     for ch, f, k in blocks:
         o = model.output_names.index(ch.output)
         nf = f.A.shape[0]
@@ -248,7 +247,6 @@ def covariance_variances(
         c[k : k + nf] = ca.DM(f.C[0]).T
         c[: n + 1] = c[: n + 1] + f.D[0, 0] * Ca[o, :]
         rows[ch.name] = c
-        feeds[ch.name] = f.D[0, 0] * Da[o]
     idx, pos = _dup_indices(m)
     nh = len(idx)
     Q = (phi / 2.0) * (Gall @ Gall.T)
@@ -274,8 +272,24 @@ def covariance_variances(
     Mm, rm, Rm = parts(p)
     h = ca.solve(Mm, rm, "lapacklu")  # LU inside the graph: exact derivatives of P(p)
     var = ca.Function("variances", [p], [Rm @ h], ["p"], ["var"])
-    feed = ca.Function("feedthrough", [model.p], [ca.vertcat(*feeds.values())], ["p"], ["d"])
-    return var, feed
+    return var, white_feedthrough(model, channels)
+
+
+def white_feedthrough(model: Model, channels: Sequence[Channel]) -> ca.Function:
+    """``feed(p) -> (n_ch,)``: each channel's direct term in the white road velocity.
+
+    On the covariance objective's white-velocity road a channel with a nonzero term has an
+    infinite RMS (tyre force with tyre damping ct > 0).
+    """
+    D = linear_matrices(model)(model.p)[3]
+    iv = model.disturbance_names.index("zr_dot")
+    feeds = []
+    for ch in channels:
+        d = D[model.output_names.index(ch.output), iv]
+        if ch.weighting is not None:
+            d = weighting_filter(ch.weighting).D[0, 0] * d
+        feeds.append(d)
+    return ca.Function("feedthrough", [model.p], [ca.vertcat(*feeds)], ["p"], ["d"])
 
 
 def psd_variances(

@@ -25,6 +25,8 @@ __all__ = ["DesignConfig"]
 #: IPOPT defaults of suspopt (overridden by DesignConfig.solver_options and by the
 #: solver_options of optimize_time_domain).
 IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-10, "max_iter": 300}
+#: The options of ``solver_options`` the SLSQP solver reads.
+_SLSQP_KEYS = ("max_iter", "tol")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -46,6 +48,21 @@ class DesignConfig:
     n_freq : int
         Frequencies of the PSD objective, >= 100 (default 400; log-spaced over the road
         band at the speed).
+    derivatives : {"modal", "symbolic"}
+        How the quantities and their derivatives are evaluated (default ``"modal"``).
+        ``"modal"``: numerically at each iterate, with exact gradients from the model's
+        symbolic dA/dp, dB/dp, dC/dp, dD/dp and one eigendecomposition of A per evaluation
+        (:mod:`suspopt.design.modal`; direct solves where A is defective), and IPOPT with a
+        limited-memory Hessian. ``"symbolic"``: the whole analysis as one CasADi graph,
+        IPOPT with its exact Hessian (slower to build and per iteration; the same optimum).
+    solver : {"auto", "slsqp", "ipopt"}
+        The NLP solver (default ``"auto"``: SLSQP with ``derivatives="modal"``, IPOPT
+        with ``"symbolic"``). ``"slsqp"``: scipy's SLSQP with the exact gradients (a
+        quasi-Newton SQP; few iterations and little overhead on these small problems);
+        its exit is reported in IPOPT's words where it means the same (``Solve_Succeeded``,
+        ``Maximum_Iterations_Exceeded``), else as ``"SLSQP: <message>"``, and the
+        multipliers are fitted to the KKT conditions at the optimum with the exact
+        gradients. ``"ipopt"``: IPOPT through CasADi.
     verify : bool
         Re-evaluate the optimum with :func:`suspopt.linear.rms` (scipy) and the model's
         static loads and raise :class:`~suspopt.SolverError` if any quantity differs by
@@ -53,9 +70,10 @@ class DesignConfig:
     solver_options : dict
         IPOPT options by IPOPT's own names (``{"tol": 1e-8, "max_iter": 100}``); unknown
         names raise ``ValueError``. Defaults: print_level 0, tol 1e-10, max_iter 300.
-        IPOPT gets the exact Hessian; on the PSD objective of a whole vehicle
-        ``{"hessian_approximation": "limited-memory"}`` (exact gradients, quasi-Newton
-        Hessian) is about 3 times faster per solve (full car, 4 variables: 0.9 s vs 2.6 s).
+        SLSQP takes ``max_iter`` and ``tol`` (its ``ftol`` on the scaled objective is
+        ``tol / 100``); another IPOPT option needs ``solver="ipopt"``.
+        With ``derivatives="modal"`` IPOPT takes a limited-memory Hessian (an exact one
+        needs ``derivatives="symbolic"``).
 
     Examples
     --------
@@ -67,6 +85,8 @@ class DesignConfig:
     seed: int = 0
     method: str = "auto"
     n_freq: int = 400
+    derivatives: str = "modal"
+    solver: str = "auto"
     verify: bool = True
     solver_options: Mapping[str, object] = field(default_factory=dict)
 
@@ -79,6 +99,8 @@ class DesignConfig:
             object.__setattr__(self, name, int(v))
         object.__setattr__(self, "seed", checked_seed(w, self.seed, allow_none=False))
         one_of(w, "method", self.method, ("auto", "covariance", "psd"))
+        one_of(w, "derivatives", self.derivatives, ("modal", "symbolic"))
+        one_of(w, "solver", self.solver, ("auto", "slsqp", "ipopt"))
         if not isinstance(self.verify, bool):
             raise TypeError(f"{w}: verify must be True or False; got {self.verify!r}.")
         if not isinstance(self.solver_options, Mapping):
@@ -91,7 +113,32 @@ class DesignConfig:
             if not isinstance(k, str):
                 raise TypeError(f"{w}: solver_options keys must be IPOPT option names; got {k!r}.")
         check_ipopt_options(w, opts)
+        if self.derivatives == "modal" and opts.get("hessian_approximation", "") == "exact":
+            raise ValueError(
+                f"{w}: solver_options hessian_approximation='exact' needs "
+                "derivatives='symbolic' (the modal evaluator gives exact first derivatives "
+                "and IPOPT a limited-memory Hessian); got derivatives='modal'."
+            )
+        if self.resolved_solver() == "slsqp":
+            other = [k for k in opts if k not in _SLSQP_KEYS]
+            if other:
+                raise ValueError(
+                    f"{w}: solver_options {', '.join(map(repr, other))} apply to IPOPT only; "
+                    f"the SLSQP solver takes {', '.join(_SLSQP_KEYS)}: use solver='ipopt' "
+                    "for other IPOPT options."
+                )
         object.__setattr__(self, "solver_options", frozen_map(opts))
+
+    def resolved_solver(self) -> str:
+        """The solver used: ``solver``, or for ``"auto"`` SLSQP (modal) / IPOPT (symbolic)."""
+        if self.solver != "auto":
+            return self.solver
+        return "slsqp" if self.derivatives == "modal" else "ipopt"
+
+    def slsqp_options(self) -> dict:
+        """scipy SLSQP options from ``max_iter`` and ``tol`` (IPOPT's defaults otherwise)."""
+        merged = {**IPOPT_DEFAULTS, **dict(self.solver_options)}
+        return {"maxiter": int(merged["max_iter"]), "ftol": float(merged["tol"]) / 100.0}
 
     def ipopt_options(self, **extra) -> dict:
         """The ``nlpsol`` options: suspopt's IPOPT defaults, ``solver_options``, ``extra``."""

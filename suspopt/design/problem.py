@@ -13,19 +13,22 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
+import scipy.optimize
 
 from .._validation import real_scalar
 from ..errors import SolverError
 from ..linear.spectra import layout_parameters, wheel_layout
 from ..linear.spectra import rms as numeric_rms
 from ..models.core import Model
-from ._analysis import Channel, Road, covariance_variances, psd_variances
+from ._analysis import Channel, Road, covariance_variances, psd_variances, white_feedthrough
 from ._statics import corner_table, static_expressions
 from .config import DesignConfig
+from .modal import ModalVariances
 from .quantities import RmsQuantities, parse_spec, quantity_names
 from .results import ConstraintValue, DesignResult, InfeasibleDesign, StartRecord, frozen_map
 
@@ -156,6 +159,7 @@ class DesignProblem:
                     "cannot be decision parameters of the PSD objective; fix them in the model."
                 )
         self.method = method
+        self.solver = self.config.resolved_solver()
         self._layout = lay
         self._build(model)
         self.build_time_s = time.perf_counter() - t0
@@ -171,27 +175,20 @@ class DesignProblem:
                 for key in k[1]:
                     channels[key] = Channel(key, key, None)
         chans = list(channels.values())
-        p = ca.MX.sym("p", model.p.numel())
-        if chans:
-            if self.method == "covariance":
-                var_fn, feed = covariance_variances(model, chans, self.road)
-            else:
-                var_fn = psd_variances(model, chans, self.road, self.config.n_freq, self._layout)
-                feed = None
-            var = var_fn(p)
-        else:
-            var, feed = ca.MX(0, 1), None
-        self._feed = feed
+        self._chans = chans
         self._channels = tuple(c.name for c in chans)
+        self._feed = (
+            white_feedthrough(model, chans) if chans and self.method == "covariance" else None
+        )
+        # the quantities as expressions of the channels' variances and the parameters: one
+        # assembly for the numeric (modal) and the symbolic evaluation
         ch_index = {c.name: i for i, c in enumerate(chans)}
+        var = ca.SX.sym("var", len(chans))
         rms_ch = {c.name: ca.sqrt(var[i]) for i, c in enumerate(chans)}
         stat_sx = static_expressions(model) if corner_table(model) else {}
-        stat_fn = ca.Function(
-            "statics", [model.p], [ca.vertcat(*model.static.values(), *stat_sx.values(), 0)]
-        )
-        stat_vals = stat_fn(p)
         stat_keys = list(model.static) + list(stat_sx)
-        stat = {k: stat_vals[i] for i, k in enumerate(stat_keys)}
+        stat_vec = ca.vertcat(*model.static.values(), *stat_sx.values(), 0)
+        stat = {k: stat_vec[i] for i, k in enumerate(stat_keys)}
         exprs = []
         for q in self.quantities:
             k = kinds[q]
@@ -209,8 +206,7 @@ class DesignProblem:
                 exprs.append(num / den)
             else:
                 exprs.append(stat[k[1]])
-        q_of_p = ca.Function("quantities", [p], [ca.vertcat(*exprs)])
-        self._q_of_p = q_of_p
+        self._assemble = ca.Function("assemble", [var, model.p], [ca.vertcat(*exprs)])
         # physical decision vector -> full parameter vector
         self._p_default = model.param_values()
         idx = [model.param_names.index(n) for n in self.names]
@@ -220,27 +216,110 @@ class DesignProblem:
         for j, i in enumerate(idx):
             sel[i, j] = 1.0
             base[i] = 0.0
-        x = ca.MX.sym("x", len(idx))
-        p_of_x = ca.DM(base) + ca.DM(sel) @ x
-        q_x = q_of_p(p_of_x)
-        self._q = ca.Function("q", [x], [q_x])
-        self._jac = ca.Function("jac_q", [x], [ca.jacobian(q_x, x)])
-        # scaled NLP: z in [0, 1]; parameters: objective weights, f_ref, constraint scales
+        self._base, self._sel = base, sel
+        self._w_obj = np.array([self.objective.get(q, 0.0) for q in self.quantities])
+        self._solvers: dict[bool, ca.Function] = {}
+        self._symbolic: dict | None = None
+        self._cache: tuple | None = None
+        if self.config.derivatives == "modal":
+            x = ca.SX.sym("x", len(idx))
+            q_x = self._assemble(var, ca.DM(base) + ca.DM(sel) @ x)
+            self._q_parts = ca.Function(
+                "q_parts", [x, var], [q_x, ca.jacobian(q_x, x), ca.jacobian(q_x, var)]
+            )
+            self._modal = (
+                ModalVariances(model, chans, self.road, idx, self.method, self.n_freq, self._layout)
+                if chans
+                else None
+            )
+        else:
+            self._build_symbolic()
+
+    @property
+    def n_freq(self) -> int:
+        """Frequencies across the band of the PSD integral (``config.n_freq``)."""
+        return self.config.n_freq
+
+    def _build_symbolic(self) -> dict:
+        """The CasADi graph of the quantities (exact Hessians; sweeps map it over designs)."""
+        if self._symbolic is not None:
+            return self._symbolic
+        model, chans = self.model, self._chans
+        p = ca.MX.sym("p", model.p.numel())
+        if chans:
+            if self.method == "covariance":
+                var_fn, _ = covariance_variances(model, chans, self.road)
+            else:
+                var_fn = psd_variances(model, chans, self.road, self.n_freq, self._layout)
+            var = var_fn(p)
+        else:
+            var = ca.MX(0, 1)
+        q_of_p = ca.Function("quantities", [p], [self._assemble(var, p)])
+        x = ca.MX.sym("x", len(self._idx))
+        q_x = q_of_p(ca.DM(self._base) + ca.DM(self._sel) @ x)
+        self._symbolic = {
+            "q_of_p": q_of_p,
+            "q": ca.Function("q", [x], [q_x]),
+            "jac": ca.Function("jac_q", [x], [ca.jacobian(q_x, x)]),
+        }
+        return self._symbolic
+
+    @property
+    def _q_of_p(self) -> ca.Function:
+        """``quantities(p)``: the symbolic graph of every quantity of the full parameters."""
+        return self._build_symbolic()["q_of_p"]
+
+    def _evaluate(self, x: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Quantities (nq,) and, if asked, their Jacobian (nq, n_decision) at ``x``."""
+        x = np.asarray(x, dtype=float).ravel()
+        c = self._cache
+        if c is not None and np.array_equal(c[0], x) and (c[2] is not None or not jacobian):
+            return c[1], c[2]
+        if self._symbolic is not None and self.config.derivatives == "symbolic":
+            s = self._symbolic
+            q = np.asarray(s["q"](x), dtype=float).ravel()
+            J = np.asarray(s["jac"](x), dtype=float) if jacobian else None
+        else:
+            p = self._p_default.copy()
+            p[self._idx] = x
+            if self._modal is None:
+                var, dvar = np.zeros(0), np.zeros((0, x.size))
+            else:
+                var, dvar = self._modal(p, jacobian)
+            q, qx, qv = (np.asarray(o, dtype=float) for o in self._q_parts(x, var))
+            q = q.ravel()
+            J = qx + qv @ dvar if jacobian else None
+        self._cache = (x.copy(), q, J)
+        return q, J
+
+    def _q(self, x) -> np.ndarray:
+        # the modal evaluator's gradient costs a fraction of its value, and a solver asks
+        # for it at nearly every point it evaluates: compute both at once
+        return self._evaluate(x, self.config.derivatives == "modal")[0]
+
+    def _jac(self, x) -> np.ndarray:
+        return self._evaluate(x, True)[1]
+
+    def _nlp(self) -> dict:
+        """The scaled NLP: z in [0, 1]; parameters: objective weights, f_ref, constraint scales."""
         nq = len(self.quantities)
-        z = ca.MX.sym("z", len(idx))
+        z = ca.MX.sym("z", len(self._idx))
         wobj = ca.MX.sym("wobj", nq)
         fref = ca.MX.sym("fref")
         gscale = ca.MX.sym("gscale", nq)
         xz = ca.DM(self.lower) + ca.DM(self.upper - self.lower) * z
-        qz = q_of_p(ca.DM(base) + ca.DM(sel) @ xz)
-        self._nlp = {
+        if self.config.derivatives == "modal":
+            self._callback = _QuantityCallback(self, len(self._idx), nq)
+            qz = self._callback(xz)
+        else:
+            s = self._build_symbolic()
+            qz = s["q_of_p"](ca.DM(self._base) + ca.DM(self._sel) @ xz)
+        return {
             "x": z,
             "p": ca.vertcat(wobj, fref, gscale),
             "f": ca.dot(wobj, qz) / fref,
             "g": qz / gscale,
         }
-        self._solvers: dict[bool, ca.Function] = {}
-        self._w_obj = np.array([self.objective.get(q, 0.0) for q in self.quantities])
 
     def _solver(self, warm: bool) -> ca.Function:
         if warm not in self._solvers:
@@ -254,8 +333,10 @@ class DesignProblem:
                 if warm
                 else {}
             )
+            if self.config.derivatives == "modal":
+                extra["hessian_approximation"] = "limited-memory"
             self._solvers[warm] = ca.nlpsol(
-                "design", "ipopt", self._nlp, self.config.ipopt_options(**extra)
+                "design", "ipopt", self._nlp(), self.config.ipopt_options(**extra)
             )
         return self._solvers[warm]
 
@@ -434,7 +515,7 @@ class DesignProblem:
         warm: tuple[np.ndarray, np.ndarray] | None = None,
         fref: float | None = None,
     ) -> dict:
-        """One IPOPT solve; returns raw numbers in physical units."""
+        """One solve (SLSQP or IPOPT); returns raw numbers in physical units."""
         x0 = np.clip(np.asarray(x0, dtype=float), self.lower, self.upper)
         q0 = np.asarray(self._q(x0), dtype=float).ravel()
         if not np.all(np.isfinite(q0)):
@@ -446,11 +527,13 @@ class DesignProblem:
         if fref is None:
             fref = abs(float(wobj @ q0)) or 1.0
         gscale = np.where(np.abs(q0) > 0, np.abs(q0), 1.0)
-        lbg, ubg = self._bounds(cons)
         for name, _, v in cons:
             i = self.quantities.index(name)
             if v != 0:
                 gscale[i] = abs(v)
+        if self.solver == "slsqp":
+            return self._slsqp(x0, wobj, cons, fref, gscale)
+        lbg, ubg = self._bounds(cons)
         args = dict(
             x0=self._scaled(x0),
             p=np.concatenate([wobj, [fref], gscale]),
@@ -496,6 +579,102 @@ class DesignProblem:
             "lam_x_raw": np.asarray(sol["lam_x"], dtype=float).ravel(),
             "fref": fref,
         }
+
+    def _slsqp(self, x0, wobj, cons, fref, gscale) -> dict:
+        """One SLSQP solve with exact gradients, on the same scaled problem as IPOPT's.
+
+        Minimises w·q / f_ref over z in [0, 1]; each constraint is s (v - q) / g_scale >= 0
+        (s = +1 for '<=', -1 for '>='). The multipliers are those of the KKT conditions at
+        the solution, ∇f + Σ λ ∇q + λ_x = 0 in physical units, fitted by least squares on
+        the active constraints and bounds with the exact gradients.
+        """
+        lo, span = self.lower, self.upper - self.lower
+        ci = np.array([self.quantities.index(c[0]) for c in cons], dtype=int)
+        lim = np.array([c[2] for c in cons], dtype=float)
+        sgn = np.array([1.0 if c[1] == "<=" else -1.0 for c in cons])
+        gs = gscale[ci] if len(cons) else np.zeros(0)
+        opts = self.config.slsqp_options()
+
+        def q(z):
+            return self._q(lo + span * np.asarray(z))
+
+        def J(z):
+            return self._jac(lo + span * np.asarray(z))
+
+        def bad(v):
+            return not np.all(np.isfinite(v))
+
+        def f(z):
+            v = float(wobj @ q(z)) / fref
+            return v if math.isfinite(v) else 1e300
+
+        def df(z):
+            return (wobj @ J(z)) * span / fref
+
+        def g(z):
+            v = sgn * (lim - q(z)[ci]) / gs
+            return np.full(len(ci), -1e300) if bad(v) else v
+
+        def dg(z):
+            return -(sgn / gs)[:, None] * J(z)[ci] * span[None, :]
+
+        constraints = [{"type": "ineq", "fun": g, "jac": dg}] if len(cons) else []
+        t = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sol = scipy.optimize.minimize(
+                f,
+                self._scaled(x0),
+                jac=df,
+                method="SLSQP",
+                bounds=[(0.0, 1.0)] * len(lo),
+                constraints=constraints,
+                options=opts,
+            )
+        dt = time.perf_counter() - t
+        x = self._physical(sol.x)
+        qx, Jx = self._evaluate(x, True)
+        f_x = float(wobj @ qx)
+        status = _SLSQP_STATUS.get(int(sol.status), f"SLSQP: {sol.message}")
+        success = int(sol.status) == 0 and math.isfinite(f_x)
+        lam_g, lam_x = self._kkt_multipliers(x, qx, Jx, wobj, cons)
+        return {
+            "success": success,
+            "status": status,
+            "iterations": int(sol.nit),
+            "time_s": dt,
+            "x0": x0,
+            "x": x,
+            "f": f_x,
+            "lam_g": lam_g,
+            "lam_x": lam_x,
+            "lam_g_raw": lam_g * gscale / fref,
+            "lam_x_raw": lam_x * span / fref,
+            "fref": fref,
+        }
+
+    def _kkt_multipliers(self, x, q, J, wobj, cons) -> tuple[np.ndarray, np.ndarray]:
+        """Multipliers of the active constraints and bounds: ∇f + Jᵀλ + λ_x = 0 (lstsq)."""
+        nq = len(self.quantities)
+        lam_g, lam_x = np.zeros(nq), np.zeros(len(x))
+        if not np.all(np.isfinite(J)):
+            return lam_g, lam_x
+        span = self.upper - self.lower
+        at_bound = (x - self.lower <= 1e-7 * span) | (self.upper - x <= 1e-7 * span)
+        grad = wobj @ J
+        active = [
+            self.quantities.index(name)
+            for name, _, v in cons
+            if abs(q[self.quantities.index(name)] - v) <= 1e-6 * max(abs(v), 1e-300)
+        ]
+        active = list(dict.fromkeys(active))
+        free = ~at_bound
+        if active and free.any():
+            A = J[active][:, free].T  # (n_free, n_active)
+            lam, *_ = np.linalg.lstsq(A, -grad[free], rcond=None)
+            lam_g[active] = lam
+        lam_x = np.where(at_bound, -(grad + lam_g @ J), 0.0)
+        return lam_g, lam_x
 
     def _violation(self, x: np.ndarray, cons) -> float:
         q = dict(zip(self.quantities, np.asarray(self._q(x), dtype=float).ravel(), strict=True))
@@ -716,6 +895,71 @@ class DesignProblem:
             "(DesignConfig(n_starts=...)), a smaller box or solver_options={'max_iter': ...}.",
             status=", ".join(statuses),
         )
+
+
+#: SLSQP's exit modes reported in IPOPT's words where they mean the same thing.
+_SLSQP_STATUS = {0: "Solve_Succeeded", 9: "Maximum_Iterations_Exceeded"}
+
+
+# ---------------------------------------------------------------------- callbacks
+class _QuantityCallback(ca.Callback):
+    """The problem's quantities q(x) as a CasADi function, evaluated by the modal evaluator.
+
+    Its Jacobian is :class:`_JacobianCallback` (exact, the same evaluation); IPOPT takes a
+    limited-memory Hessian. Values and Jacobian are cached at the last point, so IPOPT's
+    f, g, grad f and jac g at one iterate cost one evaluation.
+    """
+
+    def __init__(self, prob: DesignProblem, nx: int, nq: int) -> None:
+        ca.Callback.__init__(self)
+        self._prob, self._nx, self._nq = prob, nx, nq
+        self.construct("quantities", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._nx, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self._nq, 1)
+
+    def eval(self, arg):
+        return [self._prob._q(np.asarray(arg[0], dtype=float).ravel())]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self._jac_cb = _JacobianCallback(name, self._prob, self._nx, self._nq, opts)
+        return self._jac_cb
+
+
+class _JacobianCallback(ca.Callback):
+    """dq/dx of :class:`_QuantityCallback` (inputs x and the nominal q; output (nq, nx))."""
+
+    def __init__(self, name, prob: DesignProblem, nx: int, nq: int, opts) -> None:
+        ca.Callback.__init__(self)
+        self._prob, self._nx, self._nq = prob, nx, nq
+        self.construct(name, opts)
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._nx if i == 0 else self._nq, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self._nq, self._nx)
+
+    def eval(self, arg):
+        return [self._prob._jac(np.asarray(arg[0], dtype=float).ravel())]
 
 
 def _unsprung_weight(model: Model, corner, full: Mapping[str, float]) -> float:

@@ -120,6 +120,24 @@ def _sections(spec: WeightingSpec) -> list[tuple[list[float], list[float]]]:
     return out
 
 
+def _tf2ss(num, den):
+    """Controller canonical form of a proper SISO num/den (that of ``scipy.signal.tf2ss``).
+
+    Written out so that building a weighting does not import scipy.signal (slow to import).
+    """
+    den = np.asarray(den, dtype=float)
+    num = np.asarray(num, dtype=float) / den[0]
+    den = den / den[0]
+    k = den.size
+    num = np.concatenate([np.zeros(k - num.size), num])
+    if k == 1:
+        return np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), num.reshape(1, 1)
+    A = np.vstack([-den[None, 1:], np.eye(k - 2, k - 1)])
+    B = np.eye(k - 1, 1)
+    C = (num[1:] - num[0] * den[1:])[None, :]
+    return A, B, C, num[:1].reshape(1, 1)
+
+
 def weighting(name: str) -> StateSpace:
     """An ISO 2631-1 frequency weighting as a state-space filter.
 
@@ -146,9 +164,7 @@ def weighting(name: str) -> StateSpace:
         )
     # a cascade of second-order sections, each realised on its own: well scaled (a single
     # 8th-order polynomial realisation has coefficients near (2π 100)^8)
-    import scipy.signal  # lazy: scipy.signal/ndimage take ~0.5 s to import
-
-    A, B, C, D = series_siso(scipy.signal.tf2ss(n, d) for n, d in _sections(WEIGHTINGS[name]))
+    A, B, C, D = series_siso(_tf2ss(n, d) for n, d in _sections(WEIGHTINGS[name]))
     return StateSpace(A, B, C, D, tuple(f"w{i}" for i in range(A.shape[0])), ("a",), ("a_w",))
 
 
