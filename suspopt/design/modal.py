@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from contextlib import contextmanager
 
 import casadi as ca
 import numpy as np
@@ -45,13 +46,32 @@ from ..linear.weighting import weighting as weighting_filter
 from ..models.core import Model
 from ..road.spectral import N0, iso8608_psd, isotropic_coherence
 
-__all__ = ["MAX_CONDITION", "ModalVariances"]
+__all__ = ["MAX_CONDITION", "ModalVariances", "one_blas_thread"]
 
 #: Largest condition number (1-norm) of the eigenvector matrix for which the modal formulas
 #: are used; above it the evaluator solves directly (module docstring).
 MAX_CONDITION = 1e7
 #: Frequencies per block of the PSD sums (keeps every matrix product small).
-_CHUNK = 128
+_CHUNK = 256
+
+
+_CONTROLLER: list = []
+
+
+@contextmanager
+def one_blas_thread():
+    """Run the block inside one BLAS thread (threadpoolctl).
+
+    The evaluator's matrix products are small (tens of thousands of multiply-adds): a
+    second BLAS thread gains nothing on them and, on a machine whose cores are busy,
+    waiting for it costs ten to a hundred times the product itself.
+    """
+    if not _CONTROLLER:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER.append(ThreadpoolController())
+    with _CONTROLLER[0].limit(limits=1, user_api="blas"):
+        yield
 
 
 def _sym_matrices(model: Model, decision: Sequence[int]):
@@ -226,14 +246,12 @@ class ModalVariances:
     def __call__(self, pfull: np.ndarray, gradient: bool = True):
         """Variances (n_ch,) and, if asked, their gradient (n_ch, n_decision) at ``pfull``.
 
-        Raises
-        ------
-        ValueError
-            The linear model is not asymptotically stable there (no stationary RMS).
+        NaN where the linear model is not asymptotically stable (no stationary RMS).
         """
-        if self.method == "psd":
-            return self._psd(pfull, gradient)
-        return self._cov(pfull, gradient)
+        with one_blas_thread():
+            if self.method == "psd":
+                return self._psd(pfull, gradient)
+            return self._cov(pfull, gradient)
 
     @staticmethod
     def _modes(A: np.ndarray):
@@ -252,41 +270,30 @@ class ModalVariances:
         n, nin, nch = self.nx, self.n_in, self.n_ch
         shapes = [(n, n), (n, nin), (nch, n), (nch, nin), (nch, nin)]
         (A, Be, C, De, Dv), (dA, dBe, dC, dDe, dDv) = self._unpack(pfull, shapes)
+        lam, V, Vi = self._modes(A)
+        if np.max(lam.real) >= 0:  # no stationary RMS: NaN, so a solver steps back
+            self.last_path = "unstable"
+            return np.full(nch, np.nan), np.full((nch, self.npar), np.nan) if gradient else None
+        if V is None:
+            self.last_path = "direct"
+            return self._psd_direct(A, Be, C, De, Dv, dA, dBe, dC, dDe, dDv, gradient)
+        self.last_path = "modal"
         jw = self._jw
         nf = jw.size
-        lam, V, Vi = self._modes(A)
-        if np.max(lam.real) >= 0:
-            raise ValueError("design: the linear model is not asymptotically stable there.")
-        if V is not None:
-            self.last_path = "modal"
-            r = 1.0 / (jw[None, :] - lam[:, None])  # (n, nf)
-            Bt = Vi @ Be
-            Cp = C @ V  # C in modal coordinates
-            Rb = r[:, None, :] * Bt[:, :, None]  # R B, (n, nin, nf)
-            Cr = Cp[:, :, None] * r[None, :, :]  # C R, (nch, n, nf)
-            dAp, dBp, dCp = Vi @ dA @ V, Vi @ dBe, dC @ V
-        else:
-            self.last_path = "direct"
-            Z = jw[:, None, None] * np.eye(n)[None] - A[None]  # (nf, n, n)
-            Rb = np.linalg.solve(Z, np.broadcast_to(Be.astype(complex), (nf, n, nin)))
-            Rb = Rb.transpose(1, 2, 0)
-            CrT = np.linalg.solve(
-                Z.transpose(0, 2, 1), np.broadcast_to(C.T.astype(complex), (nf, n, nch))
-            )
-            Cr = CrT.transpose(2, 1, 0)  # (nch, n, nf)
-            Cp = C
-            dAp, dBp, dCp = dA, dBe, dC
+        Bt = Vi @ Be  # modal coordinates: h = Cp diag(r) Bt + De + jω Dv
+        Cp = C @ V
+        CB = (Cp[:, None, :] * Bt.T[None, :, :]).reshape(nch * nin, n)  # Cp_ok Bt_ki
         var = np.zeros(nch)
-        M = np.zeros((nch, n, n), complex)
-        Q0 = np.zeros((nch, n, nin), complex)
+        M0 = np.zeros((n, nch, n), complex)  # Σ_f r_k Zg_ol
+        Q0 = np.zeros((n, nch, nin), complex)  # Σ_f r_k g_oi
         Pk = np.zeros((nch, n), complex)
         sg = np.zeros((nch, nin), complex)
         sjg = np.zeros((nch, nin), complex)
-        # frequency chunks small enough that each product runs in one BLAS thread
-        for s in range(0, nf, _CHUNK):
+        for s in range(0, nf, _CHUNK):  # blocks: every product stays in one BLAS thread
             e = min(s + _CHUNK, nf)
-            rb, cr, jwc = Rb[:, :, s:e], Cr[:, :, s:e], jw[s:e]
-            h = np.matmul(Cp, rb.reshape(n, -1)).reshape(nch, nin, e - s)
+            m, jwc = e - s, jw[s:e]
+            r = 1.0 / (jwc[None, :] - lam[:, None])  # (n, m): the modes' resolvent
+            h = (CB @ r).reshape(nch, nin, m)
             h += De[:, :, None] + jwc[None, None, :] * Dv[:, :, None]
             # g_oi(f) = w_o(f) Σ_j K̃_ij conj(h_oj): σ²_o = Re Σ_f Σ_i h_oi g_oi
             hc = h.conj()
@@ -295,24 +302,59 @@ class ModalVariances:
             for j in range(1, nin):
                 g += Kt[None, :, j, :] * hc[:, None, j, :]
             g *= self._w[:, None, s:e]
-            var += (h * g).real.sum(axis=(1, 2))
+            var += np.einsum("oif,oif->o", h, g).real
             if not gradient:
                 continue
-            Zg = np.matmul(rb.transpose(2, 0, 1), g.transpose(2, 1, 0))  # (f, n, nch)
-            Zg = Zg.transpose(2, 1, 0)  # Σ_i (R B)_li g_oi, (nch, n, f)
-            M += np.matmul(cr, Zg.transpose(0, 2, 1))  # Σ_f (C R)_ok (R B g)_l
-            Q0 += np.matmul(cr, g.transpose(0, 2, 1))  # Σ_f (C R)_ok g_oi
-            Pk += Zg.sum(axis=2)
+            # Zg_ol = Σ_i (R B)_li g_oi = r_l Σ_i Bt_li g_oi
+            Zg = (Bt @ g.transpose(1, 0, 2).reshape(nin, nch * m)).reshape(n, nch, m)
+            Zg *= r[:, None, :]
+            M0 += (r @ Zg.transpose(2, 0, 1).reshape(m, n * nch)).reshape(n, n, nch).transpose(
+                0, 2, 1
+            )
+            Q0 += (r @ g.transpose(2, 0, 1).reshape(m, nch * nin)).reshape(n, nch, nin)
+            Pk += Zg.sum(axis=2).T
             sg += g.sum(axis=2)
-            sjg += (g * jwc[None, None, :]).sum(axis=2)
+            sjg += g @ jwc
         if not gradient:
             return var, None
+        # C R dA R B = Cp diag(r) (V⁻¹ dA V) diag(r) Bt; C R dB; dC R B
+        M = Cp.T[:, :, None] * M0  # (k, o, l)
+        Q = Cp.T[:, :, None] * Q0  # (k, o, i)
         t = (
-            np.einsum("pkl,okl->op", dAp, M)
-            + np.einsum("pki,oki->op", dBp, Q0)
-            + np.einsum("pok,ok->op", dCp, Pk)
+            np.einsum("pkl,kol->op", Vi @ dA @ V, M)
+            + np.einsum("pki,koi->op", Vi @ dBe, Q)
+            + np.einsum("pok,ok->op", dC @ V, Pk)
             + np.einsum("poi,oi->op", dDe, sg)
             + np.einsum("poi,oi->op", dDv, sjg)
+        )
+        return var, 2.0 * t.real
+
+    def _psd_direct(self, A, Be, C, De, Dv, dA, dBe, dC, dDe, dDv, gradient):
+        """The PSD sums by one complex LU per frequency (A defective or nearly so)."""
+        n, nin, nch = self.nx, self.n_in, self.n_ch
+        jw = self._jw
+        nf = jw.size
+        Z = jw[:, None, None] * np.eye(n)[None] - A[None]  # (nf, n, n)
+        Rb = np.linalg.solve(Z, np.broadcast_to(Be.astype(complex), (nf, n, nin)))
+        Rb = Rb.transpose(1, 2, 0)  # R B, (n, nin, nf)
+        CrT = np.linalg.solve(
+            Z.transpose(0, 2, 1), np.broadcast_to(C.T.astype(complex), (nf, n, nch))
+        )
+        Cr = CrT.transpose(2, 1, 0)  # C R, (nch, n, nf)
+        h = np.einsum("ok,kif->oif", C, Rb) + De[:, :, None] + jw[None, None, :] * Dv[:, :, None]
+        g = self._w[:, None, :] * np.einsum("ijf,ojf->oif", self._Kt, h.conj())
+        var = np.einsum("oif,oif->o", h, g).real
+        if not gradient:
+            return var, None
+        Zg = np.einsum("lif,oif->olf", Rb, g)  # Σ_i (R B)_li g_oi
+        M = np.einsum("okf,olf->okl", Cr, Zg)  # Σ_f (C R)_ok (R B g)_ol
+        Q0 = np.einsum("okf,oif->oki", Cr, g)  # Σ_f (C R)_ok g_oi
+        t = (
+            np.einsum("pkl,okl->op", dA, M)
+            + np.einsum("pki,oki->op", dBe, Q0)
+            + np.einsum("pok,ok->op", dC, Zg.sum(axis=2))
+            + np.einsum("poi,oi->op", dDe, g.sum(axis=2))
+            + np.einsum("poi,oi->op", dDv, g @ jw)
         )
         return var, 2.0 * t.real
 
@@ -321,8 +363,9 @@ class ModalVariances:
         (A, Gv, C), (dA, dG, dC) = self._unpack(pfull, [(m, m), (m, 1), (nch, m)])
         q = self._phi / 2.0
         lam, V, Vi = self._modes(A)
-        if np.max(lam.real) >= 0:
-            raise ValueError("design: the linear model is not asymptotically stable there.")
+        if np.max(lam.real) >= 0:  # no stationary RMS: NaN, so a solver steps back
+            self.last_path = "unstable"
+            return np.full(nch, np.nan), np.full((nch, self.npar), np.nan) if gradient else None
         if V is not None:
             self.last_path = "modal"
             L = 1.0 / (lam[:, None] + lam.conj()[None, :])  # 1/(λ_k + λ̄_l)
@@ -337,20 +380,18 @@ class ModalVariances:
         var = np.einsum("ok,kl,ol->o", C, P, C)
         if not gradient:
             return var, None
-        grad = np.empty((nch, self.npar))
-        for o in range(nch):
-            c = C[o]
-            if L is not None:  # Aᵀ S + S A + cᵀc = 0 with Aᵀ = V⁻ᵀ Λ Vᵀ
-                ct = c @ V
-                S = -(Vi.T @ ((np.outer(ct, ct.conj())) * L) @ Vi.conj()).real
-            else:
-                S = scipy.linalg.solve_continuous_lyapunov(A.T, -np.outer(c, c))
-            S = 0.5 * (S + S.T)
-            SP = S @ P
-            SG = S @ Gv[:, 0]
-            grad[o] = (
-                2.0 * np.einsum("pk,k->p", dC[:, o, :], P @ c)
-                + 2.0 * np.einsum("pkl,kl->p", dA, SP)
-                + 2.0 * q * np.einsum("pk,k->p", dG[:, :, 0], SG)
-            )
+        if L is not None:  # Aᵀ S + S A + cᵀc = 0 with Aᵀ = V⁻ᵀ Λ Vᵀ, all channels at once
+            ct = C @ V
+            X = ct[:, :, None] * ct.conj()[:, None, :] * L[None]
+            S = -(Vi.T[None] @ X @ Vi.conj()[None]).real
+        else:
+            S = np.array([scipy.linalg.solve_continuous_lyapunov(A.T, -np.outer(c, c)) for c in C])
+        S = 0.5 * (S + S.transpose(0, 2, 1))  # (nch, m, m)
+        SP = S @ P
+        SG = S @ Gv[:, 0]  # (nch, m)
+        grad = (
+            2.0 * np.einsum("pok,ok->op", dC, C @ P)
+            + 2.0 * np.einsum("pkl,okl->op", dA, SP)
+            + 2.0 * q * np.einsum("pk,ok->op", dG[:, :, 0], SG)
+        )
         return var, grad

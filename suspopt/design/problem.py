@@ -635,9 +635,14 @@ class DesignProblem:
         x = self._physical(sol.x)
         qx, Jx = self._evaluate(x, True)
         f_x = float(wobj @ qx)
-        status = _SLSQP_STATUS.get(int(sol.status), f"SLSQP: {sol.message}")
-        success = int(sol.status) == 0 and math.isfinite(f_x)
-        lam_g, lam_x = self._kkt_multipliers(x, qx, Jx, wobj, cons)
+        lam_g, lam_x, kkt = self._kkt_multipliers(x, qx, Jx, wobj, cons)
+        mode = int(sol.status)
+        if mode == 8 and kkt:
+            # "positive directional derivative in the line search": no descent left within
+            # rounding; a KKT point by the exact gradients (checked) is the solution
+            mode = 0
+        status = _SLSQP_STATUS.get(mode, f"SLSQP: {sol.message}")
+        success = mode == 0 and math.isfinite(f_x)
         return {
             "success": success,
             "status": status,
@@ -653,12 +658,16 @@ class DesignProblem:
             "fref": fref,
         }
 
-    def _kkt_multipliers(self, x, q, J, wobj, cons) -> tuple[np.ndarray, np.ndarray]:
-        """Multipliers of the active constraints and bounds: ∇f + Jᵀλ + λ_x = 0 (lstsq)."""
+    def _kkt_multipliers(self, x, q, J, wobj, cons) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Multipliers of the active constraints and bounds: ∇f + Jᵀλ + λ_x = 0 (lstsq).
+
+        Also whether x is a KKT point: the residual on the free parameters within 1e-6 of
+        the gradients' size, every multiplier of the right sign, the constraints met.
+        """
         nq = len(self.quantities)
         lam_g, lam_x = np.zeros(nq), np.zeros(len(x))
-        if not np.all(np.isfinite(J)):
-            return lam_g, lam_x
+        if not (np.all(np.isfinite(J)) and np.all(np.isfinite(q))):
+            return lam_g, lam_x, False
         span = self.upper - self.lower
         at_bound = (x - self.lower <= 1e-7 * span) | (self.upper - x <= 1e-7 * span)
         grad = wobj @ J
@@ -673,8 +682,17 @@ class DesignProblem:
             A = J[active][:, free].T  # (n_free, n_active)
             lam, *_ = np.linalg.lstsq(A, -grad[free], rcond=None)
             lam_g[active] = lam
-        lam_x = np.where(at_bound, -(grad + lam_g @ J), 0.0)
-        return lam_g, lam_x
+        full = grad + lam_g @ J
+        lam_x = np.where(at_bound, -full, 0.0)
+        scale = np.abs(grad).max() + np.abs(lam_g @ J).max() + 1e-300
+        ok = bool(np.all(np.abs(full[free]) <= 1e-6 * scale))
+        for name, op, v in cons:
+            lam = lam_g[self.quantities.index(name)]
+            ok &= (lam >= -1e-9 * scale) if op == "<=" else (lam <= 1e-9 * scale)
+        at_lo = x - self.lower <= 1e-7 * span
+        ok &= bool(np.all(lam_x[at_lo] <= 1e-9 * scale) and np.all(lam_x[~at_lo] >= -1e-9 * scale))
+        ok &= self._violation(x, cons) <= 1e-6
+        return lam_g, lam_x, ok
 
     def _violation(self, x: np.ndarray, cons) -> float:
         q = dict(zip(self.quantities, np.asarray(self._q(x), dtype=float).ravel(), strict=True))
