@@ -1,19 +1,41 @@
 """Design optimisation: suspopt.design.optimize against scipy SLSQP with finite differences.
 
-Quarter car (ms 250 kg, mu 35 kg, kt 160 kN/m), class C at 20 m/s: minimise the
-Wk-weighted RMS body acceleration over (ks, cs) subject to RMS susp_defl <= 12 mm.
-suspopt: one IPOPT solve with exact first and second derivatives of the Lyapunov
-covariance (NLP built once, then timed) — the build is reported apart. scipy: SLSQP with
-finite-difference gradients on ``suspopt.linear.rms(method="covariance")`` (what a user
-would write otherwise). Full car: per-axle k1, k2, c1, c2 with travel and DLC limits (4
-variables, 2 groups of constraints) on the PSD objective with wheelbase delay and
-two-track coherence, against SLSQP on ``rms(method="psd")`` with the same grid.
+Two problems, class C at 20 m/s, default settings of suspopt (four starts, the modal
+evaluator with exact gradients, SLSQP, the independent check of the optimum):
 
-Run: ``.venv/bin/python benchmarks/design_quarter_car.py``.
+- quarter car (ms 250 kg, mu 35 kg, kt 160 kN/m): minimise the Wk-weighted RMS body
+  acceleration over (ks, cs) subject to RMS susp_defl <= 12 mm (covariance objective);
+- full car per axle: k1, k2, c1, c2 with travel (12 mm) and DLC (0.3) limits at the front
+  and rear corners (4 variables, 4 constraints) on the PSD objective with wheelbase delay
+  and two-track coherence (400 frequencies across the band, 934 in all).
+
+The alternative is what a user would write otherwise: SLSQP (one start) with
+finite-difference gradients on ``suspopt.linear.rms`` (``method="covariance"``, or
+``"psd"`` on the same grid), variables scaled to [0, 1].
+
+Rows: *warm* is ``DesignProblem.optimize()`` on a problem built before (median over the
+repeats, interleaved with the SLSQP-FD runs in one process, and the worst); *cold* is a
+fresh Python process that imports suspopt, builds a new ``DesignProblem`` and optimises
+(median over fresh processes; the import, about 0.2 s, is reported apart and not
+included). The ratio is SLSQP-FD's median over suspopt's warm median, in the same run.
+``--symbolic`` adds the symbolic transcription (CasADi graph, IPOPT with the exact
+Hessian; ``DesignConfig(derivatives="symbolic")``, one start) for comparison.
+
+Measured on a loaded 2-core machine (five processes at once; absolute times there run
+1.5-10x above an idle one, ratios are the stable figures):
+
+| problem | suspopt warm | cold (build incl.) | SLSQP-FD | ratio | optimum agreement |
+|---|---|---|---|---|---|
+| quarter car | see the report | | | | |
+
+Run: ``.venv/bin/python benchmarks/design_quarter_car.py [--repeats N] [--symbolic]``.
 """
 
 from __future__ import annotations
 
+import argparse
+import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -25,17 +47,39 @@ from suspopt import design
 from suspopt.linear import rms
 from suspopt.models import dampers, full_car, presets, quarter_car
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _common import timed  # noqa: E402
-
 FCAR = dict(presets.MIDSIZE_CAR)
+W = {"body_acc": "Wk"}
+QBOX = {"ks": (10e3, 40e3), "cs": (300.0, 6000.0)}
+QLIMITS = {"susp_defl": 0.012}
+FBOX = {"k1": (15e3, 60e3), "k2": (15e3, 60e3), "c1": (500.0, 8000.0), "c2": (500.0, 8000.0)}
+FLIMITS = {
+    "susp_defl[FL]": 0.012,
+    "susp_defl[RL]": 0.012,
+    "tyre_force[FL]/static": 0.3,
+    "tyre_force[RL]/static": 0.3,
+}
 
 
-def slsqp(model, names, box, objective, limits, method, n_freq=400):
+def quarter():
+    return quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+
+
+def full():
+    corner = {"FL": 2500.0, "FR": 2500.0, "RL": 2200.0, "RR": 2200.0}
+    return full_car(**FCAR, dampers={k: dampers.Linear(c=c) for k, c in corner.items()})
+
+
+PROBLEMS = {
+    "quarter car (ks, cs; covariance)": (quarter, QBOX, QLIMITS, "covariance"),
+    "full car per axle (k1, k2, c1, c2; PSD)": (full, FBOX, FLIMITS, "psd"),
+}
+
+
+def slsqp(model, box, limits, method, n_freq=400):
     """SLSQP with finite differences on the numeric rms; variables scaled to [0, 1]."""
+    names = list(box)
     lo = np.array([box[k][0] for k in names])
     hi = np.array([box[k][1] for k in names])
-    W = {"body_acc": "Wk"}
     cache = {}
 
     def ev(z):
@@ -47,21 +91,20 @@ def slsqp(model, names, box, objective, limits, method, n_freq=400):
                 if method == "covariance"
                 else {"method": "psd", "n_freq": n_freq}
             )
-            r = rms(model, "C", 20.0, weighting=W, params=p, **kw)
-            loads = model.static_loads(p)
-            cache[key] = (r, loads)
+            cache[key] = (rms(model, "C", 20.0, weighting=W, params=p, **kw), model.static_loads(p))
         return cache[key]
 
-    f0 = ev(np.full(len(names), 0.5))[0][objective]
+    f0 = ev(np.full(len(names), 0.5))[0]["body_acc_w"]
 
     def f(z):
-        return ev(z)[0][objective] / f0
+        return ev(z)[0]["body_acc_w"] / f0
 
     def g(z):
         r, loads = ev(z)
         out = []
         for name, lim in limits.items():
-            v = r[name[:-7]] / loads[name[:-7]] if name.endswith("/static") else r[name]
+            key = name.removesuffix("/static")
+            v = r[key] / loads[key] if name.endswith("/static") else r[key]
             out.append(1.0 - v / lim)
         return np.array(out)
 
@@ -74,61 +117,88 @@ def slsqp(model, names, box, objective, limits, method, n_freq=400):
         constraints=[{"type": "ineq", "fun": g}],
         options={"ftol": 1e-10, "maxiter": 200},
     )
-    return res, f(res.x) * f0, res.nfev
+    return f(res.x) * f0, res.nfev
+
+
+COLD = """
+import sys, time
+t0 = time.perf_counter()
+sys.path.insert(0, {bench!r})
+import suspopt
+from suspopt import design
+import design_quarter_car as b
+t1 = time.perf_counter()
+make, box, limits, _ = b.PROBLEMS[{name!r}]
+model = make()
+t2 = time.perf_counter()
+res = design.DesignProblem(model, box, "body_acc_w", limits).optimize()
+t3 = time.perf_counter()
+print(t1 - t0, t3 - t2, res.objective)
+"""
+
+
+def cold(name: str, repeats: int):
+    """(import s, build + optimise s, objective) in fresh processes: medians."""
+    rows = []
+    for _ in range(repeats):
+        code = COLD.format(bench=str(Path(__file__).parent), name=name)
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout.split()
+        rows.append([float(v) for v in out[-3:]])
+    a = np.array(rows)
+    return float(np.median(a[:, 0])), float(np.median(a[:, 1])), float(a[0, 2])
 
 
 def main() -> int:
-    """Run both problems and print times and ratios."""
-    qc = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
-    box = {"ks": (10e3, 40e3), "cs": (300.0, 6000.0)}
-    cfg = design.DesignConfig(n_starts=1)
-    t0 = time.perf_counter()
-    prob = design.DesignProblem(qc, box, "body_acc_w", {"susp_defl": 0.012}, config=cfg)
-    prob.optimize()  # builds the solver and its derivative functions
-    build = time.perf_counter() - t0
-    t_so, res = timed(prob.optimize, 5)
-    t_sp, (sp, f_sp, nfev) = timed(
-        lambda: slsqp(qc, ["ks", "cs"], box, "body_acc_w", {"susp_defl": 0.012}, "covariance"), 3
-    )
-    print("quarter car, class C at 20 m/s, min body_acc_w s.t. RMS susp_defl <= 12 mm")
+    """Run both problems and print times, ratios and the optimum agreement."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5, help="warm repeats (default 5)")
+    ap.add_argument("--cold", type=int, default=3, help="fresh processes (default 3)")
+    ap.add_argument("--symbolic", action="store_true", help="add the symbolic IPOPT row")
+    args = ap.parse_args()
     print(
-        f"  suspopt  {t_so * 1e3:8.1f} ms  ({res.iterations} IPOPT iterations, "
-        f"first call with build {build * 1e3:.0f} ms)  body_acc_w = {res.objective:.8f}"
+        f"{'problem':42s} {'suspopt warm':>13s} {'worst':>8s} {'cold':>8s} {'SLSQP-FD':>9s} "
+        f"{'ratio':>6s}  optimum (suspopt / SLSQP-FD - 1)"
     )
-    print(f"  SLSQP-FD {t_sp * 1e3:8.1f} ms  ({nfev} evaluations)  body_acc_w = {f_sp:.8f}")
-    print(f"  ratio SLSQP / suspopt: {t_sp / t_so:.1f}")
-
-    fc = full_car(
-        **FCAR,
-        dampers={
-            "FL": dampers.Linear(c=2500.0),
-            "FR": dampers.Linear(c=2500.0),
-            "RL": dampers.Linear(c=2200.0),
-            "RR": dampers.Linear(c=2200.0),
-        },
-    )
-    fbox = {"k1": (15e3, 60e3), "k2": (15e3, 60e3), "c1": (500.0, 8000.0), "c2": (500.0, 8000.0)}
-    limits = {
-        "susp_defl[FL]": 0.012,
-        "susp_defl[RL]": 0.012,
-        "tyre_force[FL]/static": 0.3,
-        "tyre_force[RL]/static": 0.3,
-    }
-    t0 = time.perf_counter()
-    fprob = design.DesignProblem(fc, fbox, "body_acc_w", limits, config=cfg)
-    fres = fprob.optimize()
-    t_first = time.perf_counter() - t0
-    t_fso, fres = timed(fprob.optimize, 2)
-    t_fsp, (fsp, ff_sp, fnfev) = timed(
-        lambda: slsqp(fc, list(fbox), fbox, "body_acc_w", limits, "psd"), 1
-    )
-    print("full car per axle (k1, k2, c1, c2), travel and DLC limits, PSD objective (400 f)")
-    print(
-        f"  suspopt  {t_fso:8.2f} s   ({fres.iterations} IPOPT iterations, first call with "
-        f"build {t_first:.2f} s)  body_acc_w = {fres.objective:.8f}"
-    )
-    print(f"  SLSQP-FD {t_fsp:8.2f} s   ({fnfev} evaluations)  body_acc_w = {ff_sp:.8f}")
-    print(f"  ratio SLSQP / suspopt: {t_fsp / t_fso:.1f}")
+    for name, (make, box, limits, method) in PROBLEMS.items():
+        model = make()
+        prob = design.DesignProblem(model, box, "body_acc_w", limits)
+        res = prob.optimize()  # first call: nothing left to build
+        t_so, t_sp = [], []
+        for _ in range(args.repeats):  # interleaved
+            t = time.perf_counter()
+            res = prob.optimize()
+            t_so.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            f_sp, nfev = slsqp(model, box, limits, method)
+            t_sp.append(time.perf_counter() - t)
+        imp, t_cold, f_cold = cold(name, args.cold)
+        warm, sp = statistics.median(t_so), statistics.median(t_sp)
+        print(
+            f"{name:42s} {warm * 1e3:10.1f} ms {max(t_so) * 1e3:5.0f} ms {t_cold:6.2f} s "
+            f"{sp * 1e3:6.0f} ms {sp / warm:6.1f}  {res.objective / f_sp - 1:+.1e} "
+            f"({res.objective:.8f}; cold {f_cold / f_sp - 1:+.1e})"
+        )
+        its = [s.iterations for s in res.starts]
+        print(
+            f"{'':42s} {len(res.starts)} starts, SLSQP iterations {its}; SLSQP-FD one start, "
+            f"{nfev} rms evaluations; import suspopt {imp:.2f} s (not in cold)"
+        )
+        if args.symbolic:
+            cfg = design.DesignConfig(n_starts=1, derivatives="symbolic")
+            t = time.perf_counter()
+            sprob = design.DesignProblem(model, box, "body_acc_w", limits, config=cfg)
+            sres = sprob.optimize()
+            first = time.perf_counter() - t
+            t = time.perf_counter()
+            sres = sprob.optimize()
+            again = time.perf_counter() - t
+            print(
+                f"{'  symbolic, IPOPT exact Hessian, 1 start':42s} {again * 1e3:10.1f} ms "
+                f"{'':8s} {first:6.2f} s {'':9s} {sp / again:6.1f}  "
+                f"{sres.objective / f_sp - 1:+.1e}"
+            )
     return 0
 
 

@@ -1,9 +1,11 @@
 """Passive-suspension design: optimal parameters, Pareto fronts and sweeps.
 
 Every objective is a random-road RMS quantity of a linear :class:`~suspopt.models.Model`
-(or a static closed form), transcribed with exact first and second derivatives for IPOPT:
-the covariance (Lyapunov) equation inside the NLP for single-wheel vehicles, the PSD
-integral with wheelbase delays and two-track coherence for whole vehicles.
+(or a static closed form) with exact derivatives: the covariance (Lyapunov) equation for
+single-wheel vehicles, the PSD integral with wheelbase delays and two-track coherence for
+whole vehicles. By default they are evaluated numerically with exact gradients by modal
+sensitivities (:mod:`suspopt.design.modal`) and solved by SLSQP; the symbolic CasADi
+transcription with IPOPT's exact Hessian is ``DesignConfig(derivatives="symbolic")``.
 
 Examples
 --------

@@ -1,5 +1,10 @@
 """Random-road RMS of a linear vehicle as CasADi expressions of its parameters.
 
+The symbolic transcription of the design problems (``DesignConfig(derivatives=
+"symbolic")``, IPOPT with exact Hessians, and the sweeps' batched evaluation); the
+default numeric evaluator, :mod:`suspopt.design.modal`, computes the same variances.
+Also :class:`Road` and :func:`white_feedthrough`, which both paths use.
+
 Two exact-derivative transcriptions of :func:`suspopt.linear.rms`, built from the model's
 own Jacobians (``ca.jacobian(model.xdot, model.x)`` ... stay symbolic in ``p``):
 

@@ -136,7 +136,7 @@ class DesignConfig:
         return "slsqp" if self.derivatives == "modal" else "ipopt"
 
     def slsqp_options(self) -> dict:
-        """scipy SLSQP options from ``max_iter`` and ``tol`` (IPOPT's defaults otherwise)."""
+        """The SLSQP options (scipy names) from ``max_iter`` and ``tol`` (IPOPT's defaults)."""
         merged = {**IPOPT_DEFAULTS, **dict(self.solver_options)}
         return {"maxiter": int(merged["max_iter"]), "ftol": float(merged["tol"]) / 100.0}
 

@@ -74,8 +74,8 @@ def one_blas_thread():
         yield
 
 
-def _sym_matrices(model: Model, decision: Sequence[int]):
-    """SX (A, B, C, D) at rest as expressions of p, and the symbols of the decision entries."""
+def _sym_matrices(model: Model):
+    """SX (A, B, C, D) of the model at rest, expressions of ``model.p``."""
     zero = ca.DM.zeros(model.nx + model.nu + model.nw)
     xuw = ca.vertcat(model.x, model.u, model.w)
     mats = [
@@ -88,8 +88,11 @@ def _sym_matrices(model: Model, decision: Sequence[int]):
 
 
 def _with_jacobians(name: str, p, x, exprs: Sequence) -> ca.Function:
-    """``f(p) -> v``: every entry of M_1 ... M_k, then of dM_1/dx ... dM_k/dx, in one dense
-    column (each matrix column-major; dM_i is (rows*cols, n_x))."""
+    """``f(p) -> v``: the matrices and their Jacobians by ``x`` in one dense column.
+
+    First every entry of M_1 ... M_k, then of dM_1/dx ... dM_k/dx (each matrix
+    column-major; dM_i is (rows*cols, n_x)).
+    """
     jacs = [ca.jacobian(ca.vec(e), x) for e in exprs]
     parts = [ca.vec(ca.densify(m)) for m in (*exprs, *jacs)]
     return ca.Function(name, [p], [ca.vertcat(*parts)])
@@ -132,7 +135,7 @@ class ModalVariances:
         self.last_path = None
         p = ca.SX.sym("p", model.p.numel())
         x = ca.vertcat(*[p[i] for i in decision]) if decision else ca.SX(0, 1)
-        A, B, C, D = ca.substitute(_sym_matrices(model, decision), [model.p], [p])
+        A, B, C, D = ca.substitute(_sym_matrices(model), [model.p], [p])
         self.nx = model.nx
         self.npar = len(decision)
         if method == "psd":
@@ -308,8 +311,10 @@ class ModalVariances:
             # Zg_ol = Σ_i (R B)_li g_oi = r_l Σ_i Bt_li g_oi
             Zg = (Bt @ g.transpose(1, 0, 2).reshape(nin, nch * m)).reshape(n, nch, m)
             Zg *= r[:, None, :]
-            M0 += (r @ Zg.transpose(2, 0, 1).reshape(m, n * nch)).reshape(n, n, nch).transpose(
-                0, 2, 1
+            M0 += (
+                (r @ Zg.transpose(2, 0, 1).reshape(m, n * nch))
+                .reshape(n, n, nch)
+                .transpose(0, 2, 1)
             )
             Q0 += (r @ g.transpose(2, 0, 1).reshape(m, nch * nin)).reshape(n, nch, nin)
             Pk += Zg.sum(axis=2).T

@@ -3,8 +3,8 @@
 The front between, say, ride comfort f1 (``body_acc_w``) and road holding f2
 (``tyre_force/static``) is traced by minimising f1 subject to f2 <= ε for ε stepping from
 f2 at the f1-optimal design (one end of the front) down to the least achievable f2 (the
-other end), each solve starting from the previous optimum with its multipliers (IPOPT
-warm start). The multiplier λ of the ε constraint is the local trade-off:
+other end), each solve starting from the previous optimum (under IPOPT with its
+multipliers too: a warm start). The multiplier λ of the ε constraint is the local trade-off:
 d f1 / d f2 = -λ along the front (Miettinen, Nonlinear Multiobjective Optimization, 1999,
 §3.2).
 """
@@ -47,7 +47,7 @@ class ParetoFront:
         f1-optimal end, NaN at the f2-optimal end where it tends to -inf), shape
         (n_points,) [unit of f1 per unit of f2].
     iterations : ndarray of int
-        IPOPT iterations of each point (the two ends: of their best start).
+        Solver iterations of each point (the two ends: of their best start).
     warm : ndarray of bool
         Whether each point was solved warm-started from its neighbour.
     points : tuple of DesignResult
@@ -185,7 +185,7 @@ def pareto(
     weighting : dict, optional
         ISO 2631-1 weightings for ``<output>_w``.
     config : DesignConfig, optional
-        Starts (used for the two ends), transcription, IPOPT options.
+        Starts (used for the two ends), transcription, derivatives, solver options.
     report : sequence of str
         More quantities to evaluate at every point.
     progress : callable or tqdm-like, optional

@@ -1,12 +1,20 @@
-"""Passive-suspension design as a smooth NLP, built once and solved by multi-start IPOPT.
+"""Passive-suspension design as a smooth NLP, built once and solved from several starts.
 
 A :class:`DesignProblem` turns a :class:`~suspopt.models.Model`, a box of decision
 parameters, an objective and constraints on random-road RMS quantities (the grammar of
 :mod:`suspopt.design.quantities`, read by its :func:`~suspopt.design.quantities.parse_spec`)
-into one CasADi NLP with exact first and second derivatives (see
-``suspopt.design._analysis``), built once and solved from several starts;
-:func:`optimize` is the one-call front end; its settings are :mod:`suspopt.design.config`,
-its results :mod:`suspopt.design.results`.
+into one NLP, built once and solved from several starts; :func:`optimize` is the one-call
+front end; its settings are :mod:`suspopt.design.config`, its results
+:mod:`suspopt.design.results`.
+
+By default (``DesignConfig(derivatives="modal")``) the quantities and their exact
+gradients are evaluated numerically at each iterate by :mod:`suspopt.design.modal` and
+the NLP is solved by scipy's SLSQP; the multipliers are fitted to the KKT conditions at
+the optimum with the exact gradients. ``derivatives="symbolic"`` writes the whole
+analysis as one CasADi graph (``suspopt.design._analysis``) and solves it with IPOPT and
+its exact Hessian; ``solver="ipopt"`` puts IPOPT (limited-memory Hessian) on the modal
+evaluator through a CasADi callback. Every path reports the same quantities, the same
+optimum and the same independent check of it (:meth:`DesignProblem.reference_quantities`).
 """
 
 from __future__ import annotations
@@ -70,7 +78,7 @@ class DesignProblem:
         ISO 2631-1 weighting per output for ``<output>_w`` (default
         :data:`suspopt.design.DEFAULT_WEIGHTING`).
     config : DesignConfig, optional
-        Starts, transcription, IPOPT options.
+        Starts, transcription, derivatives, solver and its options.
     report : sequence of str
         More quantities to evaluate and report (names as in ``subject_to``).
 
@@ -686,7 +694,7 @@ class DesignProblem:
         lam_x = np.where(at_bound, -full, 0.0)
         scale = np.abs(grad).max() + np.abs(lam_g @ J).max() + 1e-300
         ok = bool(np.all(np.abs(full[free]) <= 1e-6 * scale))
-        for name, op, v in cons:
+        for name, op, _ in cons:
             lam = lam_g[self.quantities.index(name)]
             ok &= (lam >= -1e-9 * scale) if op == "<=" else (lam <= 1e-9 * scale)
         at_lo = x - self.lower <= 1e-7 * span
@@ -744,7 +752,7 @@ class DesignProblem:
             No design in the box meets the constraints (names each constraint that
             cannot be met and its best achievable value).
         SolverError
-            IPOPT failed from every start, or the optimum fails the independent check.
+            The solver failed from every start, or the optimum fails the independent check.
         """
         starts = self.starts(x0)
         for s in starts:
@@ -909,7 +917,8 @@ class DesignProblem:
                 best_achievable=best,
             )
         raise SolverError(
-            f"design: IPOPT did not converge from any of {len(runs)} starts; try more starts "
+            f"design: {self.solver.upper()} did not converge from any of {len(runs)} starts; "
+            "try more starts "
             "(DesignConfig(n_starts=...)), a smaller box or solver_options={'max_iter': ...}.",
             status=", ".join(statuses),
         )
@@ -1000,12 +1009,14 @@ def optimize(
     report: Sequence[str] = (),
     progress=None,
 ) -> DesignResult:
-    """Optimal passive suspension parameters on a random road (multi-start IPOPT).
+    """Optimal passive suspension parameters on a random road (multi-start).
 
     Minimises an RMS objective of the linear vehicle over a box of its parameters,
-    subject to RMS and static constraints, with exact first and second derivatives of
-    the covariance (Lyapunov) or PSD analysis (no finite differences). The optimum is
-    checked against an independent scipy evaluation before it is returned.
+    subject to RMS and static constraints, with exact derivatives of the covariance
+    (Lyapunov) or PSD analysis (no finite differences): by default exact gradients by
+    modal sensitivities and SLSQP (:class:`DesignConfig` ``derivatives``, ``solver``).
+    The optimum is checked against an independent scipy evaluation before it is
+    returned.
 
     Parameters
     ----------
@@ -1029,7 +1040,7 @@ def optimize(
     x0 : dict, optional
         First starting point [SI units] (default: the model's values clipped into the box).
     config : DesignConfig, optional
-        Starts, transcription, IPOPT options.
+        Starts, transcription, derivatives, solver and its options.
     report : sequence of str
         More quantities to evaluate at the optimum (in ``DesignResult.quantities``).
     progress : callable or tqdm-like, optional
@@ -1050,7 +1061,7 @@ def optimize(
         The constraints cannot be met in the box (a SolverError naming each constraint
         and its best achievable value).
     SolverError
-        IPOPT failed from every start, or the optimum fails the independent check.
+        The solver failed from every start, or the optimum fails the independent check.
 
     Examples
     --------

@@ -109,15 +109,15 @@ class StartRecord:
     x0 : dict
         Starting values of the decision parameters [SI units].
     x : dict
-        Where IPOPT stopped [SI units].
+        Where the solver stopped [SI units].
     objective : float
         Objective there.
     status : str
-        IPOPT's return status.
+        The solver's return status (IPOPT's names; see ``DesignConfig.solver``).
     success : bool
-        Whether IPOPT reported success.
+        Whether the solver reported success.
     iterations : int
-        IPOPT iterations.
+        Solver iterations.
     time_s : float
         Wall time of this solve [s].
     """
@@ -153,11 +153,12 @@ class DesignResult:
         Multiplier of each decision parameter's bound (> 0 at an upper bound, < 0 at a
         lower bound, 0 inside) [objective unit per parameter unit].
     converged : bool
-        True: IPOPT converged from at least one start (otherwise a SolverError is raised).
+        True: the solver converged from at least one start (otherwise a SolverError is
+        raised).
     status : str
-        IPOPT's status of the best start.
+        The solver's status of the best start.
     iterations : int
-        IPOPT iterations of the best start.
+        Solver iterations of the best start.
     starts : tuple of StartRecord
         Every start.
     solve_time_s : float

@@ -1,0 +1,284 @@
+"""The modal evaluator of the design problems (suspopt.design.modal): values, exact
+gradients, the defective-A fallback, the frequency grid and the optimum.
+
+Oracles: suspopt.linear.rms (scipy Lyapunov, or its own numpy PSD integral) and central
+finite differences of it; the independent numpy/scipy covariance of eq. 2.7
+(tests/design/oracle.py); scipy SLSQP with finite differences on linear.rms; a dense
+frequency grid; the symbolic CasADi transcription (design._analysis) for the values.
+"""
+
+import numpy as np
+import pytest
+import scipy.optimize
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from suspopt import design
+from suspopt.design import modal
+from suspopt.linear import rms
+from suspopt.models import dampers, quarter_car, single_dof
+
+from .oracle import quarter_car_rms
+from .test_vehicles import PER_AXLE, make_car
+
+QCAR = {"ms": 250.0, "mu": 35.0, "ks": 16e3, "kt": 160e3}
+QBOX = {"ks": (10e3, 40e3), "cs": (300.0, 6000.0)}
+W = {"body_acc": "Wk"}
+AXLE_LIMITS = {
+    "susp_defl[FL]": 0.012,
+    "susp_defl[RL]": 0.012,
+    "tyre_force[FL]/static": 0.3,
+    "tyre_force[RL]/static": 0.3,
+}
+
+
+def central(fun, x: dict, k: str, rel=1e-4):
+    """Central difference of fun(params) by x[k]."""
+    h = rel * x[k]
+    return (fun({**x, k: x[k] + h}) - fun({**x, k: x[k] - h})) / (2 * h)
+
+
+def assert_gradient(grad: dict, fd: dict, value: float, x: dict, rel=1e-6):
+    for k in grad:
+        tol = rel * (abs(fd[k]) + abs(value) / x[k])  # relative to the quantity's scale
+        assert abs(grad[k] - fd[k]) <= tol, (k, grad[k], fd[k])
+
+
+@settings(max_examples=5, deadline=None)
+@given(
+    k1=st.floats(15e3, 60e3),
+    k2=st.floats(15e3, 60e3),
+    c1=st.floats(500.0, 8000.0),
+    c2=st.floats(500.0, 8000.0),
+    arb=st.floats(0.0, 3e4),
+)
+def test_psd_gradient_equals_central_differences_of_linear_rms(k1, k2, c1, c2, arb):
+    """Full car (wheelbase delay, two tracks): every quantity and its exact gradient by the
+    decision parameters against linear.rms(method='psd') and its central differences."""
+    model = make_car(k_arb1=arb)
+    box = {**PER_AXLE, "k_arb1": (0.0, 5e4)}
+    prob = design.DesignProblem(model, box, "body_acc_w", {"susp_defl": 1.0})
+    x = {"k1": k1, "k2": k2, "c1": c1, "c2": c2, "k_arb1": arb + 1e3}
+    kw = dict(method="psd", n_freq=400, weighting=W)
+    ref = rms(model, "C", 20.0, params=x, **kw)
+    q = prob.evaluate(x)
+    for name in ("body_acc_w", "susp_defl[FL]", "susp_defl[RR]"):
+        assert q[name] == pytest.approx(ref[name], rel=1e-9), name
+    assert prob._modal.last_path == "modal"
+    for name in ("body_acc_w", "susp_defl[RL]"):
+        grad = prob.gradient(x, quantity=name)
+        fd = {
+            k: central(lambda p, n=name: rms(model, "C", 20.0, params=p, **kw)[n], x, k) for k in x
+        }
+        assert_gradient(grad, fd, ref[name], x)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    ms=st.floats(150.0, 600.0),
+    ks=st.floats(8e3, 60e3),
+    cs=st.floats(200.0, 8000.0),
+    kt=st.floats(1e5, 4e5),
+    speed=st.floats(5.0, 40.0),
+)
+def test_covariance_gradient_equals_central_differences_of_the_independent_formula(
+    ms, ks, cs, kt, speed
+):
+    """Quarter car, Lyapunov path: d RMS / d(ks, cs, kt) against central differences of the
+    independent numpy/scipy covariance of eq. 2.7 (Wk weighting built from its polynomials)."""
+    model = quarter_car(ms=ms, mu=35.0, ks=ks, kt=kt, damper=dampers.Linear(c=cs))
+    box = {"ks": (1e3, 1e5), "cs": (50.0, 1e4), "kt": (5e4, 5e5)}
+    prob = design.DesignProblem(
+        model, box, "body_acc_w", {"susp_defl": 1.0, "tyre_force": 1e6}, road=("C", speed)
+    )
+    x = {"ks": ks, "cs": cs, "kt": kt}
+
+    def indep(p, key, weighted):
+        return quarter_car_rms(ms, 35.0, p["ks"], p["cs"], p["kt"], speed=speed, weighted=weighted)[
+            key
+        ]
+
+    for name, key, weighted in (
+        ("body_acc_w", "body_acc", True),
+        ("susp_defl", "susp_defl", False),
+        ("tyre_force", "tyre_force", False),
+    ):
+        grad = prob.gradient(x, quantity=name)
+        fd = {k: central(lambda p, a=key, b=weighted: indep(p, a, b), x, k) for k in x}
+        assert_gradient(grad, fd, indep(x, key, weighted), x)
+    assert prob._modal.last_path == "modal"
+
+
+@pytest.mark.parametrize("method", ["covariance", "psd"])
+def test_defective_a_falls_back_to_direct_solves_with_the_right_gradient(method):
+    """A critically damped 1DOF (c = 2 sqrt(k m)) has a double eigenvalue with one
+    eigenvector: the modal formulas do not apply; the evaluator must notice and solve
+    directly, with values and gradients against linear.rms (covariance) and its central
+    differences."""
+    m, k = 100.0, 1e4
+    c = 2.0 * np.sqrt(k * m)
+    model = single_dof(m=m, k=k, damper=dampers.Linear(c=c))
+    prob = design.DesignProblem(
+        model,
+        {"c": (200.0, 5000.0), "k": (5e3, 2e4)},
+        "susp_defl",
+        report=("body_pos",),
+        config=design.DesignConfig(method=method),
+    )
+    x = {"c": c, "k": k}
+    q = prob.evaluate(x)
+    assert prob._modal.last_path == "direct"
+
+    def ref(p, name):
+        return rms(model, "C", 20.0, method="covariance", params=p)[name]
+
+    tol = 1e-9 if method == "covariance" else 1e-5  # the PSD grid against the exact value
+    for name in ("susp_defl", "body_pos"):
+        assert q[name] == pytest.approx(ref(x, name), rel=tol), name
+        grad = prob.gradient(x, quantity=name)
+        fd = {key: central(lambda p, n=name: ref(p, n), x, key) for key in x}
+        assert_gradient(grad, fd, ref(x, name), x, rel=1e-6 if method == "covariance" else 1e-4)
+    # away from the defective point the modal path is taken and agrees with the direct one
+    x2 = {"c": 1.3 * c, "k": k}
+    g_modal = prob.gradient(x2)
+    assert prob._modal.last_path == "modal"
+    prob._cache = None
+    saved = modal.MAX_CONDITION
+    try:
+        modal.MAX_CONDITION = 0.0  # force the direct solves
+        g_direct = prob.gradient(x2)
+        assert prob._modal.last_path == "direct"
+    finally:
+        modal.MAX_CONDITION = saved
+    for key in x2:
+        assert g_modal[key] == pytest.approx(g_direct[key], rel=1e-8), key
+
+
+def test_the_default_grid_is_accurate_where_the_car_is_least_damped():
+    """n_freq = 400 (the default) against a 40000-frequency integral at the least damped
+    corner of the per-axle box (c = 500 N s/m, k = 60 kN/m: wheel-hop damping ratio about
+    0.08), and a quarter car's PSD path against its exact covariance: within 1e-5."""
+    model = make_car()
+    x = {"k1": 60e3, "k2": 60e3, "c1": 500.0, "c2": 500.0}
+    prob = design.DesignProblem(
+        model, PER_AXLE, "body_acc_w", {"susp_defl": 1.0, "tyre_force/static": 9.0}
+    )
+    q = prob.evaluate(x)
+    fine = rms(model, "C", 20.0, method="psd", n_freq=40000, weighting=W, params=x)
+    loads = model.static_loads(x)
+    for name in ("body_acc_w", "susp_defl[FL]", "susp_defl[RR]"):
+        assert q[name] == pytest.approx(fine[name], rel=1e-5), name
+    assert q["tyre_force[RL]/static"] == pytest.approx(
+        fine["tyre_force[RL]"] / loads["tyre_force[RL]"], rel=1e-5
+    )
+    car = quarter_car(**QCAR, damper=dampers.Linear(c=300.0))
+    psd = design.DesignProblem(
+        car,
+        {"cs": (300.0, 6e3)},
+        "body_acc_w",
+        {"susp_defl": 1.0},
+        config=design.DesignConfig(method="psd"),
+    ).evaluate()
+    exact_w = quarter_car_rms(QCAR["ms"], QCAR["mu"], QCAR["ks"], 300.0, QCAR["kt"], weighted=True)
+    exact = quarter_car_rms(QCAR["ms"], QCAR["mu"], QCAR["ks"], 300.0, QCAR["kt"])
+    assert psd["body_acc_w"] == pytest.approx(exact_w["body_acc"], rel=1e-5)
+    assert psd["susp_defl"] == pytest.approx(exact["susp_defl"], rel=1e-5)
+
+
+def slsqp_fd(model, box, limits, method, n_freq=400):
+    """What a user would write: SLSQP with finite differences on linear.rms, scaled box."""
+    names = list(box)
+    lo = np.array([box[k][0] for k in names])
+    hi = np.array([box[k][1] for k in names])
+
+    def ev(z):
+        p = dict(zip(names, lo + (hi - lo) * z, strict=True))
+        kw = {"method": method} if method == "covariance" else {"method": "psd", "n_freq": n_freq}
+        return rms(model, "C", 20.0, weighting=W, params=p, **kw), model.static_loads(p)
+
+    f0 = ev(np.full(len(names), 0.5))[0]["body_acc_w"]
+
+    def g(z):
+        r, loads = ev(z)
+        out = []
+        for name, lim in limits.items():
+            key = name.removesuffix("/static")
+            v = r[key] / loads[key] if name.endswith("/static") else r[key]
+            out.append(1.0 - v / lim)
+        return np.array(out)
+
+    z0 = np.clip((np.array([model.params[k] for k in names]) - lo) / (hi - lo), 0, 1)
+    res = scipy.optimize.minimize(
+        lambda z: ev(z)[0]["body_acc_w"] / f0,
+        z0,
+        method="SLSQP",
+        bounds=[(0, 1)] * len(names),
+        constraints=[{"type": "ineq", "fun": g}],
+        options={"ftol": 1e-12, "maxiter": 200},
+    )
+    assert res.success, res.message
+    return res.fun * f0, dict(zip(names, lo + (hi - lo) * res.x, strict=True))
+
+
+def test_quarter_car_optimum_equals_slsqp_with_finite_differences():
+    car = quarter_car(**QCAR, damper=dampers.Linear(c=1500.0))
+    res = design.optimize(car, QBOX, "body_acc_w", {"susp_defl": 0.012})
+    f_ref, x_ref = slsqp_fd(car, QBOX, {"susp_defl": 0.012}, "covariance")
+    assert res.status == "Solve_Succeeded" and res.method == "covariance"
+    assert res.objective == pytest.approx(f_ref, rel=1e-5)
+    for k in QBOX:
+        assert res.params[k] == pytest.approx(x_ref[k], rel=1e-4), k
+
+
+@pytest.mark.slow
+def test_full_car_per_axle_optimum_equals_slsqp_with_finite_differences():
+    """The benchmark problem (default settings: four starts, modal gradients, SLSQP)."""
+    model = make_car()
+    res = design.optimize(model, PER_AXLE, "body_acc_w", AXLE_LIMITS)
+    f_ref, x_ref = slsqp_fd(model, PER_AXLE, AXLE_LIMITS, "psd")
+    assert res.status == "Solve_Succeeded" and res.method == "psd"
+    assert res.objective == pytest.approx(f_ref, rel=1e-5)
+    for k in PER_AXLE:
+        assert res.params[k] == pytest.approx(x_ref[k], rel=1e-3), k
+    # and the symbolic transcription with IPOPT's exact Hessian finds the same optimum
+    sym = design.optimize(
+        model,
+        PER_AXLE,
+        "body_acc_w",
+        AXLE_LIMITS,
+        config=design.DesignConfig(
+            n_starts=1, derivatives="symbolic", solver_options={"max_iter": 100}
+        ),
+    )
+    assert sym.objective == pytest.approx(res.objective, rel=1e-6)
+
+
+def test_the_solvers_agree_and_the_options_are_checked():
+    """SLSQP (default), IPOPT on the modal evaluator (limited-memory Hessian) and IPOPT on the
+    symbolic graph (exact Hessian): one optimum, one active constraint with one multiplier."""
+    car = quarter_car(**QCAR, damper=dampers.Linear(c=1500.0))
+    runs = {
+        (d, s): design.optimize(
+            car,
+            QBOX,
+            "body_acc_w",
+            {"susp_defl": 0.012},
+            config=design.DesignConfig(n_starts=2, derivatives=d, solver=s),
+        )
+        for d, s in (("modal", "auto"), ("modal", "ipopt"), ("symbolic", "auto"))
+    }
+    base = runs[("modal", "auto")]
+    for r in runs.values():
+        assert r.status == "Solve_Succeeded"
+        assert r.objective == pytest.approx(base.objective, rel=1e-7)
+        assert r.constraints[0].multiplier == pytest.approx(
+            base.constraints[0].multiplier, rel=1e-4
+        )
+    with pytest.raises(ValueError, match="'mu_strategy' apply to IPOPT only"):
+        design.DesignConfig(solver_options={"mu_strategy": "adaptive"})
+    with pytest.raises(ValueError, match="hessian_approximation='exact' needs"):
+        design.DesignConfig(solver="ipopt", solver_options={"hessian_approximation": "exact"})
+    with pytest.raises(ValueError, match="unknown derivatives 'fd'"):
+        design.DesignConfig(derivatives="fd")
+    with pytest.raises(ValueError, match="unknown solver 'nlopt'"):
+        design.DesignConfig(solver="nlopt")
