@@ -465,13 +465,30 @@ class DesignProblem:
         model = self.model
         full = dict(zip(model.param_names, self._p_default.tolist(), strict=True))
         full.update(zip(self.names, x.tolist(), strict=True))
-        r = self.road
-        kw = dict(level=r.level, Gd0=r.Gd0, band=r.band, params=full)
+        return self._reference(full, model.linearize(params=full))
+
+    def _reference(self, full: dict, ss) -> dict:
+        """reference_quantities at the full parameters ``full``, linearised as ``ss``."""
+        model, r = self.model, self.road
+        kw = dict(level=r.level, Gd0=r.Gd0, band=r.band)
         if self.method == "psd":
             kw.update(method="psd", n_freq=self.config.n_freq)
         else:
             kw.update(method="covariance")
-        R = numeric_rms(model, r.road_class, r.speed_mps, weighting=self.weighting, **kw)
+        outs = []  # only the outputs the quantities need: rms of a smaller system
+        for q in self.quantities:
+            k = self._vocabulary.kind(q)
+            if k[0] in ("rms", "rel"):
+                outs.append(k[1].output)
+            elif k[0] == "damage":
+                outs.extend(k[1])
+        outs = list(dict.fromkeys(outs))
+        R = {}
+        if outs:
+            sub = ss.subsystem(outputs=outs)
+            wts = {o: w for o, w in self.weighting.items() if o in outs}
+            lay = wheel_layout(model, full)
+            R = numeric_rms(sub, r.road_class, r.speed_mps, weighting=wts, layout=lay, **kw)
         loads = model.static_loads(full)
         out = {}
         for q in self.quantities:
@@ -640,7 +657,9 @@ class DesignProblem:
                 options=opts,
             )
         dt = time.perf_counter() - t
-        x = self._physical(sol.x)
+        z = np.asarray(sol.x, dtype=float)
+        z = np.where(z < 1e-10, 0.0, np.where(z > 1.0 - 1e-10, 1.0, z))  # on a bound: on it
+        x = self._physical(z)
         qx, Jx = self._evaluate(x, True)
         f_x = float(wobj @ qx)
         lam_g, lam_x, kkt = self._kkt_multipliers(x, qx, Jx, wobj, cons)
@@ -841,14 +860,15 @@ class DesignProblem:
         params = dict(zip(self.names, x.tolist(), strict=True))
         full = dict(self.model.params)
         full.update(params)
-        if not self.model.linearize(params=full).is_stable():
+        ss = self.model.linearize(params=full)
+        if not ss.is_stable():
             raise SolverError(
                 f"design: the optimum {params} is not asymptotically stable; raise the lower "
                 "bounds of the damping.",
                 status="unstable",
             )
         try:
-            ref = self.reference_quantities(params)
+            ref = self._reference(full, ss)
         except ValueError as exc:
             raise SolverError(f"design: the independent check failed ({exc}).") from None
         for name, v in q.items():

@@ -60,3 +60,19 @@ def test_bad_input():
         comfort_reaction(-1.0)
     with pytest.raises(ValueError, match="a and t must be 1-D of equal length"):
         weight_time_history(np.zeros(5), np.arange(4.0), "Wk")
+
+
+def test_wk_is_the_cascade_scipy_realises_from_the_annex_a_polynomials():
+    """The filter (realised without scipy.signal) against Annex A's four transfer functions
+    realised by scipy.signal.tf2ss in tests/design/oracle.py: the same response."""
+    from tests.design.oracle import wk_filter
+
+    A, B, C, D = wk_filter()
+    f = np.geomspace(0.01, 1000.0, 200)
+    ref = np.array(
+        [(C @ np.linalg.solve(2j * np.pi * x * np.eye(A.shape[0]) - A, B) + D)[0, 0] for x in f]
+    )
+    ss = weighting("Wk")
+    assert ss.A.shape == A.shape
+    # 1e-8: the dense solve of the oracle loses digits deep in the high-pass stop band
+    np.testing.assert_allclose(ss.freqresp(f, "a", "a_w"), ref, rtol=1e-8, atol=0)
