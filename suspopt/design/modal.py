@@ -14,9 +14,13 @@ velocity inputs folded in, as :func:`suspopt.linear.output_psd`). A variance is
 σ² = Σ_f w_f Re(h K̃ hᴴ) with K̃ the wheels' cross-spectral matrix (delay phases and
 coherence) and w_f the quadrature weights times the road PSD and the ISO weighting's
 |W|²; its derivative is 2 Re Σ_f w_f (dh K̃ hᴴ), with dh = dC R B + C R dA R B + C R dB +
-dD, evaluated by the adjoint: the matrices Σ_f (C R)ᵀ(R B g)... are formed once per
-evaluation and contracted with each parameter's dA, dB, dC, dD. No eigenvector
-derivative appears, so repeated eigenvalues are fine.
+dD, evaluated by the adjoint: with g = w K̃ hᴴ, the sums Σ_f (C R)ᵀ (R B g)ᵀ,
+Σ_f (C R)ᵀ gᵀ, Σ_f R B g, Σ_f g and Σ_f jω g are formed once per evaluation and
+contracted with each parameter's dA, dB, dC, dD (in modal coordinates V⁻¹ dA V, V⁻¹ dB,
+dC V). No eigenvector derivative appears, so repeated eigenvalues with a full set of
+eigenvectors are fine. The sums run over blocks of frequencies as small matrix products
+(a few tens of thousands of multiply-adds each), inside one BLAS thread
+(:func:`one_blas_thread`).
 
 ``"covariance"``: the Lyapunov equation A P + P Aᵀ + Q = 0 of the augmented system of
 ``_analysis`` (road low cut, weighting filters in series), solved in the modal basis
@@ -28,7 +32,9 @@ Defective or nearly defective A: when the eigenvector matrix is ill-conditioned
 eigenvectors), the modal formulas would lose accuracy silently, so the evaluator falls
 back to direct linear solves: one complex LU per frequency (PSD) or the Bartels-Stewart
 Lyapunov solver of scipy (covariance), with the same adjoint formulas. Each evaluation
-records which path it took (:attr:`ModalVariances.last_path`).
+records which path it took (:attr:`ModalVariances.last_path`: ``"modal"``, ``"direct"``,
+or ``"unstable"`` where A has an eigenvalue with a real part >= 0 and the variances are
+NaN: no stationary RMS, and a solver steps back).
 """
 
 from __future__ import annotations

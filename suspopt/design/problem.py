@@ -26,7 +26,6 @@ from collections.abc import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
-import scipy.optimize
 
 from .._validation import real_scalar
 from ..errors import SolverError
@@ -642,6 +641,8 @@ class DesignProblem:
 
         def dg(z):
             return -(sgn / gs)[:, None] * J(z)[ci] * span[None, :]
+
+        import scipy.optimize  # lazy: only this solver needs it
 
         constraints = [{"type": "ineq", "fun": g, "jac": dg}] if len(cons) else []
         t = time.perf_counter()
