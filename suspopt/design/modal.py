@@ -20,7 +20,7 @@ contracted with each parameter's dA, dB, dC, dD (in modal coordinates V⁻¹ dA 
 dC V). No eigenvector derivative appears, so repeated eigenvalues with a full set of
 eigenvectors are fine. The sums run over blocks of frequencies as small matrix products
 (a few tens of thousands of multiply-adds each), inside one BLAS thread
-(:func:`one_blas_thread`).
+(``_one_blas_thread``).
 
 ``"covariance"``: the Lyapunov equation A P + P Aᵀ + Q = 0 of the augmented system of
 ``_analysis`` (road low cut, weighting filters in series), solved in the modal basis
@@ -32,7 +32,7 @@ Defective or nearly defective A: when the eigenvector matrix is ill-conditioned
 eigenvectors), the modal formulas would lose accuracy silently, so the evaluator falls
 back to direct linear solves: one complex LU per frequency (PSD) or the Bartels-Stewart
 Lyapunov solver of scipy (covariance), with the same adjoint formulas. Each evaluation
-records which path it took (:attr:`ModalVariances.last_path`: ``"modal"``, ``"direct"``,
+records which path it took (``ModalVariances.last_path``: ``"modal"``, ``"direct"``,
 or ``"unstable"`` where A has an eigenvalue with a real part >= 0 and the variances are
 NaN: no stationary RMS, and a solver steps back).
 """
@@ -52,7 +52,7 @@ from ..linear.weighting import weighting as weighting_filter
 from ..models.core import Model
 from ..road.spectral import N0, iso8608_psd, isotropic_coherence
 
-__all__ = ["MAX_CONDITION", "ModalVariances", "one_blas_thread"]
+__all__ = ["MAX_CONDITION", "ModalVariances"]
 
 #: Largest condition number (1-norm) of the eigenvector matrix for which the modal formulas
 #: are used; above it the evaluator solves directly (module docstring).
@@ -65,7 +65,7 @@ _CONTROLLER: list = []
 
 
 @contextmanager
-def one_blas_thread():
+def _one_blas_thread():
     """Run the block inside one BLAS thread (threadpoolctl).
 
     The evaluator's matrix products are small (tens of thousands of multiply-adds): a
@@ -121,7 +121,7 @@ class ModalVariances:
         The analysis (as ``DesignConfig.method``).
     n_freq : int
         Frequencies across the band of the PSD integral (its grid is
-        :func:`suspopt.linear.spectra.psd_quadrature`'s).
+        ``suspopt.linear.spectra.psd_quadrature``'s).
     layout : WheelLayout
         The wheel layout (PSD).
     """
@@ -257,7 +257,7 @@ class ModalVariances:
 
         NaN where the linear model is not asymptotically stable (no stationary RMS).
         """
-        with one_blas_thread():
+        with _one_blas_thread():
             if self.method == "psd":
                 return self._psd(pfull, gradient)
             return self._cov(pfull, gradient)
