@@ -21,12 +21,23 @@ included). The ratio is SLSQP-FD's median over suspopt's warm median, in the sam
 ``--symbolic`` adds the symbolic transcription (CasADi graph, IPOPT with the exact
 Hessian; ``DesignConfig(derivatives="symbolic")``, one start) for comparison.
 
-Measured on a loaded 2-core machine (five processes at once; absolute times there run
-1.5-10x above an idle one, ratios are the stable figures):
+Measured on a loaded 2-core machine (load average 4.5-5.3: five engineers' processes at
+once; absolute times there run several times above an idle one, where the brief measured
+SLSQP-FD on the full car at 0.15 s; the ratios are the stable figures), ``--repeats 7
+--cold 3 --symbolic``:
 
-| problem | suspopt warm | cold (build incl.) | SLSQP-FD | ratio | optimum agreement |
-|---|---|---|---|---|---|
-| quarter car | see the report | | | | |
+| problem | warm, 4 starts | worst | cold | SLSQP-FD, 1 start | ratio | optimum vs SLSQP-FD |
+|---|---|---|---|---|---|---|
+| quarter car | 60.5 ms | 63 ms | 0.10 s | 81 ms | 1.3 | -5.4e-10 |
+| quarter car, symbolic IPOPT, 1 start | 45.5 ms | | 0.23 s | | 1.8 | -8.8e-09 |
+| full car per axle | 370 ms | 466 ms | 0.42 s | 2505 ms | 6.8 | -1.9e-14 |
+| full car per axle, symbolic IPOPT, 1 start | 10.9 s | | 15.5 s | | 0.2 | -1.8e-08 |
+
+Full car: 45 evaluations in all (SLSQP iterations 7, 12, 8, 8), each about 2 ms on an idle
+core (value 1.1 ms, gradient 1 ms more), 4x cheaper than one ``rms`` call; the
+independent check of the optimum (one ``rms`` on the outputs needed) is about a tenth.
+The quarter car is bound by Python overhead per evaluation (a 13-state Lyapunov in the
+modal basis, about 0.5 ms) times 38 evaluations over four starts.
 
 Run: ``.venv/bin/python benchmarks/design_quarter_car.py [--repeats N] [--symbolic]``.
 """
