@@ -1,0 +1,408 @@
+"""Random-road variances of a linear vehicle and their exact gradients, evaluated numerically.
+
+The fast evaluator of :class:`~suspopt.design.DesignProblem`: the same two analyses as
+``suspopt.design._analysis`` (covariance for one road input, the PSD integral with
+wheelbase delays and two-track coherence for any vehicle), computed in numpy at a design
+point with the exact derivative of every variance with respect to the decision
+parameters. The derivatives of the state-space matrices (dA/dp, dB/dp, dC/dp, dD/dp) are
+exact, from one CasADi function of the symbolic model; the rest is linear algebra.
+
+``"psd"``: A = V Λ V⁻¹ is decomposed once per evaluation, so the resolvent is
+R(ω) = (jωI - A)⁻¹ = V diag(1/(jω - λ)) V⁻¹ for every frequency at once, and the response
+from the wheels' road displacements is h(ω) = C R (Bz + A Bv) + (Dz + C Bv) + jω Dv (road
+velocity inputs folded in, as :func:`suspopt.linear.output_psd`). A variance is
+σ² = Σ_f w_f Re(h K̃ hᴴ) with K̃ the wheels' cross-spectral matrix (delay phases and
+coherence) and w_f the quadrature weights times the road PSD and the ISO weighting's
+|W|²; its derivative is 2 Re Σ_f w_f (dh K̃ hᴴ), with dh = dC R B + C R dA R B + C R dB +
+dD, evaluated by the adjoint: with g = w K̃ hᴴ, the sums Σ_f (C R)ᵀ (R B g)ᵀ,
+Σ_f (C R)ᵀ gᵀ, Σ_f R B g, Σ_f g and Σ_f jω g are formed once per evaluation and
+contracted with each parameter's dA, dB, dC, dD (in modal coordinates V⁻¹ dA V, V⁻¹ dB,
+dC V). No eigenvector derivative appears, so repeated eigenvalues with a full set of
+eigenvectors are fine. The sums run over blocks of frequencies as small matrix products
+(a few tens of thousands of multiply-adds each), inside one BLAS thread
+(``_one_blas_thread``).
+
+``"covariance"``: the Lyapunov equation A P + P Aᵀ + Q = 0 of the augmented system of
+``_analysis`` (road low cut, weighting filters in series), solved in the modal basis
+(P̃_kl = -Q̃_kl / (λ_k + λ̄_l)); the gradient of c P cᵀ by the adjoint equation
+Aᵀ S + S A + cᵀ c = 0: dσ² = 2 dc P cᵀ + 2 ⟨dA, S P⟩ + tr(S dQ).
+
+Defective or nearly defective A: when the eigenvector matrix is ill-conditioned
+(κ(V) > :data:`MAX_CONDITION`, e.g. a repeated eigenvalue without a full set of
+eigenvectors), the modal formulas would lose accuracy silently, so the evaluator falls
+back to direct linear solves: one complex LU per frequency (PSD) or the Bartels-Stewart
+Lyapunov solver of scipy (covariance), with the same adjoint formulas. Each evaluation
+records which path it took (``ModalVariances.last_path``: ``"modal"``, ``"direct"``,
+or ``"unstable"`` where A has an eigenvalue with a real part >= 0 and the variances are
+NaN: no stationary RMS, and a solver steps back).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from contextlib import contextmanager
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from ..linear.spectra import WheelLayout, psd_quadrature
+from ..linear.weighting import weighting as weighting_filter
+from ..models.core import Model
+from ..road.spectral import N0, iso8608_psd, isotropic_coherence
+
+__all__ = ["MAX_CONDITION", "ModalVariances"]
+
+#: Largest condition number (1-norm) of the eigenvector matrix for which the modal formulas
+#: are used; above it the evaluator solves directly (module docstring).
+MAX_CONDITION = 1e7
+#: Frequencies per block of the PSD sums (keeps every matrix product small).
+_CHUNK = 256
+
+
+_CONTROLLER: list = []
+
+
+@contextmanager
+def _one_blas_thread():
+    """Run the block inside one BLAS thread (threadpoolctl).
+
+    The evaluator's matrix products are small (tens of thousands of multiply-adds): a
+    second BLAS thread gains nothing on them and, on a machine whose cores are busy,
+    waiting for it costs ten to a hundred times the product itself.
+    """
+    if not _CONTROLLER:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER.append(ThreadpoolController())
+    with _CONTROLLER[0].limit(limits=1, user_api="blas"):
+        yield
+
+
+def _sym_matrices(model: Model):
+    """SX (A, B, C, D) of the model at rest, expressions of ``model.p``."""
+    zero = ca.DM.zeros(model.nx + model.nu + model.nw)
+    xuw = ca.vertcat(model.x, model.u, model.w)
+    mats = [
+        ca.jacobian(model.xdot, model.x),
+        ca.jacobian(model.xdot, model.w),
+        ca.jacobian(model.y, model.x),
+        ca.jacobian(model.y, model.w),
+    ]
+    return ca.substitute(mats, [xuw], [zero])
+
+
+def _with_jacobians(name: str, p, x, exprs: Sequence) -> ca.Function:
+    """``f(p) -> v``: the matrices and their Jacobians by ``x`` in one dense column.
+
+    First every entry of M_1 ... M_k, then of dM_1/dx ... dM_k/dx (each matrix
+    column-major; dM_i is (rows*cols, n_x)).
+    """
+    jacs = [ca.jacobian(ca.vec(e), x) for e in exprs]
+    parts = [ca.vec(ca.densify(m)) for m in (*exprs, *jacs)]
+    return ca.Function(name, [p], [ca.vertcat(*parts)])
+
+
+class ModalVariances:
+    """Variances of RMS channels and their gradients by decision parameters, numerically.
+
+    Parameters
+    ----------
+    model : Model
+        A linear vehicle.
+    channels : sequence of Channel
+        The RMS channels (``suspopt.design._analysis.Channel``): output and weighting.
+    road : Road
+        Road and speed.
+    decision : sequence of int
+        Indices in ``model.p`` of the decision parameters (the gradient's columns).
+    method : {"psd", "covariance"}
+        The analysis (as ``DesignConfig.method``).
+    n_freq : int
+        Frequencies across the band of the PSD integral (its grid is
+        ``suspopt.linear.spectra.psd_quadrature``'s).
+    layout : WheelLayout
+        The wheel layout (PSD).
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        channels: Sequence,
+        road,
+        decision: Sequence[int],
+        method: str,
+        n_freq: int,
+        layout: WheelLayout,
+    ) -> None:
+        self.method = method
+        self.n_ch = len(channels)
+        self.last_path = None
+        p = ca.SX.sym("p", model.p.numel())
+        x = ca.vertcat(*[p[i] for i in decision]) if decision else ca.SX(0, 1)
+        A, B, C, D = ca.substitute(_sym_matrices(model), [model.p], [p])
+        self.nx = model.nx
+        self.npar = len(decision)
+        if method == "psd":
+            self._init_psd(model, channels, road, n_freq, layout, p, x, A, B, C, D)
+        else:
+            self._init_cov(model, channels, road, p, x, A, B, C, D)
+
+    # ------------------------------------------------------------------ PSD
+    def _init_psd(self, model, channels, road, n_freq, lay, p, x, A, B, C, D) -> None:
+        V = road.speed_mps
+        f, wts = psd_quadrature(road.band, V, n_freq, 2.0)
+        omega = 2 * np.pi * f
+        G = iso8608_psd(f / V, road.road_class, level=road.level, Gd0=road.Gd0, w=2.0) / V
+        iz, iv = [], []
+        for lab in lay.labels:
+            sfx = "" if lab is None else f"[{lab}]"
+            for name, lst in ((f"zr{sfx}", iz), (f"zr_dot{sfx}", iv)):
+                if name not in model.disturbance_names:
+                    raise ValueError(f"design: the model has no road input {name} for its layout.")
+                lst.append(model.disturbance_names.index(name))
+        d = np.asarray(lay.offsets_m, dtype=float)
+        tr = np.asarray(lay.tracks)
+        same = tr[:, None] == tr[None, :]
+        rho = (
+            np.sqrt(isotropic_coherence(f / V, lay.track_m, 2.0))
+            if not same.all()
+            else np.ones_like(f)
+        )
+        K = np.where(same[:, :, None], 1.0, rho[None, None, :])  # (nwh, nwh, nf)
+        ph = np.exp(-1j * omega[None, :] * d[:, None] / V)  # (nwh, nf)
+        # K̃_ij = e^{jφ_i} K_ij e^{-jφ_j}: h K̃ hᴴ is the PSD of the delayed wheel inputs
+        self._Kt = ph[:, None, :] * K * ph.conj()[None, :, :]
+        wch = []
+        for ch in channels:
+            if ch.weighting is None:
+                wch.append(np.ones(f.size))
+            else:
+                wf = weighting_filter(ch.weighting)
+                wch.append(np.abs(wf.freqresp(f, "a", "a_w")) ** 2)
+        self._w = np.array(wch) * (G * wts)[None, :]  # (n_ch, nf)
+        self._jw = 1j * omega
+        outs = [model.output_names.index(ch.output) for ch in channels]
+        Bz, Bv = B[:, iz], B[:, iv]
+        Cs = ca.vertcat(*[C[o, :] for o in outs])
+        Dz = ca.vertcat(*[D[o, iz] for o in outs])
+        Dv = ca.vertcat(*[D[o, iv] for o in outs])
+        # zr_dot = jω zr folded in: h = C R (Bz + A Bv) + (Dz + C Bv) + jω Dv
+        Be = Bz + A @ Bv
+        De = Dz + Cs @ Bv
+        self._mats = _with_jacobians("psd_matrices", p, x, [A, Be, Cs, De, Dv])
+        self.n_in = len(iz)
+
+    # ----------------------------------------------------------- covariance
+    def _init_cov(self, model, channels, road, p, x, A, B, C, D) -> None:
+        if "zr" not in model.disturbance_names or "zr_dot" not in model.disturbance_names:
+            raise ValueError(
+                f"design: the covariance objective needs one road input zr, zr_dot; model "
+                f"{model.name!r} has {', '.join(model.disturbance_names)}: use method='psd'."
+            )
+        V = road.speed_mps
+        self._phi = (2 * math.pi * N0) ** 2 * road.gd0() * V
+        wc = 2 * math.pi * road.band[0] * V
+        n = model.nx
+        iz, iv = model.disturbance_names.index("zr"), model.disturbance_names.index("zr_dot")
+        blocks, m = [], n + 1
+        for ch in channels:
+            if ch.weighting is not None:
+                filt = weighting_filter(ch.weighting)
+                blocks.append((ch, filt, m))
+                m += filt.A.shape[0]
+        Aall = ca.SX.zeros(m, m)
+        Aall[:n, :n] = A
+        Aall[:n, n] = B[:, iz] - wc * B[:, iv]
+        Aall[n, n] = -wc
+        Gall = ca.SX.zeros(m, 1)
+        Gall[:n] = B[:, iv]
+        Gall[n] = 1.0
+        Ca = ca.horzcat(C, D[:, iz] - wc * D[:, iv])
+        Da = D[:, iv]
+        rows = {}
+        for ch in channels:
+            o = model.output_names.index(ch.output)
+            rows[ch.name] = ca.horzcat(Ca[o, :], ca.SX.zeros(1, m - n - 1))
+        for ch, filt, k in blocks:
+            o = model.output_names.index(ch.output)
+            nf = filt.A.shape[0]
+            Aall[k : k + nf, k : k + nf] = ca.DM(filt.A)
+            Aall[k : k + nf, : n + 1] = ca.DM(filt.B[:, 0]) @ Ca[o, :]
+            Gall[k : k + nf] = ca.DM(filt.B[:, 0]) * Da[o]
+            c = ca.SX.zeros(1, m)
+            c[k : k + nf] = ca.DM(filt.C[0]).T
+            c[: n + 1] = c[: n + 1] + filt.D[0, 0] * Ca[o, :]
+            rows[ch.name] = c
+        Cm = ca.vertcat(*[rows[ch.name] for ch in channels])
+        self._mats = _with_jacobians("cov_matrices", p, x, [Aall, Gall, Cm])
+        self.m = m
+
+    # ------------------------------------------------------------ evaluation
+    def _unpack(self, pfull: np.ndarray, shapes):
+        v = np.asarray(self._mats(pfull), dtype=float).ravel()
+        mats, jacs, k = [], [], 0
+        for r, c in shapes:
+            mats.append(v[k : k + r * c].reshape(c, r).T)
+            k += r * c
+        for r, c in shapes:
+            J = v[k : k + r * c * self.npar].reshape(self.npar, c, r)  # column-major blocks
+            jacs.append(J.transpose(0, 2, 1))  # (npar, r, c)
+            k += r * c * self.npar
+        return mats, jacs
+
+    def __call__(self, pfull: np.ndarray, gradient: bool = True):
+        """Variances (n_ch,) and, if asked, their gradient (n_ch, n_decision) at ``pfull``.
+
+        NaN where the linear model is not asymptotically stable (no stationary RMS).
+        """
+        with _one_blas_thread():
+            if self.method == "psd":
+                return self._psd(pfull, gradient)
+            return self._cov(pfull, gradient)
+
+    @staticmethod
+    def _modes(A: np.ndarray):
+        """(λ, V, V⁻¹) when the eigenvector matrix is well conditioned, else None."""
+        lam, V = np.linalg.eig(A)
+        try:
+            Vi = np.linalg.inv(V)
+        except np.linalg.LinAlgError:
+            return lam, None, None
+        kappa = np.linalg.norm(V, 1) * np.linalg.norm(Vi, 1)
+        if not (math.isfinite(kappa) and kappa <= MAX_CONDITION):
+            return lam, None, None
+        return lam, V, Vi
+
+    def _psd(self, pfull, gradient):
+        n, nin, nch = self.nx, self.n_in, self.n_ch
+        shapes = [(n, n), (n, nin), (nch, n), (nch, nin), (nch, nin)]
+        (A, Be, C, De, Dv), (dA, dBe, dC, dDe, dDv) = self._unpack(pfull, shapes)
+        lam, V, Vi = self._modes(A)
+        if np.max(lam.real) >= 0:  # no stationary RMS: NaN, so a solver steps back
+            self.last_path = "unstable"
+            return np.full(nch, np.nan), np.full((nch, self.npar), np.nan) if gradient else None
+        if V is None:
+            self.last_path = "direct"
+            return self._psd_direct(A, Be, C, De, Dv, dA, dBe, dC, dDe, dDv, gradient)
+        self.last_path = "modal"
+        jw = self._jw
+        nf = jw.size
+        Bt = Vi @ Be  # modal coordinates: h = Cp diag(r) Bt + De + jω Dv
+        Cp = C @ V
+        CB = (Cp[:, None, :] * Bt.T[None, :, :]).reshape(nch * nin, n)  # Cp_ok Bt_ki
+        var = np.zeros(nch)
+        M0 = np.zeros((n, nch, n), complex)  # Σ_f r_k Zg_ol
+        Q0 = np.zeros((n, nch, nin), complex)  # Σ_f r_k g_oi
+        Pk = np.zeros((nch, n), complex)
+        sg = np.zeros((nch, nin), complex)
+        sjg = np.zeros((nch, nin), complex)
+        for s in range(0, nf, _CHUNK):  # blocks: every product stays in one BLAS thread
+            e = min(s + _CHUNK, nf)
+            m, jwc = e - s, jw[s:e]
+            r = 1.0 / (jwc[None, :] - lam[:, None])  # (n, m): the modes' resolvent
+            h = (CB @ r).reshape(nch, nin, m)
+            h += De[:, :, None] + jwc[None, None, :] * Dv[:, :, None]
+            # g_oi(f) = w_o(f) Σ_j K̃_ij conj(h_oj): σ²_o = Re Σ_f Σ_i h_oi g_oi
+            hc = h.conj()
+            Kt = self._Kt[:, :, s:e]
+            g = Kt[None, :, 0, :] * hc[:, None, 0, :]
+            for j in range(1, nin):
+                g += Kt[None, :, j, :] * hc[:, None, j, :]
+            g *= self._w[:, None, s:e]
+            var += np.einsum("oif,oif->o", h, g).real
+            if not gradient:
+                continue
+            # Zg_ol = Σ_i (R B)_li g_oi = r_l Σ_i Bt_li g_oi
+            Zg = (Bt @ g.transpose(1, 0, 2).reshape(nin, nch * m)).reshape(n, nch, m)
+            Zg *= r[:, None, :]
+            M0 += (
+                (r @ Zg.transpose(2, 0, 1).reshape(m, n * nch))
+                .reshape(n, n, nch)
+                .transpose(0, 2, 1)
+            )
+            Q0 += (r @ g.transpose(2, 0, 1).reshape(m, nch * nin)).reshape(n, nch, nin)
+            Pk += Zg.sum(axis=2).T
+            sg += g.sum(axis=2)
+            sjg += g @ jwc
+        if not gradient:
+            return var, None
+        # C R dA R B = Cp diag(r) (V⁻¹ dA V) diag(r) Bt; C R dB; dC R B
+        M = Cp.T[:, :, None] * M0  # (k, o, l)
+        Q = Cp.T[:, :, None] * Q0  # (k, o, i)
+        t = (
+            np.einsum("pkl,kol->op", Vi @ dA @ V, M)
+            + np.einsum("pki,koi->op", Vi @ dBe, Q)
+            + np.einsum("pok,ok->op", dC @ V, Pk)
+            + np.einsum("poi,oi->op", dDe, sg)
+            + np.einsum("poi,oi->op", dDv, sjg)
+        )
+        return var, 2.0 * t.real
+
+    def _psd_direct(self, A, Be, C, De, Dv, dA, dBe, dC, dDe, dDv, gradient):
+        """The PSD sums by one complex LU per frequency (A defective or nearly so)."""
+        n, nin, nch = self.nx, self.n_in, self.n_ch
+        jw = self._jw
+        nf = jw.size
+        Z = jw[:, None, None] * np.eye(n)[None] - A[None]  # (nf, n, n)
+        Rb = np.linalg.solve(Z, np.broadcast_to(Be.astype(complex), (nf, n, nin)))
+        Rb = Rb.transpose(1, 2, 0)  # R B, (n, nin, nf)
+        CrT = np.linalg.solve(
+            Z.transpose(0, 2, 1), np.broadcast_to(C.T.astype(complex), (nf, n, nch))
+        )
+        Cr = CrT.transpose(2, 1, 0)  # C R, (nch, n, nf)
+        h = np.einsum("ok,kif->oif", C, Rb) + De[:, :, None] + jw[None, None, :] * Dv[:, :, None]
+        g = self._w[:, None, :] * np.einsum("ijf,ojf->oif", self._Kt, h.conj())
+        var = np.einsum("oif,oif->o", h, g).real
+        if not gradient:
+            return var, None
+        Zg = np.einsum("lif,oif->olf", Rb, g)  # Σ_i (R B)_li g_oi
+        M = np.einsum("okf,olf->okl", Cr, Zg)  # Σ_f (C R)_ok (R B g)_ol
+        Q0 = np.einsum("okf,oif->oki", Cr, g)  # Σ_f (C R)_ok g_oi
+        t = (
+            np.einsum("pkl,okl->op", dA, M)
+            + np.einsum("pki,oki->op", dBe, Q0)
+            + np.einsum("pok,ok->op", dC, Zg.sum(axis=2))
+            + np.einsum("poi,oi->op", dDe, g.sum(axis=2))
+            + np.einsum("poi,oi->op", dDv, g @ jw)
+        )
+        return var, 2.0 * t.real
+
+    def _cov(self, pfull, gradient):
+        m, nch = self.m, self.n_ch
+        (A, Gv, C), (dA, dG, dC) = self._unpack(pfull, [(m, m), (m, 1), (nch, m)])
+        q = self._phi / 2.0
+        lam, V, Vi = self._modes(A)
+        if np.max(lam.real) >= 0:  # no stationary RMS: NaN, so a solver steps back
+            self.last_path = "unstable"
+            return np.full(nch, np.nan), np.full((nch, self.npar), np.nan) if gradient else None
+        if V is not None:
+            self.last_path = "modal"
+            L = 1.0 / (lam[:, None] + lam.conj()[None, :])  # 1/(λ_k + λ̄_l)
+            gt = (Vi @ Gv)[:, 0]
+            P = -(V * 1.0) @ ((q * np.outer(gt, gt.conj())) * L) @ V.conj().T
+            P = P.real
+        else:
+            self.last_path = "direct"
+            L = None
+            P = scipy.linalg.solve_continuous_lyapunov(A, -q * (Gv @ Gv.T))
+        P = 0.5 * (P + P.T)
+        var = np.einsum("ok,kl,ol->o", C, P, C)
+        if not gradient:
+            return var, None
+        if L is not None:  # Aᵀ S + S A + cᵀc = 0 with Aᵀ = V⁻ᵀ Λ Vᵀ, all channels at once
+            ct = C @ V
+            X = ct[:, :, None] * ct.conj()[:, None, :] * L[None]
+            S = -(Vi.T[None] @ X @ Vi.conj()[None]).real
+        else:
+            S = np.array([scipy.linalg.solve_continuous_lyapunov(A.T, -np.outer(c, c)) for c in C])
+        S = 0.5 * (S + S.transpose(0, 2, 1))  # (nch, m, m)
+        SP = S @ P
+        SG = S @ Gv[:, 0]  # (nch, m)
+        grad = (
+            2.0 * np.einsum("pok,ok->op", dC, C @ P)
+            + 2.0 * np.einsum("pkl,okl->op", dA, SP)
+            + 2.0 * q * np.einsum("pk,ok->op", dG[:, :, 0], SG)
+        )
+        return var, grad
