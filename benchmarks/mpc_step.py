@@ -1,54 +1,123 @@
-"""Per-step solve time of the semi-active MPC: suspopt's OSQP path against the alternatives.
+"""Per-step time of suspopt's MPCs, QP and nonlinear, against their own fallbacks and the anchors.
 
-The problem: the quarter car (ms 250 kg, mu 35 kg, ks 16 kN/m, kt 160 kN/m, c in [300,
-4000] N s/m) with the MPC of issue 8 (QP form, horizon N = 20 at dt = 5 ms, road
-preview, default weights). A closed loop on ISO 8608 class C at 20 m/s records the
-sequence of states and previews the controller meets; every method then solves the QP
-of each of those steps in order (so warm starts see a realistic sequence):
+Closed loops on ISO 8608 class C at 20 m/s record the (measurement, state, road window)
+of every 5 ms step; every method of a table then takes those steps in order (warm starts
+see a realistic sequence), the methods interleaved round-robin within each step (the
+order rotating) so the noise of a shared machine hits every method alike. Times are the
+medians and 99th percentiles of the wall time of the whole controller call
+(``time.perf_counter``, first call excluded); each row's ratio is to suspopt's default
+for the same vehicle, measured in the same run.
 
-- suspopt, OSQP path: the whole controller step (vectors, warm start, solve,
-  projection) and OSQP's own solve time;
-- suspopt, cvxpy back end: the same QP as a DPP problem (Parameters, canonicalised once);
-- cvxpy re-built every step: a new ``cvxpy.Problem`` of the same condensed QP each step
-  (what a user writing the MPC in cvxpy without parameters gets), solved by OSQP;
-- do-mpc (IPOPT, orthogonal collocation), when ``import do_mpc`` works: the same model,
-  cost and per-stage force bounds as time-varying parameters;
-- the full car (four dampers), suspopt's OSQP path;
-- suspopt's nonlinear MPC (:class:`suspopt.mpc.NonlinearMPC`, the bilinear damper in the
-  prediction) on the same steps (quarter car and full car): real-time iteration with
-  CasADi's OSQP and qrqp, and
-  IPOPT to convergence (a harder problem than the QP: these rows compare the nonlinear
-  solvers with each other and with do-mpc's IPOPT, not with the QP).
+Vehicles: the quarter car (ms 250 kg, mu 35 kg, ks 16 kN/m, kt 160 kN/m), the full car
+(1200 kg, four independent corners) with c in [300, 4000] N s/m, and the half truck
+(:data:`suspopt.models.presets.TRACTOR_SEMITRAILER`) with three semi-active axles, c in
+[2, 30] kN s/m. The NMPC tables put a 10 ms valve lag on every damper
+(``SemiActive(..., tau=0.01)``); the prediction is the bilinear F = -c v.
 
-Times are medians and 99th percentiles of the per-step wall time in this process
-(``time.perf_counter``); first calls are excluded. Benchmarks are not tests.
+Tables:
 
-Run: ``.venv/bin/python benchmarks/mpc_step.py`` (``--quick`` for fewer steps).
+1. QP MPC (:class:`suspopt.mpc.SemiActiveMPC`, horizon 20), the default configuration
+   against ``backend="osqp"``; ``|dF0|`` is the largest distance over the checked steps
+   of the QP's first force from the exact optimum of the same QP (the QP data the
+   controller built at that step, solved by Clarabel's interior point to 1e-10).
+2. The horizon scan: the full car's default QP MPC at N = 10, 20, 40, 80 and the
+   least-squares slope of log(step time) against log(N).
+3. NMPC (:class:`suspopt.mpc.NonlinearMPC`, RTI), the default configuration against
+   ``NMPCConfig(qp_solver="osqp")``, and acados on the same problem
+   (``benchmarks/_acados_anchor.py``: RTI, full-condensing HPIPM, Gauss-Newton) when it
+   loads, with its own C time; the closed-loop cost of each (``suspopt.control.evaluate``,
+   mean stage cost with the default weights) shows the rows solve the same problem.
+4. do-mpc (IPOPT, orthogonal collocation) on the quarter car's QP problem when
+   ``import do_mpc`` works.
+
+A configuration a controller does not know (an older suspopt) prints "not available".
+Benchmarks are not tests.
+
+Run: ``python benchmarks/mpc_step.py`` (``--quick``: about a minute, fewer steps);
+``pip install -e '.[bench]'`` for do-mpc, acados as in ``benchmarks/_acados_anchor.py``.
+
+Measured (``--quick``, 200 QP / 100 NMPC steps, 2 cores shared with four other
+jobs: a loaded machine, absolute times 1.5-2.5x above an idle one; main as of this
+commit, where the default QP back end and NMPC QP solver are still OSQP):
+
+RESULTS_QUICK
+
+Full run (2000 steps):
+
+RESULTS_FULL
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import sys
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
-from suspopt.control import Plant, evaluate
-from suspopt.models import full_car, quarter_car
+from suspopt.control import Plant, Weights, evaluate
+from suspopt.models import full_car, half_truck, quarter_car
+from suspopt.models.presets import TRACTOR_SEMITRAILER
 from suspopt.models.semiactive import SemiActive, band
 from suspopt.mpc import MPCConfig, NMPCConfig, NonlinearMPC, SemiActiveMPC
 from suspopt.road import iso8608, two_tracks
 
 SPEED = 20.0
+DT = 0.005
+TAU = 0.01  # s: valve lag of the NMPC tables (as in the examples)
+HORIZONS = (10, 20, 40, 80)
 
 
+# ---------------------------------------------------------------------------- vehicles
+def vehicle(name: str, tau: float = 0.0):
+    """The vehicle ``name`` with semi-active dampers of valve lag ``tau`` [s]."""
+    if name == "quarter car":
+        sa = SemiActive(c_min=300.0, c_max=4000.0, tau=tau)
+        return quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=sa)
+    if name == "full car":
+        return full_car(
+            m=1200.0,
+            m1=40.0,
+            m2=40.0,
+            J_alpha=2000.0,
+            J_beta=500.0,
+            a=1.2,
+            b=1.5,
+            d1=0.75,
+            d2=0.75,
+            k1=30e3,
+            k2=25e3,
+            k01=200e3,
+            k02=200e3,
+            rear="independent",
+            dampers=SemiActive(c_min=300.0, c_max=4000.0, tau=tau),
+        )
+    sa = SemiActive(c_min=2e3, c_max=3e4, tau=tau)
+    return half_truck(**TRACTOR_SEMITRAILER, dampers={"front": sa, "rear": sa, "trailer": sa})
+
+
+def road(name: str, seconds: float):
+    """ISO 8608 class C, with the preview and the wheelbase to spare."""
+    length = SPEED * seconds + 100.0
+    if name == "full car":
+        return two_tracks("C", length, 0.05, track_m=1.5, seed=1)
+    return iso8608("C", length, 0.05, seed=1)
+
+
+VEHICLES = ("quarter car", "full car", "half truck")
+
+
+# ---------------------------------------------------------------------------- recording
 class _Recorder:
-    """A policy wrapper that records what the MPC sees at every step."""
+    """A policy wrapper that records what the controllers will see at every step."""
 
-    def __init__(self, pol):
+    def __init__(self, pol, preview_steps: int):
         self.pol, self.seen = pol, []
-        self.kind, self.dt, self.preview_steps = pol.kind, pol.dt, pol.preview_steps
+        self.kind, self.dt, self.preview_steps = pol.kind, pol.dt, preview_steps
         self.fallbacks, self.last_fallback = 0, False
 
     def reset(self):
@@ -56,7 +125,7 @@ class _Recorder:
 
     def __call__(self, t, y, x, w):
         self.seen.append((y.copy(), x.copy(), w.copy()))
-        return self.pol(t, y, x, w)
+        return self.pol(t, y, x, w[:, : self.pol.preview_steps + 1])
 
 
 class _Wrap:
@@ -69,65 +138,118 @@ class _Wrap:
         return self.pol
 
 
-def record(car, mpc, road, seconds):
-    """The (measurement, state, preview) of every step of a closed loop with ``mpc``."""
-    rec = _Recorder(mpc.bind(Plant(car)))
-    evaluate(car, _Wrap(rec), road=road, speed_mps=SPEED, duration_s=seconds)
+def record(car, rd, seconds: float, preview: int):
+    """(measurement, state, road window of ``preview`` steps) of each step of a loop."""
+    mpc = SemiActiveMPC(car, config=MPCConfig(dt=DT, horizon=20))
+    rec = _Recorder(mpc.bind(Plant(car)), preview)
+    evaluate(car, _Wrap(rec), road=rd, speed_mps=SPEED, duration_s=seconds)
     return rec.seen
 
 
+# ---------------------------------------------------------------------------- timing
 def stats(times) -> tuple[float, float]:
     """Median and 99th percentile [s], without the first call."""
-    t = np.asarray(times[1:])  # the first call pays for set-up
+    t = np.asarray(times[1:])
     return float(np.median(t)), float(np.percentile(t, 99))
 
 
-def time_policy(mpc, plant, seen):
-    """Per-step times of the whole controller call, and the solver's own times."""
-    pol = mpc.bind(plant)
-    times = []
-    for y, x, w in seen:
-        t0 = time.perf_counter()
-        pol(0.0, y, x, w)
-        times.append(time.perf_counter() - t0)
-    return times, pol.solve_times
-
-
-def time_cvxpy_rebuilt(mpc, plant, seen):
-    """A new cvxpy Problem of the same QP every step (constants, no Parameters)."""
-    import cvxpy as cp
-
-    pol = mpc.bind(plant)  # for the vectors of each step (not timed)
-    qp = pol.qp
-    L = qp.cholesky_factor()
-    times = []
-    for _y, x, w in seen:
-        theta = pol._theta(x[pol.ix], w[pol.iw])
-        F_nom = (
-            np.zeros(qp.N * qp.nd)
-            if pol.F_plan is None
-            else np.concatenate([pol.F_plan[qp.nd :], pol.F_plan[-qp.nd :]])
-        )
-        q, lo, hi = qp.vectors(theta, F_nom)
-        lo, hi = np.clip(lo, -1e9, 1e9), np.clip(hi, -1e9, 1e9)
-        t0 = time.perf_counter()
-        z = cp.Variable(qp.n_z)
-        prob = cp.Problem(
-            cp.Minimize(0.5 * cp.sum_squares(L.T @ z) + q @ z), [qp.A @ z >= lo, qp.A @ z <= hi]
-        )
-        prob.solve(solver=cp.OSQP, eps_abs=1e-3, eps_rel=1e-3)
-        times.append(time.perf_counter() - t0)
-        pol.F_plan = qp.forces(z.value)
+def interleaved(policies: dict, seen, hooks=None) -> dict:
+    """Per-step wall times of each policy, round-robin over the steps (order rotating)."""
+    names = list(policies)
+    times = {n: [] for n in names}
+    for i, (y, x, w) in enumerate(seen):
+        for j in range(len(names)):
+            n = names[(i + j) % len(names)]
+            pol = policies[n]
+            t0 = time.perf_counter()
+            pol(0.0, y, x, w[:, : pol.preview_steps + 1])
+            times[n].append(time.perf_counter() - t0)
+            if hooks and n in hooks:
+                hooks[n]()
     return times
 
 
-def time_do_mpc(car, mpc, seen, n_steps):
-    """The same problem in do-mpc: continuous model, collocation, IPOPT."""
+def build(make):
+    """``make()``, or the reason it is not available (a setting this suspopt lacks)."""
+    try:
+        return make(), None
+    except (TypeError, ValueError) as e:
+        return None, f"not available ({e})"
+
+
+# ---------------------------------------------------------------------------- accuracy
+class ExactCheck:
+    """Distance of a QP policy's first force from the exact optimum of the QP it solved.
+
+    Wraps the policy's QP back end to keep the step's vectors and solution, then solves
+    the same QP (``qp.P``, ``qp.A``) with Clarabel to 1e-10. Works with the controller's
+    internals as of this script (``pol.qp``, ``pol.backend.solve``); where they differ,
+    :attr:`available` is False and the column prints n/a.
+    """
+
+    def __init__(self, pol, max_checks: int):
+        import clarabel
+        import scipy.sparse as sp
+
+        self.errors: list[float] = []
+        self.max_checks = max_checks
+        self.available = all(hasattr(pol, a) for a in ("qp", "backend")) and all(
+            hasattr(pol.qp, a) for a in ("P", "A", "forces", "nd")
+        )
+        if not self.available:
+            return
+        self.clarabel, self.sp, self.qp = clarabel, sp, pol.qp
+        self.P = sp.triu(sp.csc_matrix(pol.qp.P)).tocsc()
+        self.A = sp.csc_matrix(pol.qp.A)
+        self.last = None
+        backend = pol.backend
+        inner = backend.solve
+
+        def solve(q, lb, ub, z_warm):
+            out = inner(q, lb, ub, z_warm)
+            self.last = (np.array(q), np.array(lb), np.array(ub), out[0], out[1])
+            return out
+
+        backend.solve = solve
+        s = clarabel.DefaultSettings()
+        s.verbose = False
+        s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = 1e-10
+        s.tol_ktratio = 1e-10
+        self.settings = s
+
+    def __call__(self):
+        """Check the step just taken (up to ``max_checks`` steps)."""
+        if not self.available or self.last is None or len(self.errors) >= self.max_checks:
+            return
+        q, lb, ub, z, ok = self.last
+        self.last = None
+        if not ok or z is None:
+            return
+        up, lo = np.isfinite(ub), np.isfinite(lb)
+        A = self.sp.vstack([self.A[up], -self.A[lo]]).tocsc()
+        b = np.concatenate([ub[up], -lb[lo]])
+        cones = [self.clarabel.NonnegativeConeT(len(b))]
+        sol = self.clarabel.DefaultSolver(self.P, q, A, b, cones, self.settings).solve()
+        z_star = np.array(sol.x)
+        nd = self.qp.nd
+        d = np.abs(self.qp.forces(z)[:nd] - self.qp.forces(z_star)[:nd])
+        self.errors.append(float(np.max(d)))
+
+    @property
+    def worst(self) -> float | None:
+        """Largest |dF0| [N] over the checked steps, None if unavailable."""
+        return max(self.errors) if self.errors else None
+
+
+# ---------------------------------------------------------------------------- do-mpc
+def time_do_mpc(car, seen, n_steps):
+    """The quarter car's QP problem in do-mpc: continuous model, collocation, IPOPT."""
     import casadi as ca
     import do_mpc
 
     plant = Plant(car)
     ss = plant.force_model()
+    mpc = SemiActiveMPC(car, config=MPCConfig(dt=DT, horizon=20))
     cfg = mpc.config
     N, dt = cfg.horizon, cfg.dt
     model = do_mpc.model.Model("continuous")
@@ -140,10 +262,8 @@ def time_do_mpc(car, mpc, seen, n_steps):
     w = ca.vertcat(zr, zrd)
     model.set_rhs("x", ca.DM(ss.A) @ x + ca.DM(ss.B[:, :1]) * F + ca.DM(ss.B[:, 1:]) @ w)
     i_acc, i_defl = ss.output_names.index("body_acc"), ss.output_names.index("susp_defl")
-    acc = ca.DM(ss.C[i_acc : i_acc + 1]) @ x + ss.D[i_acc, 0] * F
-    defl = ca.DM(ss.C[i_defl : i_defl + 1]) @ x
-    model.set_expression("acc", acc)
-    model.set_expression("defl", defl)
+    model.set_expression("acc", ca.DM(ss.C[i_acc : i_acc + 1]) @ x + ss.D[i_acc, 0] * F)
+    model.set_expression("defl", ca.DM(ss.C[i_defl : i_defl + 1]) @ x)
     model.setup()
     ctrl = do_mpc.controller.MPC(model)
     ctrl.settings.n_horizon = N
@@ -173,9 +293,10 @@ def time_do_mpc(car, mpc, seen, n_steps):
 
     ctrl.set_tvp_fun(tvp_fun)
     ctrl.setup()
-    ref = mpc.bind(plant)  # for the predicted velocities that set the bounds
+    ref = mpc.bind(plant)  # the predicted velocities that set the band (not timed)
     times = []
     for _y, xs, W in seen[:n_steps]:
+        W = W[:, : N + 1]
         plan = ref.solve(xs, W)
         state["w"], state["v"] = W, plan.velocity[0]
         t0 = time.perf_counter()
@@ -184,27 +305,165 @@ def time_do_mpc(car, mpc, seen, n_steps):
     return times
 
 
-def main(argv=None) -> int:
-    """Run every method on the recorded steps and print the table."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fewer steps")
-    args = ap.parse_args(argv)
-    seconds = 2.0 if args.quick else 10.0
-    car = quarter_car(
-        ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=SemiActive(c_min=300.0, c_max=4000.0)
-    )
-    mpc = SemiActiveMPC(car, config=MPCConfig(dt=0.005, horizon=20))
-    road = iso8608("C", SPEED * seconds + 60.0, 0.05, seed=1)
-    seen = record(car, mpc, road, seconds)
+# ---------------------------------------------------------------------------- tables
+def fmt_row(name, med, p99, base, extra=""):
+    """One table line: name, median and p99 [ms], ratio to the default, extra columns."""
+    ratio = f"{med / base:9.2f}" if base else f"{'':9}"
+    return f"  {name:<52} {med * 1e3:10.4f} {p99 * 1e3:10.4f} {ratio}  {extra}"
+
+
+HEAD = f"  {'method':<52} {'med [ms]':>10} {'p99 [ms]':>10} {'/default':>9}"
+
+
+def qp_table(name, seconds, n_checks, out):
+    """The QP MPC rows of one vehicle: default against OSQP, with the accuracy."""
+    car = vehicle(name)
+    seen = record(car, road(name, seconds), seconds, 20)
     plant = Plant(car)
-    rows = []
-    step, solver = time_policy(mpc, plant, seen)
-    rows.append(("suspopt OSQP path: controller step", *stats(step)))
-    rows.append(("suspopt OSQP path: OSQP solve only", *stats(solver)))
-    cvx = SemiActiveMPC(car, config=MPCConfig(dt=0.005, horizon=20, backend="cvxpy"))
-    n_cvx = min(len(seen), 400 if not args.quick else 100)
-    rows.append(("suspopt cvxpy back end (DPP)", *stats(time_policy(cvx, plant, seen[:n_cvx])[0])))
-    rows.append(("cvxpy re-built every step", *stats(time_cvxpy_rebuilt(mpc, plant, seen[:n_cvx]))))
+    variants = {"default": lambda: MPCConfig(dt=DT, horizon=20)}
+    variants["osqp"] = lambda: MPCConfig(dt=DT, horizon=20, backend="osqp")
+    pols, labels, checks, skipped = {}, {}, {}, []
+    for key, make_cfg in variants.items():
+        mpc, why = build(lambda make_cfg=make_cfg: SemiActiveMPC(car, config=make_cfg()))
+        if mpc is None:
+            skipped.append((key, why))
+            continue
+        pol = mpc.bind(plant)
+        pols[key], labels[key] = pol, f"{mpc.label} [{key}]"
+        checks[key] = ExactCheck(pol, n_checks)
+    times = interleaved(pols, seen, hooks=checks)
+    base = stats(times["default"])[0] if "default" in times else None
+    out.append(f"QP MPC, {name} ({len(seen)} steps)   |dF0| [N]: first force vs exact QP")
+    out.append(HEAD + "  |dF0| [N]")
+    for key in pols:
+        worst = checks[key].worst
+        acc = "n/a" if worst is None else f"{worst:.3g} ({len(checks[key].errors)} steps)"
+        out.append(fmt_row(labels[key], *stats(times[key]), base, acc))
+    for key, why in skipped:
+        out.append(f"  [{key}] {why}")
+    return seen
+
+
+def horizon_table(seconds, out):
+    """The full car's default QP MPC at N = 10 ... 80 and the log-log slope."""
+    name = "full car"
+    car = vehicle(name)
+    seen = record(car, road(name, seconds), seconds, max(HORIZONS))
+    plant = Plant(car)
+    pols, labels = {}, {}
+    for N in HORIZONS:
+        mpc, why = build(lambda N=N: SemiActiveMPC(car, config=MPCConfig(dt=DT, horizon=N)))
+        if mpc is None:
+            out.append(f"  N={N}: {why}")
+            continue
+        pols[N], labels[N] = mpc.bind(plant), mpc.label
+    times = interleaved(pols, seen)
+    base = stats(times[20])[0]
+    out.append(f"QP MPC horizon scan, full car, default config ({len(seen)} steps)")
+    out.append(HEAD)
+    for N in pols:
+        out.append(fmt_row(labels[N], *stats(times[N]), base))
+    Ns = np.array(list(pols), dtype=float)
+    meds = np.array([stats(times[N])[0] for N in pols])
+    slope = np.polyfit(np.log(Ns), np.log(meds), 1)[0]
+    out.append(f"  log-log slope of median step time against N: {slope:.2f}")
+
+
+def nmpc_table(name, seconds, cost_seconds, acados, out):
+    """The NMPC rows of one vehicle (valve lag on): default, OSQP, acados; costs."""
+    car = vehicle(name, tau=TAU)
+    seen = record(car, road(name, seconds), seconds, 20)
+    plant = Plant(car)
+    ctrls, skipped = {}, []
+    for key, make_cfg in (
+        ("default", lambda: NMPCConfig(dt=DT, horizon=20)),
+        ("osqp", lambda: NMPCConfig(dt=DT, horizon=20, qp_solver="osqp")),
+    ):
+        mpc, why = build(lambda make_cfg=make_cfg: NonlinearMPC(car, config=make_cfg()))
+        if mpc is None:
+            skipped.append((key, why))
+        else:
+            ctrls[key] = mpc
+    notes = []
+    if acados is not None and name in ("quarter car", "full car"):
+        for key, shift in (("acados", True), ("acados, unshifted", False)):
+            tag = name.split()[0] + ("" if shift else "_noshift")
+            try:
+                with contextlib.redirect_stdout(io.StringIO()):  # its CasADi-version notice
+                    a = acados.AcadosNMPC(car, NMPCConfig(dt=DT, horizon=20), name=tag, shift=shift)
+            except Exception as e:  # noqa: BLE001 - an anchor that fails is reported
+                skipped.append((key, f"failed: {type(e).__name__}: {e}"))
+                continue
+            ctrls[key] = a
+            notes.append(f"  [{key}] code generation and gcc build: {a.build_s:.1f} s")
+        notes.append(
+            "  [acados]: warm start shifted by one stage as suspopt's (Python get/set per "
+            "stage); [acados, unshifted]: acados's own warm start"
+        )
+    pols = {k: c.bind(plant) for k, c in ctrls.items()}
+    times = interleaved(pols, seen)
+    base = stats(times["default"])[0] if "default" in times else None
+    # the closed-loop cost of each, on its own run (not timed)
+    rd = road(name, cost_seconds)
+    ev = evaluate(
+        car,
+        {k: c for k, c in ctrls.items()},
+        road=rd,
+        speed_mps=SPEED,
+        duration_s=cost_seconds,
+        weights=Weights(),
+    )
+    cost = {row["controller"]: row["cost"] for row in ev.table}
+    fb = {row["controller"]: row["fallbacks"] for row in ev.table}
+    out.append(
+        f"NMPC (RTI), {name}, valve lag {TAU * 1e3:g} ms ({len(seen)} steps; "
+        f"cost: closed loop of {cost_seconds:g} s, mean stage cost)"
+    )
+    out.append(HEAD + f"  {'cost':>9} {'/default':>8} fallbacks")
+    c0 = cost.get("default")
+    for key, c in ctrls.items():
+        rel = f"{cost[key] / c0:8.4f}" if c0 else ""
+        extra = f"{cost[key]:9.4f} {rel} {fb[key]:9d}"
+        out.append(fmt_row(f"{c.label} [{key}]", *stats(times[key]), base, extra))
+        if key.startswith("acados"):
+            med, p99 = stats(pols[key].c_times)
+            out.append(fmt_row("    its own C time (time_tot)", med, p99, base))
+    for key, why in skipped:
+        out.append(f"  [{key}] {why}")
+    out.extend(notes)
+
+
+def main(argv=None) -> int:
+    """Record the loops, run every method interleaved, print the tables."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer steps (about a minute)")
+    args = ap.parse_args(argv)
+    q = args.quick
+    # seconds of 5 ms steps: QP tables, horizon scan, NMPC tables, NMPC closed-loop cost
+    qp_s, hz_s, nl_s, cost_s = (1.0, 0.5, 0.3, 0.5) if q else (10.0, 10.0, 10.0, 10.0)
+    n_checks = 100 if q else 500
+    out: list[str] = []
+
+    def show():
+        print("\n".join(out), flush=True)
+        out.clear()
+
+    for name in VEHICLES:
+        qp_table(name, qp_s, n_checks, out)
+        show()
+    horizon_table(hz_s, out)
+    show()
+    try:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import _acados_anchor as acados
+
+        acados.load()
+    except ImportError as e:
+        acados = None
+        out.append(f"acados: not available ({e})")
+    for name in VEHICLES:
+        nmpc_table(name, nl_s, cost_s, acados, out)
+        show()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -212,61 +471,21 @@ def main(argv=None) -> int:
         have_do_mpc = True
     except ImportError:
         have_do_mpc = False
+        out.append("do-mpc: not installed (pip install -e '.[bench]'), skipped")
     if have_do_mpc:
+        car = vehicle("quarter car")
+        seen = record(car, road("quarter car", qp_s), qp_s, 20)
+        pol = SemiActiveMPC(car, config=MPCConfig(dt=DT, horizon=20)).bind(Plant(car))
+        n_do = 30 if q else 200
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            n_do = 50 if args.quick else 200
-            rows.append(("do-mpc (IPOPT, collocation)", *stats(time_do_mpc(car, mpc, seen, n_do))))
-    n_nl = min(len(seen), 100 if args.quick else 400)
-    for label, cfg in (
-        ("suspopt NMPC, RTI + CasADi OSQP", NMPCConfig(qp_solver="osqp")),
-        ("suspopt NMPC, RTI + CasADi qrqp", NMPCConfig(qp_solver="qrqp")),
-        ("suspopt NMPC, IPOPT", NMPCConfig(method="ipopt")),
-    ):
-        nl = NonlinearMPC(car, config=cfg)
-        rows.append((label, *stats(time_policy(nl, plant, seen[:n_nl])[0])))
-    fc = full_car(
-        m=1200.0,
-        m1=40.0,
-        m2=40.0,
-        J_alpha=2000.0,
-        J_beta=500.0,
-        a=1.2,
-        b=1.5,
-        d1=0.75,
-        d2=0.75,
-        k1=30e3,
-        k2=25e3,
-        k01=200e3,
-        k02=200e3,
-        rear="independent",
-        dampers=SemiActive(c_min=300.0, c_max=4000.0),
-    )
-    fmpc = SemiActiveMPC(fc, config=MPCConfig(dt=0.005, horizon=20))
-    froad = two_tracks("C", SPEED * seconds + 80.0, 0.05, track_m=1.5, seed=1)
-    fseen = record(fc, fmpc, froad, seconds)
-    fstep, fsolve = time_policy(fmpc, Plant(fc), fseen)
-    n_fnl = min(len(fseen), 40 if args.quick else 200)
-    fnl = {
-        label: stats(time_policy(NonlinearMPC(fc, config=cfg), Plant(fc), fseen[:n_fnl])[0])
-        for label, cfg in (
-            ("full car, NMPC RTI + OSQP", NMPCConfig()),
-            ("full car, NMPC IPOPT", NMPCConfig(method="ipopt")),
-        )
-    }
-    base = rows[0][1]
-    print(f"Semi-active MPC, horizon 20 at 5 ms, ISO C at {SPEED:g} m/s, {len(seen)} steps")
-    print(f"{'method':<40} {'median [ms]':>12} {'p99 [ms]':>10} {'median / suspopt':>17}")
-    for name, med, p99 in rows:
-        print(f"{name:<40} {med * 1e3:12.4f} {p99 * 1e3:10.4f} {med / base:17.1f}")
-    if not have_do_mpc:
-        print("do-mpc: not installed (pip install do-mpc), skipped")
-    med, p99 = stats(fstep)
-    print(f"{'full car, 4 dampers: controller step':<40} {med * 1e3:12.4f} {p99 * 1e3:10.4f}")
-    med, p99 = stats(fsolve)
-    print(f"{'full car, 4 dampers: OSQP solve only':<40} {med * 1e3:12.4f} {p99 * 1e3:10.4f}")
-    for label, (med, p99) in fnl.items():
-        print(f"{label:<40} {med * 1e3:12.4f} {p99 * 1e3:10.4f}")
+            t_do = time_do_mpc(car, seen, n_do)
+        t_so = interleaved({"default": pol}, seen[:n_do])["default"]
+        out.append(f"do-mpc, quarter car QP problem ({n_do} steps)")
+        out.append(HEAD)
+        out.append(fmt_row(pol.mpc.label + " [default]", *stats(t_so), stats(t_so)[0]))
+        out.append(fmt_row("do-mpc (IPOPT, collocation)", *stats(t_do), stats(t_so)[0]))
+    show()
     return 0
 
 
