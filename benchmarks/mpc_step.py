@@ -17,18 +17,21 @@ Vehicles: the quarter car (ms 250 kg, mu 35 kg, ks 16 kN/m, kt 160 kN/m), the fu
 Tables:
 
 1. QP MPC (:class:`suspopt.mpc.SemiActiveMPC`, horizon 20), the default configuration
-   against ``backend="osqp"``; ``|dF0|`` is the largest distance over the checked steps
-   of the QP's first force from the exact optimum of the same QP (the QP data the
-   controller built at that step, solved by Clarabel's interior point to 1e-10).
-2. The horizon scan: the full car's default QP MPC at N = 10, 20, 40, 80 and the
-   least-squares slope of log(step time) against log(N).
+   against ``backend="daqp"`` and ``backend="osqp"``; ``|dF0|`` is the largest distance
+   over the checked steps of the QP's first force from the exact optimum of the same QP
+   (the QP data the controller built at that step, solved by Clarabel's interior point
+   to 1e-10).
+2. The horizon scan: the full car's QP MPC at N = 10, 20, 40, 80, the default
+   configuration and ``formulation="condensed"`` / ``"sparse"``, and the least-squares
+   slope of log(median step time) against log(N) of each.
 3. NMPC (:class:`suspopt.mpc.NonlinearMPC`, RTI), the default configuration against
    ``NMPCConfig(qp_solver="osqp")``, and acados on the same problem
    (``benchmarks/_acados_anchor.py``: RTI, full-condensing HPIPM, Gauss-Newton) when it
    loads, with its own C time; the closed-loop cost of each (``suspopt.control.evaluate``,
    mean stage cost with the default weights) shows the rows solve the same problem.
 4. do-mpc (IPOPT, orthogonal collocation) on the quarter car's QP problem when
-   ``import do_mpc`` works.
+   ``import do_mpc`` works (timed after suspopt's row, not interleaved: each do-mpc step
+   needs the QP's predicted velocities for its force band).
 
 A configuration a controller does not know (an older suspopt) prints "not available".
 Benchmarks are not tests.
@@ -207,7 +210,10 @@ class ExactCheck:
 
         def solve(q, lb, ub, z_warm):
             out = inner(q, lb, ub, z_warm)
-            self.last = (np.array(q), np.array(lb), np.array(ub), out[0], out[1])
+            try:
+                self.last = (np.array(q), np.array(lb), np.array(ub), out[0], out[1])
+            except (TypeError, IndexError):  # a back end of another shape
+                self.available = False
             return out
 
         backend.solve = solve
@@ -225,6 +231,14 @@ class ExactCheck:
         self.last = None
         if not ok or z is None:
             return
+        try:
+            self.errors.append(self._error(q, lb, ub, z))
+        except (AttributeError, TypeError, ValueError):  # QP data of another shape
+            self.available = False
+            self.errors.clear()
+
+    def _error(self, q, lb, ub, z) -> float:
+        """|first force - exact first force| [N], worst damper."""
         up, lo = np.isfinite(ub), np.isfinite(lb)
         A = self.sp.vstack([self.A[up], -self.A[lo]]).tocsc()
         b = np.concatenate([ub[up], -lb[lo]])
@@ -233,7 +247,7 @@ class ExactCheck:
         z_star = np.array(sol.x)
         nd = self.qp.nd
         d = np.abs(self.qp.forces(z)[:nd] - self.qp.forces(z_star)[:nd])
-        self.errors.append(float(np.max(d)))
+        return float(np.max(d))
 
     @property
     def worst(self) -> float | None:
@@ -320,8 +334,11 @@ def qp_table(name, seconds, n_checks, out):
     car = vehicle(name)
     seen = record(car, road(name, seconds), seconds, 20)
     plant = Plant(car)
-    variants = {"default": lambda: MPCConfig(dt=DT, horizon=20)}
-    variants["osqp"] = lambda: MPCConfig(dt=DT, horizon=20, backend="osqp")
+    variants = {
+        "default": lambda: MPCConfig(dt=DT, horizon=20),
+        "daqp": lambda: MPCConfig(dt=DT, horizon=20, backend="daqp"),
+        "osqp": lambda: MPCConfig(dt=DT, horizon=20, backend="osqp"),
+    }
     pols, labels, checks, skipped = {}, {}, {}, []
     for key, make_cfg in variants.items():
         mpc, why = build(lambda make_cfg=make_cfg: SemiActiveMPC(car, config=make_cfg()))
@@ -350,23 +367,34 @@ def horizon_table(seconds, out):
     car = vehicle(name)
     seen = record(car, road(name, seconds), seconds, max(HORIZONS))
     plant = Plant(car)
-    pols, labels = {}, {}
+    pols, labels, skipped = {}, {}, set()
     for N in HORIZONS:
-        mpc, why = build(lambda N=N: SemiActiveMPC(car, config=MPCConfig(dt=DT, horizon=N)))
-        if mpc is None:
-            out.append(f"  N={N}: {why}")
-            continue
-        pols[N], labels[N] = mpc.bind(plant), mpc.label
+        for form in ("default", "condensed", "sparse"):
+            kw = {} if form == "default" else {"formulation": form}
+            mpc, why = build(
+                lambda N=N, kw=kw: SemiActiveMPC(car, config=MPCConfig(dt=DT, horizon=N, **kw))
+            )
+            if mpc is None:
+                skipped.add(f"  [{form}] {why}")
+                continue
+            pols[N, form], labels[N, form] = mpc.bind(plant), f"{mpc.label} [{form}]"
     times = interleaved(pols, seen)
-    base = stats(times[20])[0]
-    out.append(f"QP MPC horizon scan, full car, default config ({len(seen)} steps)")
+    base = stats(times[20, "default"])[0]
+    out.append(
+        f"QP MPC horizon scan, full car ({len(seen)} steps): the default config, and each "
+        "formulation where the controller has the setting"
+    )
     out.append(HEAD)
-    for N in pols:
-        out.append(fmt_row(labels[N], *stats(times[N]), base))
-    Ns = np.array(list(pols), dtype=float)
-    meds = np.array([stats(times[N])[0] for N in pols])
-    slope = np.polyfit(np.log(Ns), np.log(meds), 1)[0]
-    out.append(f"  log-log slope of median step time against N: {slope:.2f}")
+    for key in pols:
+        out.append(fmt_row(labels[key], *stats(times[key]), base))
+    out.extend(sorted(skipped))
+    for form in ("default", "condensed", "sparse"):
+        Ns = [N for N in HORIZONS if (N, form) in pols]
+        if len(Ns) < 2:
+            continue
+        meds = [stats(times[N, form])[0] for N in Ns]
+        slope = np.polyfit(np.log(Ns), np.log(meds), 1)[0]
+        out.append(f"  [{form}] log-log slope of the median step time against N: {slope:.2f}")
 
 
 def nmpc_table(name, seconds, cost_seconds, acados, out):
