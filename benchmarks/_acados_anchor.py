@@ -208,7 +208,7 @@ class AcadosNMPC:
         self.u_mid = 0.5 * (lbu + ubu)
         self.u_mid[[i for i in range(nu) if i not in self.in_idx]] = 0.0
         self.nw = nw
-        self.label = f"acados (SQP_RTI, FULL_CONDENSING_HPIPM, N={N})"
+        self.label = f"acados RTI/HPIPM, N={N}"
 
     def bind(self, plant: Plant) -> _AcadosPolicy:
         """A policy running the acados solver on ``plant`` (same dampers, states by name)."""

@@ -39,15 +39,123 @@ Benchmarks are not tests.
 Run: ``python benchmarks/mpc_step.py`` (``--quick``: about a minute, fewer steps);
 ``pip install -e '.[bench]'`` for do-mpc, acados as in ``benchmarks/_acados_anchor.py``.
 
-Measured (``--quick``, 200 QP / 100 NMPC steps, 2 cores shared with four other
-jobs: a loaded machine, absolute times 1.5-2.5x above an idle one; main as of this
-commit, where the default QP back end and NMPC QP solver are still OSQP):
+Measured on main as of this commit, where the default QP back end and the NMPC's QP
+solver are still OSQP (so "default" and "osqp" are the same method, and their ratio shows
+the timing noise), on 2 cores shared with four other jobs: a loaded machine, absolute
+times 1.5-2.5x above an idle one. ``--quick`` (200 QP, 100 horizon-scan, 60 NMPC steps,
+about 70 s):
 
-RESULTS_QUICK
+    QP MPC, quarter car, 200 steps; |dF0|: first force - exact QP optimum
+      method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
+      MPC (osqp, N=20, preview) [default]           0.175    5.506   1.00  1.09 (100 steps)
+      MPC (osqp, N=20, preview) [osqp]              0.170    4.468   0.97  1.09 (100 steps)
+      [daqp] not available (MPCConfig: unknown backend 'daqp'; available: osqp, cvxpy.)
+    QP MPC, full car, 200 steps; |dF0|: first force - exact QP optimum
+      method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
+      MPC (osqp, N=20, preview) [default]           2.073    9.740   1.00  20.8 (100 steps)
+      MPC (osqp, N=20, preview) [osqp]              2.045   10.405   0.99  20.8 (100 steps)
+      [daqp] not available (MPCConfig: unknown backend 'daqp'; available: osqp, cvxpy.)
+    QP MPC, half truck, 200 steps; |dF0|: first force - exact QP optimum
+      method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
+      MPC (osqp, N=20, preview) [default]           0.763    5.940   1.00  3.33e+03 (100 steps)
+      MPC (osqp, N=20, preview) [osqp]              0.763    5.349   1.00  3.33e+03 (100 steps)
+      [daqp] not available (MPCConfig: unknown backend 'daqp'; available: osqp, cvxpy.)
+    QP MPC horizon scan, full car, 100 steps: the default config and each formulation
+      method                                     med [ms] p99 [ms]  /dflt
+      MPC (osqp, N=10, preview) [default]           0.679   10.452   0.29
+      MPC (osqp, N=20, preview) [default]           2.357   17.130   1.00
+      MPC (osqp, N=40, preview) [default]          13.311   27.981   5.65
+      MPC (osqp, N=80, preview) [default]          99.955  134.080  42.41
+      [condensed] not available (MPCConfig.__init__() got an unexpected keyword argument 'form...)
+      [sparse] not available (MPCConfig.__init__() got an unexpected keyword argument 'form...)
+      [default] log-log slope of the median step time against N: 2.41
+    NMPC (RTI), quarter car, valve lag 10 ms, 60 steps; cost: 0.5 s closed loop
+      method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
+      NMPC (rti/osqp, N=20, preview) [default]      2.034   17.543   1.00   0.6223 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]         2.229   19.312   1.10   0.6223 1.0000   0
+      acados RTI/HPIPM, N=20 [acados]               2.258    7.626   1.11   0.6222 0.9998   0
+          its own C time (time_tot)                 0.384    4.624   0.19
+      acados RTI/HPIPM, N=20 [acados, no shift]     0.883    5.371   0.43   0.6335 1.0181   0
+          its own C time (time_tot)                 0.367    4.582   0.18
+      [acados] code generation and gcc build: 4.2 s
+      [acados, no shift] code generation and gcc build: 5.0 s
+      [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
+      [acados, no shift]: acados's own warm start (the last solution)
+    NMPC (RTI), full car, valve lag 10 ms, 60 steps; cost: 0.5 s closed loop
+      method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
+      NMPC (rti/osqp, N=20, preview) [default]     59.932  206.263   1.00   0.7536 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]        56.389  227.423   0.94   0.7536 1.0000   0
+      acados RTI/HPIPM, N=20 [acados]               4.671   10.773   0.08   0.7499 0.9951   0
+          its own C time (time_tot)                 2.055    7.729   0.03
+      acados RTI/HPIPM, N=20 [acados, no shift]     3.065    8.733   0.05   0.7653 1.0155   0
+          its own C time (time_tot)                 2.280    7.756   0.04
+      [acados] code generation and gcc build: 10.6 s
+      [acados, no shift] code generation and gcc build: 8.4 s
+      [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
+      [acados, no shift]: acados's own warm start (the last solution)
+    NMPC (RTI), half truck, valve lag 10 ms, 60 steps; cost: 0.5 s closed loop
+      method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
+      NMPC (rti/osqp, N=20, preview) [default]     36.702  144.685   1.00   1.0654 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]        41.356  142.073   1.13   1.0654 1.0000   0
+    do-mpc, quarter car QP problem (30 steps)
+      method                                     med [ms] p99 [ms]  /dflt
+      MPC (osqp, N=20, preview) [default]           0.230    1.582   1.00
+      do-mpc (IPOPT, collocation)                  44.267   74.479 192.53
 
-Full run (2000 steps):
+Full run (2000 steps each, 25 min; printed by the script before the daqp and
+formulation rows, which print "not available" on this main):
 
-RESULTS_FULL
+    QP MPC, quarter car, 2000 steps; |dF0|: first force - exact QP optimum
+      method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
+      MPC (osqp, N=20, preview) [default]           0.210    4.413   1.00  1.16 (500 steps)
+      MPC (osqp, N=20, preview) [osqp]              0.208    4.399   0.99  1.16 (500 steps)
+    QP MPC, full car, 2000 steps; |dF0|: first force - exact QP optimum
+      method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
+      MPC (osqp, N=20, preview) [default]           6.100   29.241   1.00  117 (500 steps)
+      MPC (osqp, N=20, preview) [osqp]              5.768   26.450   0.95  117 (500 steps)
+    QP MPC, half truck, 2000 steps; |dF0|: first force - exact QP optimum
+      method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
+      MPC (osqp, N=20, preview) [default]           0.904    6.809   1.00  1.78e+03 (500 steps)
+      MPC (osqp, N=20, preview) [osqp]              0.923    6.840   1.02  1.78e+03 (500 steps)
+    QP MPC horizon scan, full car, 2000 steps: the default config
+      method                                     med [ms] p99 [ms]  /dflt
+      MPC (osqp, N=10, preview)                     0.740   12.985   0.30
+      MPC (osqp, N=20, preview)                     2.426   14.986   1.00
+      MPC (osqp, N=40, preview)                    15.244   36.271   6.28
+      MPC (osqp, N=80, preview)                    98.902  175.207  40.77
+      [default] log-log slope of the median step time against N: 2.38
+    NMPC (RTI), quarter car, valve lag 10 ms, 2000 steps; cost: 10 s closed loop
+      method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
+      NMPC (rti/osqp, N=20, preview) [default]      2.626   10.899   1.00   1.4980 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]         2.410   10.772   0.92   1.4980 1.0000   0
+      acados RTI/HPIPM, N=20 [acados]               2.730    8.082   1.04   1.4982 1.0001   0
+          its own C time (time_tot)                 0.441    4.712   0.17
+      acados RTI/HPIPM, N=20 [acados, no shift]     0.965    5.655   0.37   1.5775 1.0531   0
+          its own C time (time_tot)                 0.406    4.687   0.15
+      [acados] code generation and gcc build: 5.0 s
+      [acados, no shift] code generation and gcc build: 5.0 s
+      [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
+      [acados, no shift]: acados's own warm start (the last solution)
+    NMPC (RTI), full car, valve lag 10 ms, 2000 steps; cost: 10 s closed loop
+      method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
+      NMPC (rti/osqp, N=20, preview) [default]     44.261  236.264   1.00   1.1342 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]        44.097  233.722   1.00   1.1342 1.0000   0
+      acados RTI/HPIPM, N=20 [acados]               4.709   14.571   0.11   1.1338 0.9996   0
+          its own C time (time_tot)                 2.208   10.031   0.05
+      acados RTI/HPIPM, N=20 [acados, no shift]     3.226   12.175   0.07   1.1942 1.0529   0
+          its own C time (time_tot)                 2.543   10.411   0.06
+      [acados] code generation and gcc build: 7.2 s
+      [acados, no shift] code generation and gcc build: 4.8 s
+      [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
+      [acados, no shift]: acados's own warm start (the last solution)
+    NMPC (RTI), half truck, valve lag 10 ms, 2000 steps; cost: 10 s closed loop
+      method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
+      NMPC (rti/osqp, N=20, preview) [default]     21.170  140.559   1.00   2.5805 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]        21.450  140.650   1.01   2.5805 1.0000   0
+    do-mpc, quarter car QP problem (200 steps)
+      method                                     med [ms] p99 [ms]  /dflt
+      MPC (osqp, N=20, preview) [default]           0.115    4.343   1.00
+      do-mpc (IPOPT, collocation)                  58.883   88.121 513.03
 """
 
 from __future__ import annotations
@@ -177,7 +285,8 @@ def build(make):
     try:
         return make(), None
     except (TypeError, ValueError) as e:
-        return None, f"not available ({e})"
+        msg = str(e)
+        return None, f"not available ({msg if len(msg) <= 64 else msg[:61] + '...'})"
 
 
 # ---------------------------------------------------------------------------- accuracy
@@ -322,11 +431,11 @@ def time_do_mpc(car, seen, n_steps):
 # ---------------------------------------------------------------------------- tables
 def fmt_row(name, med, p99, base, extra=""):
     """One table line: name, median and p99 [ms], ratio to the default, extra columns."""
-    ratio = f"{med / base:9.2f}" if base else f"{'':9}"
-    return f"  {name:<52} {med * 1e3:10.4f} {p99 * 1e3:10.4f} {ratio}  {extra}"
+    ratio = f"{med / base:6.2f}" if base else f"{'':6}"
+    return f"  {name:<42} {med * 1e3:8.3f} {p99 * 1e3:8.3f} {ratio}  {extra}".rstrip()
 
 
-HEAD = f"  {'method':<52} {'med [ms]':>10} {'p99 [ms]':>10} {'/default':>9}"
+HEAD = f"  {'method':<42} {'med [ms]':>8} {'p99 [ms]':>8} {'/dflt':>6}"
 
 
 def qp_table(name, seconds, n_checks, out):
@@ -350,7 +459,7 @@ def qp_table(name, seconds, n_checks, out):
         checks[key] = ExactCheck(pol, n_checks)
     times = interleaved(pols, seen, hooks=checks)
     base = stats(times["default"])[0] if "default" in times else None
-    out.append(f"QP MPC, {name} ({len(seen)} steps)   |dF0| [N]: first force vs exact QP")
+    out.append(f"QP MPC, {name}, {len(seen)} steps; |dF0|: first force - exact QP optimum")
     out.append(HEAD + "  |dF0| [N]")
     for key in pols:
         worst = checks[key].worst
@@ -381,8 +490,7 @@ def horizon_table(seconds, out):
     times = interleaved(pols, seen)
     base = stats(times[20, "default"])[0]
     out.append(
-        f"QP MPC horizon scan, full car ({len(seen)} steps): the default config, and each "
-        "formulation where the controller has the setting"
+        f"QP MPC horizon scan, full car, {len(seen)} steps: the default config and each formulation"
     )
     out.append(HEAD)
     for key in pols:
@@ -414,7 +522,7 @@ def nmpc_table(name, seconds, cost_seconds, acados, out):
             ctrls[key] = mpc
     notes = []
     if acados is not None and name in ("quarter car", "full car"):
-        for key, shift in (("acados", True), ("acados, unshifted", False)):
+        for key, shift in (("acados", True), ("acados, no shift", False)):
             tag = name.split()[0] + ("" if shift else "_noshift")
             try:
                 with contextlib.redirect_stdout(io.StringIO()):  # its CasADi-version notice
@@ -424,10 +532,8 @@ def nmpc_table(name, seconds, cost_seconds, acados, out):
                 continue
             ctrls[key] = a
             notes.append(f"  [{key}] code generation and gcc build: {a.build_s:.1f} s")
-        notes.append(
-            "  [acados]: warm start shifted by one stage as suspopt's (Python get/set per "
-            "stage); [acados, unshifted]: acados's own warm start"
-        )
+        notes.append("  [acados]: warm start shifted by one stage as suspopt's (get/set per stage)")
+        notes.append("  [acados, no shift]: acados's own warm start (the last solution)")
     pols = {k: c.bind(plant) for k, c in ctrls.items()}
     times = interleaved(pols, seen)
     base = stats(times["default"])[0] if "default" in times else None
@@ -444,14 +550,14 @@ def nmpc_table(name, seconds, cost_seconds, acados, out):
     cost = {row["controller"]: row["cost"] for row in ev.table}
     fb = {row["controller"]: row["fallbacks"] for row in ev.table}
     out.append(
-        f"NMPC (RTI), {name}, valve lag {TAU * 1e3:g} ms ({len(seen)} steps; "
-        f"cost: closed loop of {cost_seconds:g} s, mean stage cost)"
+        f"NMPC (RTI), {name}, valve lag {TAU * 1e3:g} ms, {len(seen)} steps; "
+        f"cost: {cost_seconds:g} s closed loop"
     )
-    out.append(HEAD + f"  {'cost':>9} {'/default':>8} fallbacks")
+    out.append(HEAD + f"  {'cost':>7} {'/dflt':>6} {'fb':>3}")
     c0 = cost.get("default")
     for key, c in ctrls.items():
-        rel = f"{cost[key] / c0:8.4f}" if c0 else ""
-        extra = f"{cost[key]:9.4f} {rel} {fb[key]:9d}"
+        rel = f"{cost[key] / c0:6.4f}" if c0 else f"{'':6}"
+        extra = f"{cost[key]:7.4f} {rel} {fb[key]:3d}"
         out.append(fmt_row(f"{c.label} [{key}]", *stats(times[key]), base, extra))
         if key.startswith("acados"):
             med, p99 = stats(pols[key].c_times)
