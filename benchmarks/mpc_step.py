@@ -102,8 +102,8 @@ about 70 s):
       MPC (osqp, N=20, preview) [default]           0.230    1.582   1.00
       do-mpc (IPOPT, collocation)                  44.267   74.479 192.53
 
-Full run (2000 steps each, 25 min; printed by the script before the daqp and
-formulation rows, which print "not available" on this main):
+Full run (2000 steps each, 25 min; by the script before the daqp and formulation rows,
+which print "not available" on this main, shown in the present layout):
 
     QP MPC, quarter car, 2000 steps; |dF0|: first force - exact QP optimum
       method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
