@@ -334,8 +334,11 @@ def _unload(lib: ctypes.CDLL) -> None:
             pass
 
 
-def _load_verified(lib: Path, key: str, sizes: tuple[int, int, int, int]) -> CompiledLoop:
+def _load_verified(lib: Path, key: str, make):
     """Load ``lib`` if its digest, permissions and embedded key are right.
+
+    ``make(handle, path)`` wraps the loaded library (a :class:`CompiledLoop` or a
+    :class:`CompiledFunction`); an ``AttributeError`` from it (a missing symbol) rejects it.
 
     Raises ``FileNotFoundError`` if there is no library, :class:`_Rejected` naming what is
     wrong otherwise.
@@ -374,7 +377,7 @@ def _load_verified(lib: Path, key: str, sizes: tuple[int, int, int, int]) -> Com
                 "(a library of another model)"
             )
         try:
-            return CompiledLoop(handle, lib, *sizes)
+            return make(handle, lib)
         except AttributeError as e:
             raise _Rejected(f"{lib} lacks a driver function ({e})") from None
     except BaseException:
@@ -419,9 +422,7 @@ def _write_digest(lib: Path, tmp: Path) -> None:
     os.replace(tmp_digest, lib.with_suffix(".sha256"))
 
 
-def _build(
-    folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str], sizes
-) -> CompiledLoop:
+def _build(folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str], make):
     """Compile ``src`` into ``lib`` in ``folder``, write its digest and load it.
 
     Raises ``OSError``, ``subprocess.SubprocessError`` or :class:`_Rejected`.
@@ -447,7 +448,7 @@ def _build(
         with _locked(folder, exclusive=True):
             os.replace(tmp_lib, lib)
             _write_digest(lib, tmp)
-            return _load_verified(lib, key, sizes)
+            return _load_verified(lib, key, make)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -489,10 +490,15 @@ def compiled_loop(step: ca.Function, out: ca.Function, sizes: tuple[int, int, in
     if cc is None:
         return None
     src, flags, key = _source(step, out, sizes)
+    return _cached(src, flags, key, "loop", cc, lambda h, p: CompiledLoop(h, p, *sizes))
+
+
+def _cached(src: str, flags: list[str], key: str, prefix: str, cc: str, make):
+    """The library of ``src`` (cache key ``key``), loaded verified or compiled; or ``None``."""
     if key in _LOADED:
         return _LOADED[key]
     folder = cache_dir()
-    name = f"loop_{key[:32]}.so"
+    name = f"{prefix}_{key[:32]}.so"
     notes: list[str] = []  # what was wrong, for one warning
     readable, writable, wrong = _folder_state(folder)
     loop = None
@@ -500,7 +506,7 @@ def compiled_loop(step: ca.Function, out: ca.Function, sizes: tuple[int, int, in
         lib = folder / name
         try:
             with _locked(folder, exclusive=False):
-                loop = _load_verified(lib, key, sizes)
+                loop = _load_verified(lib, key, make)
         except FileNotFoundError:
             pass
         except _Rejected as e:
@@ -516,19 +522,110 @@ def compiled_loop(step: ca.Function, out: ca.Function, sizes: tuple[int, int, in
                 _WARNED_FOLDERS.add(str(folder))
                 notes.append(f"the cache folder {folder} {wrong}, so nothing is written to it")
             outcome = (
-                f"compiled the loop into the private temporary folder {target} for this process"
+                f"compiled the {prefix} into the private temporary folder {target} for this process"
                 if target is not None
                 else "no private temporary folder could be made either"
             )
         if target is not None:
             try:
-                loop = _build(target, target / name, src, key, cc, flags, sizes)
+                loop = _build(target, target / name, src, key, cc, flags, make)
             except (OSError, subprocess.SubprocessError, _Rejected) as e:
                 outcome = f"compiling failed ({_failure(e, cc)})"
         if loop is None:
-            outcome += "; CasADi's virtual machine runs the loop instead"
+            outcome += f"; CasADi's virtual machine runs the {prefix} instead"
         if notes:
-            warnings.warn(f"suspopt: {'; '.join(notes)}; {outcome}.", SuspoptWarning, stacklevel=2)
+            warnings.warn(f"suspopt: {'; '.join(notes)}; {outcome}.", SuspoptWarning, stacklevel=3)
     if loop is not None:
         _LOADED[key] = loop
     return loop
+
+
+class CompiledFunction:
+    """A CasADi Function compiled to a shared library, called through ctypes.
+
+    Inputs and outputs are dense (the Function's inputs and outputs must be dense);
+    each call copies the inputs into buffers of the wrapper and returns its output
+    buffers, reshaped to the outputs' shapes (column-major, as CasADi stores them):
+    they are overwritten by the next call, so copy what must be kept.
+    """
+
+    def __init__(self, lib: ctypes.CDLL, path: Path, fn: ca.Function) -> None:
+        name = fn.name()
+        self._lib = lib
+        self.path = path
+        self._fn = getattr(lib, name)
+        self._fn.restype = ctypes.c_int
+        work = getattr(lib, name + "_work")
+        work.restype = ctypes.c_int
+        ll = ctypes.c_longlong
+        sz = [ll() for _ in range(4)]
+        work(*[ctypes.byref(v) for v in sz])
+        n_arg, n_res, n_iw, n_w = (max(int(v.value), 1) for v in sz)
+        self._ins = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self._shapes = [(fn.size1_out(i), fn.size2_out(i)) for i in range(fn.n_out())]
+        dp = ctypes.POINTER(ctypes.c_double)
+        self._arg = (dp * n_arg)(*[a.ctypes.data_as(dp) for a in self._ins])
+        self._res = (dp * n_res)(*[a.ctypes.data_as(dp) for a in self._outs])
+        self._iw = (ll * n_iw)()
+        self._w = (ctypes.c_double * n_w)()
+        self._views = [
+            o.reshape(s, order="F") if s[1] > 1 else o for o, s in zip(self._outs, self._shapes)
+        ]
+
+    def __call__(self, *args):
+        for buf, a in zip(self._ins, args, strict=True):
+            buf[:] = np.ravel(a, order="F")
+        if self._fn(self._arg, self._res, self._iw, self._w, 0):
+            raise RuntimeError(f"suspopt: the compiled function {self.path.name} failed.")
+        return self._views
+
+
+class VMFunction:
+    """The same interface as :class:`CompiledFunction` on CasADi's virtual machine."""
+
+    path = None
+
+    def __init__(self, fn: ca.Function) -> None:
+        self._fn = fn
+
+    def __call__(self, *args):
+        out = self._fn(*args)
+        out = out if isinstance(out, (list, tuple)) else [out]
+        return [np.array(o) if o.size2() > 1 else np.array(o).ravel() for o in out]
+
+
+def _function_source(fn: ca.Function, flags: list[str]) -> tuple[str, str]:
+    """(C source of ``fn`` with the key embedded, cache key)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator("so_fn.c", {"with_header": False})
+        cg.add(fn)
+        cg.generate(tmp + os.sep)
+        src = Path(tmp, "so_fn.c").read_text() + _KEY_C
+    key = hashlib.sha256((src + " ".join(flags) + ca.CasadiMeta.version()).encode()).hexdigest()
+    return src.replace("@KEY@", key), key
+
+
+def compiled_function(fn: ca.Function, flags: tuple[str, ...] = ("-O2",)):
+    """``fn`` compiled to C (or loaded from the cache, verified), or CasADi's VM.
+
+    The same cache and guarantees as :func:`compiled_loop` (libraries named
+    ``fn_<key>.so``); returns a :class:`CompiledFunction`, or a :class:`VMFunction`
+    running ``fn`` in CasADi's virtual machine when no C compiler is available
+    (``SUSPOPT_JIT=0``) or compiling failed. ``fn``'s inputs and outputs must be dense.
+    """
+    for i in range(fn.n_in()):
+        if not fn.sparsity_in(i).is_dense():
+            raise ValueError(f"compiled_function: input {fn.name_in(i)!r} of {fn.name()} is sparse.")
+    for i in range(fn.n_out()):
+        if not fn.sparsity_out(i).is_dense():
+            raise ValueError(
+                f"compiled_function: output {fn.name_out(i)!r} of {fn.name()} is sparse."
+            )
+    cc = _compiler()
+    lib = None
+    if cc is not None:
+        all_flags = [*flags, "-shared", "-fPIC", "-fno-math-errno"]
+        src, key = _function_source(fn, all_flags)
+        lib = _cached(src, all_flags, key, "fn", cc, lambda h, p: CompiledFunction(h, p, fn))
+    return lib if lib is not None else VMFunction(fn)

@@ -67,6 +67,7 @@ from ..control.observer import iso8608_velocity_psd
 from ..control.plant import Plant, command_bounds
 from ..errors import SolverError
 from ..models.core import Constraint, Model
+from .rti import DAQP_DEFAULTS, CondensedRTI
 from .predictive import HorizonSettings, PredictiveController, PredictivePolicy
 
 __all__ = ["INTEGRATORS", "METHODS", "QP_SOLVERS", "NMPCConfig", "NMPCPlan", "NonlinearMPC"]
@@ -75,10 +76,13 @@ METHODS = ("ipopt", "rti")
 #: Prediction integrators: explicit RK4, or the implicit (L-stable) two-stage Radau IIA
 #: collocation for stiff dampers.
 INTEGRATORS = ("rk4", "radau")
-#: CasADi conic solvers the real-time iteration can use (all ship with CasADi's wheels).
+#: QP solvers of the real-time iteration: ``"daqp"`` the condensed QP built in compiled
+#: code and solved by daqp (:mod:`suspopt.mpc.rti`, RK4 prediction only), the others
+#: CasADi conic solvers on the sparse multiple-shooting QP (all ship with CasADi's
+#: wheels); ``"auto"`` (the default) is ``"daqp"`` with RK4 and ``"osqp"`` with Radau.
 #: OSQP kept set up between steps through its own interface was measured no faster here:
 #: the time goes into ADMM iterations (about 100 per step), not into the set-up.
-QP_SOLVERS = ("osqp", "qpoases", "qrqp")
+QP_SOLVERS = ("auto", "daqp", "osqp", "qpoases", "qrqp")
 
 #: IPOPT settings of the full solve (CasADi ``nlpsol`` option names), overridable through
 #: ``solver_options``: quiet, a bounded number of iterations for a control step.
@@ -134,8 +138,13 @@ class NMPCConfig(HorizonSettings):
         :meth:`Plant.force_model`).
     method : {"rti", "ipopt"}
         Real-time iteration or a full IPOPT solve per step (default ``"rti"``).
-    qp_solver : {"osqp", "qpoases", "qrqp"}
-        The RTI's QP solver, a CasADi ``conic`` plugin (default ``"osqp"``).
+    qp_solver : {"auto", "daqp", "osqp", "qpoases", "qrqp"}
+        The RTI's QP solver (default ``"auto"``: ``"daqp"`` with ``integrator="rk4"``,
+        ``"osqp"`` with ``"radau"``; the resolved name is stored). ``"daqp"``: the
+        condensed QP (states eliminated) formed by one compiled call and solved exactly
+        by daqp's dual active set (:class:`suspopt.mpc.rti.CondensedRTI`; RK4 only).
+        ``"osqp"``, ``"qpoases"``, ``"qrqp"``: a CasADi ``conic`` plugin on the sparse
+        multiple-shooting QP.
     rti_iterations : int
         Gauss-Newton SQP steps per sample for ``"rti"``, >= 1 (default 1).
     substeps : int
@@ -152,7 +161,8 @@ class NMPCConfig(HorizonSettings):
     solver_options : dict
         Options passed to CasADi: ``nlpsol`` options for ``"ipopt"`` (``"ipopt.tol"``...,
         merged over ``IPOPT_DEFAULTS``), ``conic`` options for ``"rti"`` (merged
-        over ``QP_DEFAULTS``); CasADi rejects unknown ones, reported as
+        over ``QP_DEFAULTS``), ``daqp.solve`` settings for ``qp_solver="daqp"``
+        (merged over :data:`suspopt.mpc.rti.DAQP_DEFAULTS`); unknown ones are a
         ``ValueError``.
 
     Examples
@@ -162,7 +172,7 @@ class NMPCConfig(HorizonSettings):
     """
 
     method: str = "rti"
-    qp_solver: str = "osqp"
+    qp_solver: str = "auto"
     rti_iterations: int = 1
     substeps: int = 1
     integrator: str = "rk4"
@@ -179,12 +189,22 @@ class NMPCConfig(HorizonSettings):
         object.__setattr__(
             self, "integrator", one_of(w, "integrator", self.integrator, INTEGRATORS)
         )
-        object.__setattr__(self, "qp_solver", one_of(w, "qp_solver", self.qp_solver, QP_SOLVERS))
+        qp = one_of(w, "qp_solver", self.qp_solver, QP_SOLVERS)
+        if qp == "auto":
+            qp = "daqp" if self.integrator == "rk4" else "osqp"
+        elif qp == "daqp" and self.integrator != "rk4":
+            raise ValueError(
+                f"{w}: qp_solver='daqp' (the condensed QP) needs integrator='rk4'; got "
+                f"integrator={self.integrator!r}. Use qp_solver='osqp', 'qpoases' or 'qrqp'."
+            )
+        object.__setattr__(self, "qp_solver", qp)
 
     def casadi_options(self) -> dict:
         """The options handed to ``nlpsol`` (IPOPT) or ``conic`` (the RTI's QP solver)."""
         if self.method == "ipopt":
             return {**IPOPT_DEFAULTS, **self.solver_options}
+        if self.qp_solver == "daqp":
+            return {**DAQP_DEFAULTS, **self.solver_options}
         base = {
             k: (dict(v) if isinstance(v, dict) else v)
             for k, v in QP_DEFAULTS[self.qp_solver].items()
@@ -391,6 +411,24 @@ class _Transcription:
         ineq = []
         f = m.ode
         h = cfg.dt
+
+        def stage_terms(Xk, Uk, Wk, Xk1, Wk1, Sk):
+            """Residuals and inequalities (expression, lower, upper) of one stage."""
+            yk = out(Xk, Uk, Wk, p)
+            res_k = [np.sqrt(wv[wz]) * yk[wz.tolist()]]
+            if cfg.weights.force > 0:
+                res_k.append(math.sqrt(cfg.weights.force) * yk[f_idx])
+            ineq_k = []
+            for i in general:
+                con = m.constraints[i]
+                g = ca.substitute([con.expr], [m.x, m.u, m.w, m.p], [Xk, Uk, Wk, ca.DM(p)])[0]
+                ineq_k.append((g, con.lower, con.upper))
+            d = out(Xk1, Uk, Wk1, p)[it]
+            for j in range(nt):
+                ineq_k.append((cfg.travel_max + Sk[j] - d[j], 0.0, math.inf))
+                ineq_k.append((cfg.travel_max + Sk[j] + d[j], 0.0, math.inf))
+            return res_k, ineq_k
+
         for k in range(N):
             if radau:  # stiffly accurate: the last stage is the next state
                 stages = radau_residuals(
@@ -400,30 +438,26 @@ class _Transcription:
             else:
                 x_next = step(X[:, k], U[:, k], W[:, k], W[:, k + 1], h, p)
                 eq.append((X[:, k + 1] - x_next) * inv_xs)
-            yk = out(X[:, k], U[:, k], W[:, k], p)
-            res.append(np.sqrt(wv[wz]) * yk[wz.tolist()])
-            if cfg.weights.force > 0:
-                res.append(math.sqrt(cfg.weights.force) * yk[f_idx])
-            for i in general:
-                con = m.constraints[i]
-                g = ca.substitute(
-                    [con.expr], [m.x, m.u, m.w, m.p], [X[:, k], U[:, k], W[:, k], ca.DM(p)]
-                )[0]
-                ineq.append((g, con.lower, con.upper))
-            y1 = out(X[:, k + 1], U[:, k], W[:, k + 1], p)
-            d = y1[it]
-            sk = S[:, k]
-            for j in range(nt):
-                ineq.append((cfg.travel_max + sk[j] - d[j], 0.0, math.inf))
-                ineq.append((cfg.travel_max + sk[j] + d[j], 0.0, math.inf))
+            res_k, ineq_k = stage_terms(X[:, k], U[:, k], W[:, k], X[:, k + 1], W[:, k + 1], S[:, k])
+            res += res_k
+            ineq += ineq_k
+        terminal = None
         if cfg.terminal:
             _, P = lqr_design(plant, cfg.weights, cfg.dt)
             L = scipy.linalg.cholesky(P + 1e-12 * np.trace(P) * np.eye(P.shape[0]), lower=True)
             Sg = plant.road_static_gain()
             izr = [i for i, _ in plant.road_pairs()]
             keep = [m.state_names.index(s) for s in plant.mechanical_states]
-            e = X[keep, N] - ca.DM(Sg) @ W[izr, N]
-            res.append(ca.DM(L.T) @ e)
+
+            def terminal(XN, WN):
+                """The LQR cost-to-go residual at stage N."""
+                return ca.DM(L.T) @ (XN[keep] - ca.DM(Sg) @ WN[izr])
+
+            res.append(terminal(X[:, N], W[:, N]))
+        # one stage's pieces, for the condensed real-time iteration (suspopt.mpc.rti)
+        self.stage_terms, self.terminal_residual = stage_terms, terminal
+        self.step_fn = None if radau else step
+        self.S_ref, self.dt = S_ref, h
         s_ref = max(cfg.travel_max, 1e-6)
         Sv = ca.vec(S)
         res.append(math.sqrt(cfg.travel_weight / s_ref) * Sv)
@@ -602,7 +636,8 @@ class NonlinearMPC(PredictiveController):
         The prediction model: a vehicle with semi-active dampers, used as built (its
         nonlinear damper laws, valve lags and passive parts are predicted).
     config : NMPCConfig
-        Settings (default :class:`NMPCConfig`: RTI with OSQP, N = 20 at 5 ms).
+        Settings (default :class:`NMPCConfig`: RTI on the condensed QP with daqp,
+        N = 20 at 5 ms).
     params : dict, optional
         Parameter values of the prediction model overriding its defaults.
 
@@ -644,7 +679,7 @@ class NonlinearMPC(PredictiveController):
 
     @property
     def label(self) -> str:
-        """``NMPC (rti/osqp, N=20, preview)`` or ``NMPC (ipopt, N=20, preview)``."""
+        """``NMPC (rti/daqp, N=20, preview)``, ``NMPC (rti/osqp, ...)`` or ``NMPC (ipopt, ...)``."""
         c = self.config
         how = f"rti/{c.qp_solver}" if c.method == "rti" else "ipopt"
         return f"NMPC ({how}, N={c.horizon}{', preview' if c.preview else ''})"
@@ -718,6 +753,10 @@ class _NMPCPolicy(PredictivePolicy):
         opts = cfg.casadi_options()
         if cfg.method == "ipopt":
             self.solver = _IpoptSolver(tr, opts)
+        elif cfg.qp_solver == "daqp":
+            self.solver = CondensedRTI(
+                tr, cfg.travel_weight, cfg.travel_max, opts, cfg.rti_iterations
+            )
         else:
             self.solver = _RTISolver(tr, cfg.qp_solver, opts, cfg.rti_iterations)
         self.reset()

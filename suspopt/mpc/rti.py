@@ -1,0 +1,262 @@
+"""The nonlinear MPC's fast real-time iteration: a condensed QP built in compiled code, daqp.
+
+One Gauss-Newton SQP step of :class:`~suspopt.mpc.NonlinearMPC`'s multiple-shooting NLP
+(RK4 prediction) is
+
+1. **one compiled call** that linearises every stage and condenses the QP: a CasADi SX
+   Function of one stage (the RK4 step and its Jacobians, the stage residuals and
+   inequalities and their Jacobians, all in the scaled variables of the transcription)
+   mapped over the horizon inside an MX Function that eliminates the state steps with
+   the linearised dynamics, ΔX_{k+1} = A_k ΔX_k + B_k ΔU_k + (F(X_k, U_k) - X_{k+1}),
+   ΔX_0 = x0 - X_0 (forward, ΔX = T ΔU + t, sparse block products, no Python per
+   stage), and forms the dense QP in the command and slack steps: Gauss-Newton Hessian
+   2 (J T)ᵀ (J T), gradient, inequality rows and their bounds. The MX Function is
+   generated to C and compiled once per model structure (:func:`suspopt._compile.
+   compiled_function`: gcc, the verified on-disk cache shared with the simulation
+   loops, so a new process loads it; CasADi's virtual machine where no compiler is
+   found or ``SUSPOPT_JIT=0``);
+2. **one daqp solve** (Arnström, Bemporad and Axehill's dual active-set method, exact)
+   of that dense QP, from the active set of the previous sample;
+3. the state steps recovered as T ΔU + t.
+
+This is what acados's full-condensing HPIPM does; the QP is the same one the sparse
+path (:class:`~suspopt.mpc.nonlinear.NMPCConfig` ``qp_solver="osqp"``) hands to OSQP,
+with the states eliminated, so both take the same step when both solve it exactly.
+
+Measured (one process, methods interleaved, 2-core machine shared with four other
+jobs, so absolute times run above an idle machine's; solver time per RTI step over
+closed-loop steps on ISO C at 20 m/s, N = 20 at 5 ms, valve lag on; see
+``.scratch``-free reproduction in the report of issue 15):
+
+================================  ==========  ==========  =================
+problem                            median      p99         vs RTI + OSQP
+================================  ==========  ==========  =================
+@TABLE@
+================================  ==========  ==========  =================
+
+References
+----------
+Arnström D, Bemporad A, Axehill D (2022), A dual active-set solver for embedded
+quadratic programming using recursive LDLᵀ updates, IEEE Trans. Autom. Control
+67:4362-4369.
+Frison G, Diehl M (2020), HPIPM: a high-performance quadratic programming framework for
+model predictive control, IFAC-PapersOnLine 53:6563-6569 (condensing).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .._compile import compiled_function
+
+__all__ = ["DAQP_DEFAULTS", "CondensedRTI"]
+
+#: Settings of daqp (its ``daqp.solve`` keyword names), overridable through
+#: ``NMPCConfig.solver_options``.
+DAQP_DEFAULTS = {"primal_tol": 1e-9, "dual_tol": 1e-12, "iter_limit": 2000}
+
+
+def _stage_function(tr) -> ca.Function:
+    """One stage's linearisation in the transcription's scaled variables (dense outputs)."""
+    nx, nu, nw, nt = tr.nx, tr.nu, tr.nw, tr.nt
+    xs, xs1 = ca.SX.sym("xs", nx), ca.SX.sym("xs1", nx)
+    us, ss = ca.SX.sym("us", nu), ca.SX.sym("ss", nt)
+    wk, wk1 = ca.SX.sym("wk", nw), ca.SX.sym("wk1", nw)
+    xsc, usc = ca.DM(tr.x_scale), ca.DM(tr.u_scale)
+    X, X1, U, S = xs * xsc, xs1 * xsc, us * usc, ss * tr.S_ref
+    f = tr.step_fn(X, U, wk, wk1, tr.dt, tr.p) / xsc
+    res, ineq = tr.stage_terms(X, U, wk, X1, wk1, S)
+    r = ca.vertcat(*res)
+    g = ca.vertcat(*[e for e, _, _ in ineq]) if ineq else ca.SX(0, 1)
+    jac = ca.jacobian
+    outs = [f, jac(f, xs), jac(f, us), r, jac(r, xs), jac(r, us)]
+    outs += [g, jac(g, xs), jac(g, us), jac(g, xs1), jac(g, ss)]
+    outs = [ca.densify(o) for o in outs]
+    return ca.Function("nmpc_stage", [xs, us, ss, wk, wk1, xs1], outs)
+
+
+def _condensed_qp(tr, travel_weight: float, travel_max: float) -> ca.Function:
+    """``qp(z, theta) -> H, f, Aᵀ, lb_A, ub_A, lb_v, ub_v, T, t``: the condensed QP.
+
+    v = (ΔU_0 ... ΔU_{N-1}, ΔS_1 ... ΔS_N) in the transcription's scaling; the state steps
+    are T ΔU + t; Aᵀ is returned (column-major Aᵀ is row-major A).
+    """
+    N, nx, nu, nt = tr.N, tr.nx, tr.nu, tr.nt
+    nU, nS = nu * N, nt * N
+    ns = tr.n_states
+    stage = _stage_function(tr)
+    z, theta = ca.MX.sym("z", tr.nz), ca.MX.sym("theta", tr.theta.numel())
+    Xs = ca.reshape(z[: nx * (N + 1)], nx, N + 1)
+    Us = ca.reshape(z[ns : ns + nU], nu, N)
+    Ss = ca.reshape(z[ns + nU :], nt, N)
+    x0 = theta[:nx]
+    W = ca.reshape(theta[nx:], tr.nw, N + 1)
+    outs = stage.map(N)(Xs[:, :N], Us, Ss, W[:, :N], W[:, 1:], Xs[:, 1:])
+    f, A, B, r, Rx, Ru, g, Gx, Gu, Gx1, Gs = outs
+    ng = stage.size1_out(6)
+
+    def blk(M, k, width):
+        return M[:, k * width : (k + 1) * width]
+
+    def at_stage(M, k, width, total):
+        """M placed in the columns of stage k of a zero matrix with ``total`` columns."""
+        rows = M.size1()
+        return ca.horzcat(ca.MX(rows, k * width), M, ca.MX(rows, total - (k + 1) * width))
+
+    gam = x0 / ca.DM(tr.x_scale) - Xs[:, 0]
+    Gam = ca.MX(nx, nU)
+    T, t = [Gam], [gam]
+    J, c, GU, GS, gv = [], [], [], [], []
+    for k in range(N):
+        Ak = blk(A, k, nx)
+        gam1 = ca.mtimes(Ak, gam) + f[:, k] - Xs[:, k + 1]
+        Gam1 = ca.mtimes(Ak, Gam) + at_stage(blk(B, k, nu), k, nu, nU)
+        Rxk = blk(Rx, k, nx)
+        J.append(ca.mtimes(Rxk, Gam) + at_stage(blk(Ru, k, nu), k, nu, nU))
+        c.append(r[:, k] + ca.mtimes(Rxk, gam))
+        if ng:
+            Gxk, Gx1k = blk(Gx, k, nx), blk(Gx1, k, nx)
+            GU.append(
+                ca.mtimes(Gxk, Gam) + ca.mtimes(Gx1k, Gam1) + at_stage(blk(Gu, k, nu), k, nu, nU)
+            )
+            GS.append(at_stage(blk(Gs, k, nt), k, nt, nS))
+            gv.append(g[:, k] + ca.mtimes(Gxk, gam) + ca.mtimes(Gx1k, gam1))
+        gam, Gam = gam1, Gam1
+        T.append(Gam)
+        t.append(gam)
+    if tr.terminal_residual is not None:
+        xsN, wN = ca.SX.sym("xs", nx), ca.SX.sym("w", tr.nw)
+        rN = tr.terminal_residual(xsN * ca.DM(tr.x_scale), wN)
+        term = ca.Function("nmpc_terminal", [xsN, wN], [rN, ca.densify(ca.jacobian(rN, xsN))])
+        rNv, RN = term(Xs[:, N], W[:, N])
+        J.append(ca.mtimes(RN, Gam))
+        c.append(rNv + ca.mtimes(RN, gam))
+    Jc, rc = ca.vertcat(*J), ca.vertcat(*c)
+    cs2 = (travel_weight / max(travel_max, 1e-6)) * tr.S_ref**2  # slack residual², scaled
+    sv = ca.vec(Ss)
+    H = ca.diagcat(2.0 * ca.mtimes(Jc.T, Jc), 2.0 * cs2 * ca.MX.eye(nS))
+    H = H + 1e-10 * ca.MX.eye(nU + nS)  # as the sparse path's Gauss-Newton Hessian
+    grad = ca.vertcat(2.0 * ca.mtimes(Jc.T, rc), 2.0 * cs2 * sv + travel_weight * tr.S_ref)
+    n_in = ng * N
+    if n_in:
+        Ac = ca.horzcat(ca.vertcat(*GU), ca.vertcat(*GS))
+        gval = ca.vertcat(*gv)
+    else:
+        Ac, gval = ca.MX(0, nU + nS), ca.MX(0, 1)
+    lbg = tr.lbg[tr.n_eq :]
+    ubg = tr.ubg[tr.n_eq :]
+    lbv = ca.DM(tr.lbz[ns:]) - z[ns:]
+    ubv = ca.DM(np.minimum(tr.ubz[ns:], 1e30)) - z[ns:]
+    outs = [H, grad, Ac.T, ca.DM(lbg) - gval, ca.DM(np.minimum(ubg, 1e30)) - gval, lbv, ubv]
+    outs += [ca.vertcat(*T), ca.vertcat(*t)]
+    names = ["H", "f", "At", "lbA", "ubA", "lbv", "ubv", "T", "t"]
+    return ca.Function(
+        "nmpc_condensed_qp", [z, theta], [ca.densify(o) for o in outs], ["z", "theta"], names
+    )
+
+
+class CondensedRTI:
+    """Gauss-Newton SQP steps on the condensed QP, built in compiled code, solved by daqp.
+
+    Parameters
+    ----------
+    tr : the NMPC's transcription (RK4 prediction).
+    travel_weight, travel_max : the soft travel limit's penalty [1/m] and limit [m].
+    options : daqp settings (merged over :data:`DAQP_DEFAULTS`).
+    iterations : SQP steps per sample, >= 1.
+    """
+
+    def __init__(self, tr, travel_weight, travel_max, options, iterations) -> None:
+        import daqp  # the package: the solver's Python interface
+
+        self._daqp = daqp
+        self.tr = tr
+        self.iterations = iterations
+        self.options = {**DAQP_DEFAULTS, **options}
+        unknown = set(self.options) - set(_DAQP_SETTINGS)
+        if unknown:
+            raise ValueError(
+                f"NonlinearMPC: unknown daqp settings {sorted(unknown)}; allowed: "
+                f"{sorted(_DAQP_SETTINGS)}."
+            )
+        self.fn = compiled_function(_condensed_qp(tr, travel_weight, travel_max))
+        self.ns = tr.n_states
+        self.nU = tr.nu * tr.N
+        self.reset()
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the QP data runs as compiled C (not CasADi's virtual machine)."""
+        return self.fn.path is not None
+
+    def reset(self) -> None:
+        """Forget the previous sample's active set."""
+        self._lam = None
+
+    def qp(self, z: np.ndarray, theta: np.ndarray):
+        """The condensed QP at ``z``: (H, f, A, lower, upper, T, t) with box rows first."""
+        H, f, At, lbA, ubA, lbv, ubv, T, t = self.fn(z, theta)
+        return (
+            H,
+            f,
+            At.T if At.ndim == 2 else At.reshape(0, H.shape[0]),
+            np.concatenate([lbv, lbA]),
+            np.concatenate([ubv, ubA]),
+            T,
+            t,
+        )
+
+    def solve(self, z0: np.ndarray, theta: np.ndarray):
+        z = z0.copy()
+        status = ""
+        ns, nU = self.ns, self.nU
+        for it in range(self.iterations):
+            H, f, A, lo, up, T, t = self.qp(z, theta)
+            lam = self._lam if self._lam is not None and self._lam.size == lo.size else None
+            try:
+                v, _, flag, info = self._daqp.solve(
+                    H, f, A, up, lo, dual_start=lam, **self.options
+                )
+            except (ValueError, TypeError, RuntimeError) as exc:
+                return None, False, f"error: {exc}", it
+            status = _DAQP_STATUS.get(int(flag), f"daqp exit flag {int(flag)}")
+            v = np.asarray(v)
+            if int(flag) not in (1, 2) or not np.all(np.isfinite(v)):
+                self._lam = None
+                return None, False, status, it + 1
+            self._lam = np.asarray(info["lam"]).copy()
+            z[:ns] += T @ v[:nU] + t
+            z[ns:] += v
+        return z, True, status, self.iterations
+
+
+_DAQP_STATUS = {
+    1: "optimal",
+    2: "soft optimal",
+    -1: "infeasible",
+    -2: "cycling",
+    -3: "unbounded",
+    -4: "iteration limit",
+    -5: "nonconvex",
+    -6: "initial working set overdetermined",
+}
+_DAQP_SETTINGS = (
+    "primal_tol",
+    "dual_tol",
+    "zero_tol",
+    "pivot_tol",
+    "progress_tol",
+    "cycle_tol",
+    "iter_limit",
+    "fval_bound",
+    "eps_prox",
+    "eta_prox",
+    "rho_soft",
+    "rel_subopt",
+    "abs_subopt",
+    "sing_tol",
+    "refactor_tol",
+    "time_limit",
+)
+
