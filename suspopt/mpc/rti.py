@@ -58,7 +58,7 @@ DAQP_DEFAULTS = {"primal_tol": 1e-9, "dual_tol": 1e-12, "iter_limit": 2000}
 
 
 def _stage_function(tr) -> ca.Function:
-    """One stage's linearisation in the transcription's scaled variables (dense outputs)."""
+    """One stage's linearisation in the transcription's scaled variables."""
     nx, nu, nw, nt = tr.nx, tr.nu, tr.nw, tr.nt
     xs, xs1 = ca.SX.sym("xs", nx), ca.SX.sym("xs1", nx)
     us, ss = ca.SX.sym("us", nu), ca.SX.sym("ss", nt)
@@ -72,7 +72,7 @@ def _stage_function(tr) -> ca.Function:
     jac = ca.jacobian
     outs = [f, jac(f, xs), jac(f, us), r, jac(r, xs), jac(r, us)]
     outs += [g, jac(g, xs), jac(g, us), jac(g, xs1), jac(g, ss)]
-    outs = [ca.densify(o) for o in outs]
+    # sparse Jacobians: the products of the condensing skip their structural zeros
     return ca.Function("nmpc_stage", [xs, us, ss, wk, wk1, xs1], outs)
 
 
@@ -183,6 +183,17 @@ class CondensedRTI:
         self.fn = compiled_function(_condensed_qp(tr, travel_weight, travel_max))
         self.ns = tr.n_states
         self.nU = tr.nu * tr.N
+        # which slack each inequality row involves (rows x slacks), and the distance
+        # from a bound [the row's unit] within which a row is kept from the start
+        n_in = len(tr.lbg) - tr.n_eq
+        self.slack_rows = np.zeros((n_in, tr.nt * tr.N), dtype=bool)
+        per = n_in // tr.N if tr.N else 0
+        n_gen = per - 2 * tr.nt
+        for k in range(tr.N):
+            for j in range(tr.nt):
+                r0 = k * per + n_gen + 2 * j
+                self.slack_rows[r0 : r0 + 2, k * tr.nt + j] = True
+        self.screen = 0.2 * travel_max
         self.reset()
 
     @property
@@ -191,8 +202,8 @@ class CondensedRTI:
         return self.fn.path is not None
 
     def reset(self) -> None:
-        """Forget the previous sample's active set."""
-        self._lam = None
+        """Forget the previous sample's kept rows."""
+        self._kept = None
 
     def qp(self, z: np.ndarray, theta: np.ndarray):
         """The condensed QP at ``z``: (H, f, A, lower, upper, T, t) with box rows first."""
@@ -213,23 +224,68 @@ class CondensedRTI:
         ns, nU = self.ns, self.nU
         for it in range(self.iterations):
             H, f, A, lo, up, T, t = self.qp(z, theta)
-            lam = self._lam if self._lam is not None and self._lam.size == lo.size else None
-            try:
-                v, _, flag, info = self._daqp.solve(
-                    H, f, A, up, lo, dual_start=lam, **self.options
-                )
-            except (ValueError, TypeError, RuntimeError) as exc:
-                return None, False, f"error: {exc}", it
-            status = _DAQP_STATUS.get(int(flag), f"daqp exit flag {int(flag)}")
-            v = np.asarray(v)
-            if int(flag) not in (1, 2) or not np.all(np.isfinite(v)):
-                self._lam = None
+            v, flag = self.solve_qp(H, f, A, lo, up)
+            status = _DAQP_STATUS.get(flag, f"daqp exit flag {flag}")
+            if flag not in (1, 2) or not np.all(np.isfinite(v)):
+                self._kept = None
                 return None, False, status, it + 1
-            self._lam = np.asarray(info["lam"]).copy()
             z[:ns] += T @ v[:nU] + t
             z[ns:] += v
         return z, True, status, self.iterations
 
+    def solve_qp(self, H, f, A, lo, up):
+        """The condensed QP's exact solution by daqp, its inequality rows screened.
+
+        Rows away from their bounds are left out and the travel slacks they alone
+        involve held at zero (their optimum once the rows are gone: their cost only
+        grows with them, and the Hessian does not couple them with anything); the
+        solution is then checked against every row left out, and the rows it violates
+        are added and the QP solved again. A solution of the reduced QP that satisfies
+        every row solves the relaxed QP, so it is the full QP's (unique) solution: the
+        result is exact, only the work is smaller. Returns (v, daqp exit flag).
+        """
+        nv, m = H.shape[0], A.shape[0]
+        box_lo, box_up, row_lo, row_up = lo[:nv], up[:nv], lo[nv:], up[nv:]
+        tol = self.options["primal_tol"]
+        # rows violated or nearly active at the linearisation point, and those kept before
+        kept = (row_lo > -self.screen) | (row_up < self.screen)
+        if self._kept is not None:
+            kept |= self._kept
+        v = np.empty(nv)
+        for _ in range(m + 1):
+            cols = np.ones(nv, dtype=bool)
+            cols[self.nU :] = self.slack_rows[kept].any(axis=0) if m else False
+            v[~cols] = box_lo[~cols]  # the slacks of rows left out: zero
+            if cols.all():
+                Hk, fk, Ak = H, f, A[kept]
+            elif not cols[self.nU :].any():  # commands only: a leading block
+                n = self.nU
+                Hk, fk, Ak = np.ascontiguousarray(H[:n, :n]), f[:n], A[kept, :n]
+            else:
+                Hk = np.ascontiguousarray(H[np.ix_(cols, cols)])
+                fk, Ak = f[cols], A[kept][:, cols]
+            try:
+                vk, _, flag, _ = self._daqp.solve(
+                    Hk,
+                    fk,
+                    Ak,
+                    np.concatenate([box_up[cols], row_up[kept]]),
+                    np.concatenate([box_lo[cols], row_lo[kept]]),
+                    **self.options,
+                )
+            except (ValueError, TypeError, RuntimeError):
+                return v, -100
+            flag = int(flag)
+            if flag not in (1, 2):
+                return v, flag
+            v[cols] = vk
+            rows = A @ v
+            bad = ~kept & ((rows > row_up + tol) | (rows < row_lo - tol))
+            if not bad.any():
+                self._kept = kept
+                return v, flag
+            kept = kept | bad
+        return v, -4  # pragma: no cover - every row kept solves the full QP
 
 _DAQP_STATUS = {
     1: "optimal",
