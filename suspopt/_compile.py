@@ -1,4 +1,4 @@
-"""Compiled fixed-step simulation loops: CasADi C code generation, gcc, an on-disk cache.
+"""Compiled simulation loops and Functions: CasADi C code generation, gcc, an on-disk cache.
 
 A simulation loop is two CasADi Functions, ``step(x, u, w0, w1, h, theta) -> x_next`` and
 ``out(x, u, w, p) -> y``, generated to C together with a small driver that runs the
@@ -7,6 +7,12 @@ kept in the cache folder (``$SUSPOPT_CACHE``, else ``$XDG_CACHE_HOME/suspopt``, 
 ``~/.cache/suspopt``), so a model structure is compiled once per machine, not per call.
 Where no C compiler is found (or ``SUSPOPT_JIT=0``), :func:`compiled_loop` returns
 ``None`` and the caller evaluates the same Functions in CasADi's virtual machine.
+
+Any other CasADi Functions with dense inputs and outputs (the nonlinear MPC's condensed
+QP data, say) go the same way through :func:`compiled_functions`: one library
+``fn_<key>.so`` for them all, called through ctypes into preallocated buffers
+(:class:`CompiledFunction`), or :class:`VMFunction` on CasADi's virtual machine without
+a compiler; everything below holds for them as for the loops.
 
 The cache is verified, not trusted. Beside each ``loop_<key>.so`` lies
 ``loop_<key>.sha256`` (``sha256sum`` format), written after the library is complete and
@@ -552,6 +558,7 @@ class CompiledFunction:
     def __init__(self, lib: ctypes.CDLL, path: Path, fn: ca.Function) -> None:
         name = fn.name()
         self._lib = lib
+        self.name = name
         self.path = path
         self._fn = getattr(lib, name)
         self._fn.restype = ctypes.c_int
@@ -570,7 +577,8 @@ class CompiledFunction:
         self._iw = (ll * n_iw)()
         self._w = (ctypes.c_double * n_w)()
         self._views = [
-            o.reshape(s, order="F") if s[1] > 1 else o for o, s in zip(self._outs, self._shapes)
+            o.reshape(s, order="F") if s[1] > 1 else o
+            for o, s in zip(self._outs, self._shapes, strict=True)
         ]
 
     def __call__(self, *args):
@@ -595,37 +603,58 @@ class VMFunction:
         return [np.array(o) if o.size2() > 1 else np.array(o).ravel() for o in out]
 
 
-def _function_source(fn: ca.Function, flags: list[str]) -> tuple[str, str]:
-    """(C source of ``fn`` with the key embedded, cache key)."""
+def _function_source(fns, flags: list[str]) -> tuple[str, str]:
+    """(C source of the Functions ``fns`` with the key embedded, cache key)."""
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator("so_fn.c", {"with_header": False})
-        cg.add(fn)
+        for fn in fns:
+            cg.add(fn)
         cg.generate(tmp + os.sep)
         src = Path(tmp, "so_fn.c").read_text() + _KEY_C
     key = hashlib.sha256((src + " ".join(flags) + ca.CasadiMeta.version()).encode()).hexdigest()
     return src.replace("@KEY@", key), key
 
 
-def compiled_function(fn: ca.Function, flags: tuple[str, ...] = ("-O2",)):
-    """``fn`` compiled to C (or loaded from the cache, verified), or CasADi's VM.
+class CompiledLibrary:
+    """The :class:`CompiledFunction` objects of one compiled library (``functions``)."""
+
+    def __init__(self, lib: ctypes.CDLL, path: Path, fns) -> None:
+        self.path = path
+        self.functions = [CompiledFunction(lib, path, fn) for fn in fns]
+
+
+def compiled_functions(fns, flags: tuple[str, ...] = ("-O2",)) -> list:
+    """The CasADi Functions ``fns`` compiled into one library (or loaded from the cache).
 
     The same cache and guarantees as :func:`compiled_loop` (libraries named
-    ``fn_<key>.so``); returns a :class:`CompiledFunction`, or a :class:`VMFunction`
-    running ``fn`` in CasADi's virtual machine when no C compiler is available
-    (``SUSPOPT_JIT=0``) or compiling failed. ``fn``'s inputs and outputs must be dense.
+    ``fn_<key>.so``); returns one :class:`CompiledFunction` per Function, or
+    :class:`VMFunction` objects running them in CasADi's virtual machine when no C
+    compiler is available (``SUSPOPT_JIT=0``) or compiling failed. Their inputs and
+    outputs must be dense (``ValueError`` otherwise) and their names distinct.
     """
-    for i in range(fn.n_in()):
-        if not fn.sparsity_in(i).is_dense():
-            raise ValueError(f"compiled_function: input {fn.name_in(i)!r} of {fn.name()} is sparse.")
-    for i in range(fn.n_out()):
-        if not fn.sparsity_out(i).is_dense():
-            raise ValueError(
-                f"compiled_function: output {fn.name_out(i)!r} of {fn.name()} is sparse."
-            )
+    fns = list(fns)
+    for fn in fns:
+        for kind, n, sp, name in (
+            ("input", fn.n_in(), fn.sparsity_in, fn.name_in),
+            ("output", fn.n_out(), fn.sparsity_out, fn.name_out),
+        ):
+            for i in range(n):
+                if not sp(i).is_dense():
+                    raise ValueError(
+                        f"compiled_functions: {kind} {name(i)!r} of {fn.name()} is sparse; "
+                        "only dense inputs and outputs are allowed."
+                    )
+    if len({fn.name() for fn in fns}) != len(fns):
+        raise ValueError(f"compiled_functions: the names {[f.name() for f in fns]} repeat.")
     cc = _compiler()
     lib = None
     if cc is not None:
         all_flags = [*flags, "-shared", "-fPIC", "-fno-math-errno"]
-        src, key = _function_source(fn, all_flags)
-        lib = _cached(src, all_flags, key, "fn", cc, lambda h, p: CompiledFunction(h, p, fn))
-    return lib if lib is not None else VMFunction(fn)
+        src, key = _function_source(fns, all_flags)
+        lib = _cached(src, all_flags, key, "fn", cc, lambda h, p: CompiledLibrary(h, p, fns))
+    return lib.functions if lib is not None else [VMFunction(fn) for fn in fns]
+
+
+def compiled_function(fn: ca.Function, flags: tuple[str, ...] = ("-O2",)):
+    """One Function through :func:`compiled_functions`."""
+    return compiled_functions([fn], flags)[0]

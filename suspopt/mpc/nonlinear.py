@@ -67,8 +67,8 @@ from ..control.observer import iso8608_velocity_psd
 from ..control.plant import Plant, command_bounds
 from ..errors import SolverError
 from ..models.core import Constraint, Model
-from .rti import DAQP_DEFAULTS, CondensedRTI
 from .predictive import HorizonSettings, PredictiveController, PredictivePolicy
+from .rti import DAQP_DEFAULTS, CondensedRTI
 
 __all__ = ["INTEGRATORS", "METHODS", "QP_SOLVERS", "NMPCConfig", "NMPCPlan", "NonlinearMPC"]
 
@@ -438,7 +438,9 @@ class _Transcription:
             else:
                 x_next = step(X[:, k], U[:, k], W[:, k], W[:, k + 1], h, p)
                 eq.append((X[:, k + 1] - x_next) * inv_xs)
-            res_k, ineq_k = stage_terms(X[:, k], U[:, k], W[:, k], X[:, k + 1], W[:, k + 1], S[:, k])
+            res_k, ineq_k = stage_terms(
+                X[:, k], U[:, k], W[:, k], X[:, k + 1], W[:, k + 1], S[:, k]
+            )
             res += res_k
             ineq += ineq_k
         terminal = None
@@ -493,6 +495,7 @@ class _Transcription:
         self.plan_fn = ca.Function("nmpc_plan", [zs, theta], [U, X, forces])
         self.cost_fn = ca.Function("nmpc_cost", [zs, theta], [self.cost])
         self.in_idx = [m.input_names.index(c.input) for c in plant.channels]
+        self.f_idx = f_idx
 
     # ------------------------------------------------------------------ warm start
     def initial_guess(self, x0: np.ndarray, u0: np.ndarray) -> np.ndarray:
@@ -759,6 +762,8 @@ class _NMPCPolicy(PredictivePolicy):
             )
         else:
             self.solver = _RTISolver(tr, cfg.qp_solver, opts, cfg.rti_iterations)
+        nd = len(tr.in_idx)
+        self._plan_shapes = ((tr.nu, tr.N), (tr.nx, tr.N + 1), (nd, tr.N))
         self.reset()
 
     def reset(self) -> None:
@@ -787,7 +792,11 @@ class _NMPCPolicy(PredictivePolicy):
         self.last_status = status
         if ok and z is not None and np.all(np.isfinite(z)):
             self.z_prev = z
-            U, X, F = (np.array(a, dtype=float) for a in tr.plan_fn(z, theta))
+            plan_fn = getattr(self.solver, "plan_fn", tr.plan_fn)  # compiled for "daqp"
+            U, X, F = (
+                np.array(a, dtype=float).reshape(s)
+                for a, s in zip(plan_fn(z, theta), self._plan_shapes, strict=True)
+            )
             # IPOPT relaxes bounds by about 1e-8: hand out commands inside the range
             cmds = np.clip(U[tr.in_idx], tr.lb_u[tr.in_idx, None], tr.ub_u[tr.in_idx, None])
         else:

@@ -48,7 +48,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .._compile import compiled_function
+from .._compile import compiled_functions
 
 __all__ = ["DAQP_DEFAULTS", "CondensedRTI"]
 
@@ -156,6 +156,20 @@ def _condensed_qp(tr, travel_weight: float, travel_max: float) -> ca.Function:
     )
 
 
+def _plan_function(tr) -> ca.Function:
+    """``plan(z, theta) -> U, X, forces`` as the transcription's, one stage mapped."""
+    N, nx, nu, ns = tr.N, tr.nx, tr.nu, tr.n_states
+    z, theta = ca.MX.sym("z", tr.nz), ca.MX.sym("theta", tr.theta.numel())
+    X = ca.reshape(z[: nx * (N + 1)], nx, N + 1) * ca.repmat(ca.DM(tr.x_scale), 1, N + 1)
+    U = ca.reshape(z[ns : ns + nu * N], nu, N) * ca.repmat(ca.DM(tr.u_scale), 1, N)
+    W = ca.reshape(theta[nx:], tr.nw, N + 1)
+    m = tr.model
+    x, u, w = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("w", tr.nw)
+    force = ca.Function("nmpc_force", [x, u, w], [m.out(x, u, w, tr.p)[tr.f_idx]])
+    F = force.map(N)(X[:, :N], U, W[:, :N])
+    return ca.Function("nmpc_plan_c", [z, theta], [ca.densify(U), ca.densify(X), ca.densify(F)])
+
+
 class CondensedRTI:
     """Gauss-Newton SQP steps on the condensed QP, built in compiled code, solved by daqp.
 
@@ -180,7 +194,9 @@ class CondensedRTI:
                 f"NonlinearMPC: unknown daqp settings {sorted(unknown)}; allowed: "
                 f"{sorted(_DAQP_SETTINGS)}."
             )
-        self.fn = compiled_function(_condensed_qp(tr, travel_weight, travel_max))
+        self.fn, self.plan_fn = compiled_functions(
+            [_condensed_qp(tr, travel_weight, travel_max), _plan_function(tr)], ("-O1",)
+        )
         self.ns = tr.n_states
         self.nU = tr.nu * tr.N
         # which slack each inequality row involves (rows x slacks), and the distance
@@ -219,6 +235,7 @@ class CondensedRTI:
         )
 
     def solve(self, z0: np.ndarray, theta: np.ndarray):
+        """``iterations`` SQP steps from ``z0``: (z, success, status, steps); never raises."""
         z = z0.copy()
         status = ""
         ns, nU = self.ns, self.nU
@@ -287,6 +304,7 @@ class CondensedRTI:
             kept = kept | bad
         return v, -4  # pragma: no cover - every row kept solves the full QP
 
+
 _DAQP_STATUS = {
     1: "optimal",
     2: "soft optimal",
@@ -315,4 +333,3 @@ _DAQP_SETTINGS = (
     "refactor_tol",
     "time_limit",
 )
-
