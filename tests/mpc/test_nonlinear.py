@@ -112,8 +112,9 @@ def _cfg(**kw):
         _cfg(method="ipopt", solver_options={"ipopt.tol": 1e-8}),
         _cfg(method="rti", rti_iterations=30, qp_solver="qrqp"),
         _cfg(method="rti", rti_iterations=30, qp_solver="qpoases"),
+        _cfg(method="rti", rti_iterations=30, qp_solver="daqp"),
     ],
-    ids=["ipopt", "sqp-qrqp", "sqp-qpoases"],
+    ids=["ipopt", "sqp-qrqp", "sqp-qpoases", "sqp-daqp-condensed"],
 )
 @pytest.mark.parametrize("start", [2, 6])
 def test_plan_equals_the_single_shooting_oracle(cfg, start):
@@ -280,6 +281,7 @@ def test_full_car_and_truck_run_with_all_dampers():
         ({"rti_iterations": 0}, "rti_iterations"),
         ({"substeps": 1.5}, "substeps"),
         ({"integrator": "euler"}, "integrator"),
+        ({"integrator": "radau", "qp_solver": "daqp"}, "qp_solver"),
         ({"dt": -1.0}, "dt"),
         ({"travel_max": 0.0}, "travel_max"),
     ],

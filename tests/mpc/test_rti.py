@@ -1,0 +1,198 @@
+"""The nonlinear MPC's condensed real-time iteration (``qp_solver="daqp"``, the default).
+
+Its QP step against an independent solve of the same multiple-shooting QP (qpOASES's
+exact active set on the sparse QP, states not eliminated), with the travel limit and
+the command bounds active; its closed loop against the RTI + OSQP path's; the compiled
+library reused by a new process; the virtual-machine fallback.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from suspopt import _compile
+from suspopt.control import Weights, evaluate
+from suspopt.models import full_car, half_truck, quarter_car
+from suspopt.models.dampers import Linear
+from suspopt.models.presets import MIDSIZE_CAR, TRACTOR_SEMITRAILER
+from suspopt.models.semiactive import SemiActive
+from suspopt.mpc import NMPCConfig, NonlinearMPC
+from suspopt.mpc.rti import CondensedRTI
+from suspopt.road import iso8608, two_tracks
+
+C_MIN, C_MAX = 300.0, 4000.0
+QUARTER = quarter_car(
+    ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=SemiActive(c_min=C_MIN, c_max=C_MAX, tau=0.01)
+)
+FORCE = quarter_car(
+    ms=250.0,
+    mu=35.0,
+    ks=16e3,
+    kt=160e3,
+    damper=SemiActive(c_min=C_MIN, c_max=C_MAX, command="force"),
+)
+
+
+def _truck():
+    sa = SemiActive(c_min=2e3, c_max=3e4)
+    return half_truck(
+        **TRACTOR_SEMITRAILER, dampers={"front": Linear(c=1e4), "rear": sa, "trailer": sa}
+    )
+
+
+def _steps(model, cfg, seed):
+    """One RTI step of the condensed path and of qpOASES on the sparse QP, same start."""
+    fast = NonlinearMPC(model, config=cfg).policy()
+    ref = NonlinearMPC(model, config=NMPCConfig(**{**_kw(cfg), "qp_solver": "qpoases"})).policy()
+    assert isinstance(fast.solver, CondensedRTI)
+    tr = fast.tr
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=tr.nx) * tr.x_scale * 3.0  # a hard start: travel limits reached
+    for ch in NonlinearMPC(model).plant.channels:  # valve states inside their range
+        if ch.lag is not None:
+            i = tr.model.state_names.index(ch.lag_state)
+            x[i] = rng.uniform(0.1, 0.9) * tr.x_scale[i]
+    W = rng.normal(size=(tr.nw, tr.N + 1)) * 0.02
+    theta = fast._theta(x, W)
+    u0 = np.where(np.isfinite(tr.lb_u), 0.5 * (tr.lb_u + tr.ub_u), 0.0)
+    z0 = tr.initial_guess(0.5 * x, u0)
+    z0[tr.n_states :] += rng.uniform(-0.3, 0.3, size=tr.nz - tr.n_states)
+    z0 = np.clip(z0, tr.lbz, tr.ubz)
+    za, oka, _, _ = fast.solver.solve(z0, theta)
+    zb, okb, _, _ = ref.solver.solve(z0, theta)
+    assert oka and okb
+    return tr, z0, za, zb
+
+
+def _kw(cfg):
+    return {f: getattr(cfg, f) for f in ("horizon", "travel_max", "travel_weight", "preview")}
+
+
+@pytest.mark.parametrize(
+    ("model", "horizon", "seed"),
+    [(QUARTER, 20, 0), (QUARTER, 8, 1), (FORCE, 12, 2), (_truck(), 8, 3)],
+    ids=["quarter-N20", "quarter-N8", "force-commanded", "half-truck"],
+)
+def test_condensed_step_equals_the_sparse_qp_step(model, horizon, seed):
+    cfg = NMPCConfig(horizon=horizon, travel_max=0.01)
+    tr, z0, za, zb = _steps(model, cfg, seed)
+    step = zb - z0
+    np.testing.assert_allclose(za - z0, step, atol=1e-6 * np.max(np.abs(step)))
+    # the step reaches the travel limit (slacks > 0) and the command bounds
+    assert np.max(zb[tr.n_states + tr.nu * tr.N :]) > 1e-3
+    U = zb[tr.n_states : tr.n_states + tr.nu * tr.N] * np.tile(tr.u_scale, tr.N)
+    lb, ub = np.tile(tr.lb_u, tr.N), np.tile(tr.ub_u, tr.N)
+    at = np.isclose(U, lb, rtol=0, atol=1e-6 * (ub - lb)) | np.isclose(
+        U, ub, rtol=0, atol=1e-6 * (ub - lb)
+    )
+    assert at.any()
+
+
+@pytest.mark.slow
+def test_condensed_step_equals_the_sparse_qp_step_full_car():
+    car = full_car(**MIDSIZE_CAR, dampers=SemiActive(c_min=C_MIN, c_max=C_MAX, tau=0.01))
+    tr, z0, za, zb = _steps(car, NMPCConfig(horizon=10, travel_max=0.01), 4)
+    step = zb - z0
+    np.testing.assert_allclose(za - z0, step, atol=1e-6 * np.max(np.abs(step)))
+    assert np.max(zb[tr.n_states + tr.nu * tr.N :]) > 1e-3
+
+
+def _closed_loop(car, road, seconds):
+    ctrls = {
+        "daqp": NonlinearMPC(car),
+        "osqp": NonlinearMPC(car, config=NMPCConfig(qp_solver="osqp")),
+    }
+    ev = evaluate(car, ctrls, road=road, speed_mps=20.0, duration_s=seconds, weights=Weights())
+    rows = {r["controller"]: r for r in ev.table}
+    for i, name in enumerate(ctrls):
+        run = ev.runs[i]
+        assert rows[name]["fallbacks"] == 0 and rows[name]["max_band_distance_N"] < 1e-9
+        assert np.all((run.commands >= C_MIN) & (run.commands <= C_MAX))
+    assert ctrls["daqp"].label == "NMPC (rti/daqp, N=20, preview)"
+    return rows
+
+
+def test_closed_loop_cost_equals_the_osqp_path_quarter_car():
+    rows = _closed_loop(QUARTER, iso8608("C", 120.0, 0.05, seed=1), 2.0)
+    assert rows["daqp"]["cost"] == pytest.approx(rows["osqp"]["cost"], rel=0.01)
+
+
+@pytest.mark.slow
+def test_closed_loop_cost_equals_the_osqp_path_full_car():
+    car = full_car(**MIDSIZE_CAR, dampers=SemiActive(c_min=C_MIN, c_max=C_MAX, tau=0.01))
+    rows = _closed_loop(car, two_tracks("C", 100.0, 0.05, track_m=1.5, seed=1), 0.5)
+    assert rows["daqp"]["cost"] == pytest.approx(rows["osqp"]["cost"], rel=0.01)
+
+
+def test_defaults_and_choices():
+    assert NMPCConfig().qp_solver == "daqp"
+    assert NMPCConfig(integrator="radau").qp_solver == "osqp"
+    with pytest.raises(ValueError, match="daqp settings"):
+        NonlinearMPC(QUARTER, config=NMPCConfig(solver_options={"nope": 1})).policy()
+
+
+_BUILD = textwrap.dedent(
+    """
+    import json, sys
+    import numpy as np
+    from suspopt import _compile
+    from suspopt.models import quarter_car
+    from suspopt.models.semiactive import SemiActive
+    from suspopt.mpc import NonlinearMPC
+    if sys.argv[1] == "forbid":
+        def no_compiler(*a, **k):
+            raise AssertionError("compiled again")
+        _compile.subprocess.run = no_compiler
+    car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+                      damper=SemiActive(c_min=300.0, c_max=4000.0, tau=0.01))
+    pol = NonlinearMPC(car).policy()
+    plan = pol.solve(np.array([0.0, 0.3, 0.0, -0.2, 0.0]), np.zeros((2, 1)))
+    print(json.dumps({"path": str(pol.solver.fn.path), "u": plan.commands.tolist()}))
+    """
+)
+
+
+def _run(env, mode):
+    out = subprocess.run(
+        [sys.executable, "-c", _BUILD, mode], env=env, capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.skipif(_compile._compiler() is None, reason="no C compiler")
+def test_a_new_process_reuses_the_compiled_library(tmp_path):
+    env = {**os.environ, "SUSPOPT_CACHE": str(tmp_path)}
+    first = _run(env, "build")
+    libs = sorted(tmp_path.glob("fn_*.so"))
+    assert [str(p) for p in libs] == [first["path"]]
+    before = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in tmp_path.iterdir()}
+    second = _run(env, "forbid")  # gcc may not run: the library comes from the cache
+    after = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in tmp_path.iterdir()}
+    assert second["path"] == first["path"] and after == before
+    assert second["u"] == first["u"]
+    # without a compiler: CasADi's virtual machine, the same plan
+    vm = _run({**env, "SUSPOPT_JIT": "0"}, "forbid")
+    assert vm["path"] == "None"
+    np.testing.assert_allclose(vm["u"], first["u"], rtol=1e-9)
+
+
+def test_compiled_functions_equal_the_virtual_machine():
+    x, y = ca.SX.sym("x", 3), ca.SX.sym("y", 2)
+    f = ca.Function(
+        "f_test_rti", [x, y], [ca.vertcat(ca.sin(x) * y[0], y[1] ** 3), ca.mtimes(x, y.T)]
+    )
+    a, b = np.array([0.1, -2.0, 3.0]), np.array([1.5, -0.5])
+    got = _compile.compiled_function(f)(a, b)
+    want = [np.array(o) for o in f(a, b)]
+    np.testing.assert_allclose(got[0], want[0].ravel(), rtol=1e-14)
+    np.testing.assert_allclose(got[1], want[1], rtol=1e-14)
+    np.testing.assert_allclose(got[1], np.outer(a, b), rtol=1e-14)
+    sp = ca.Function("g_test_rti", [x], [ca.jacobian(ca.sin(x), x)])  # diagonal: sparse
+    with pytest.raises(ValueError, match="sparse"):
+        _compile.compiled_function(sp)
