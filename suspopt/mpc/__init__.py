@@ -4,13 +4,16 @@
 force-input linearisation, keeps the forces inside the semi-active band linearised
 along the predicted relative velocity, softly limits suspension travel, uses the road
 ahead when it is known, and solves one QP per step with OSQP (matrices built once,
-vectors updated, warm-started) or through cvxpy (DPP). It is a controller of
-:mod:`suspopt.control`: ``suspopt.control.evaluate`` runs it in closed loop.
+vectors updated, warm-started) or through cvxpy (DPP). :class:`NonlinearMPC` plans the
+dampers' own commands on the nonlinear model (multiple shooting; real-time iteration on
+the condensed QP with daqp by default, or IPOPT). Both are controllers of
+:mod:`suspopt.control`: ``suspopt.control.evaluate`` runs them in closed loop.
 """
 
 from .controller import BACKENDS, OSQP_DEFAULTS, MPCConfig, MPCPlan, SemiActiveMPC
 from .nonlinear import METHODS, QP_SOLVERS, NMPCConfig, NMPCPlan, NonlinearMPC
 from .qp import CondensedQP
+from .rti import DAQP_DEFAULTS
 
 __all__ = [
     "BACKENDS",
@@ -18,6 +21,7 @@ __all__ = [
     "OSQP_DEFAULTS",
     "QP_SOLVERS",
     "CondensedQP",
+    "DAQP_DEFAULTS",
     "MPCConfig",
     "MPCPlan",
     "NMPCConfig",

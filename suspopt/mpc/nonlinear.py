@@ -27,8 +27,12 @@ Solvers, one transcription:
     the previous solution shifted by one stage.
 ``method="rti"``
     Real-time iteration (Diehl et al. 2005): per step ``rti_iterations`` (default 1)
-    Gauss-Newton SQP steps from the shifted previous solution, each one QP solved by a
-    CasADi conic solver (OSQP, qpOASES or qrqp).
+    Gauss-Newton SQP steps from the shifted previous solution, each one QP. By default
+    (``qp_solver="daqp"``, RK4 prediction) the QP is condensed (the states eliminated
+    with the linearised dynamics) by one compiled call and solved exactly by daqp
+    (:mod:`suspopt.mpc.rti`, 5-20x faster than the sparse path, see its table); with
+    ``qp_solver="osqp"``, ``"qpoases"`` or ``"qrqp"`` (and always for Radau) the sparse
+    multiple-shooting QP goes to that CasADi conic solver.
 
 Fallback (the loop shared with the QP form,
 :class:`~suspopt.mpc.predictive.PredictivePolicy`): a step whose solver does not report

@@ -175,10 +175,17 @@ class CondensedRTI:
 
     Parameters
     ----------
-    tr : the NMPC's transcription (RK4 prediction).
-    travel_weight, travel_max : the soft travel limit's penalty [1/m] and limit [m].
-    options : daqp settings (merged over :data:`DAQP_DEFAULTS`).
-    iterations : SQP steps per sample, >= 1.
+    tr : _Transcription
+        The multiple-shooting NLP of :class:`~suspopt.mpc.NonlinearMPC` (RK4 prediction).
+    travel_weight : float
+        Penalty on exceeding the travel limit [1/m], as ``NMPCConfig.travel_weight``.
+    travel_max : float
+        Soft travel limit [m], as ``NMPCConfig.travel_max``.
+    options : dict
+        daqp settings (``daqp.solve`` keywords), merged over :data:`DAQP_DEFAULTS`;
+        unknown ones are a ``ValueError``.
+    iterations : int
+        Gauss-Newton SQP steps per sample, >= 1.
     """
 
     def __init__(self, tr, travel_weight, travel_max, options, iterations) -> None:
@@ -222,7 +229,22 @@ class CondensedRTI:
         self._kept = None
 
     def qp(self, z: np.ndarray, theta: np.ndarray):
-        """The condensed QP at ``z``: (H, f, A, lower, upper, T, t) with box rows first."""
+        """The condensed QP at ``z``, in daqp's form.
+
+        Parameters
+        ----------
+        z : ndarray
+            The scaled decision vector of the transcription, shape (nz,).
+        theta : ndarray
+            Its parameters (measured state, road samples), shape (n_theta,).
+
+        Returns
+        -------
+        tuple of ndarray
+            (H, f, A, lower, upper, T, t): min ½ vᵀHv + fᵀv subject to lower <= (v, A v)
+            <= upper (the bounds of v first), and the state steps T v[:nU] + t. The
+            arrays are the compiled call's buffers, overwritten by the next call.
+        """
         H, f, At, lbA, ubA, lbv, ubv, T, t = self.fn(z, theta)
         return (
             H,
@@ -235,7 +257,20 @@ class CondensedRTI:
         )
 
     def solve(self, z0: np.ndarray, theta: np.ndarray):
-        """``iterations`` SQP steps from ``z0``: (z, success, status, steps); never raises."""
+        """``iterations`` Gauss-Newton SQP steps from ``z0``; never raises.
+
+        Parameters
+        ----------
+        z0 : ndarray
+            The scaled starting point (the shifted previous solution), shape (nz,).
+        theta : ndarray
+            The parameters (measured state, road samples), shape (n_theta,).
+
+        Returns
+        -------
+        tuple
+            (z or None, success, daqp's status, steps taken).
+        """
         z = z0.copy()
         status = ""
         ns, nU = self.ns, self.nU
@@ -259,7 +294,17 @@ class CondensedRTI:
         solution is then checked against every row left out, and the rows it violates
         are added and the QP solved again. A solution of the reduced QP that satisfies
         every row solves the relaxed QP, so it is the full QP's (unique) solution: the
-        result is exact, only the work is smaller. Returns (v, daqp exit flag).
+        result is exact, only the work is smaller.
+
+        Parameters
+        ----------
+        H, f, A, lo, up : ndarray
+            The QP as :meth:`qp` returns it.
+
+        Returns
+        -------
+        tuple
+            (v, daqp's exit flag: 1 or 2 solved, else failed).
         """
         nv, m = H.shape[0], A.shape[0]
         box_lo, box_up, row_lo, row_up = lo[:nv], up[:nv], lo[nv:], up[nv:]
