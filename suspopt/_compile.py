@@ -496,10 +496,10 @@ def compiled_loop(step: ca.Function, out: ca.Function, sizes: tuple[int, int, in
     if cc is None:
         return None
     src, flags, key = _source(step, out, sizes)
-    return _cached(src, flags, key, "loop", cc, lambda h, p: CompiledLoop(h, p, *sizes))
+    return _cached(src, flags, key, "loop", cc, lambda h, p: CompiledLoop(h, p, *sizes), "loop")
 
 
-def _cached(src: str, flags: list[str], key: str, prefix: str, cc: str, make):
+def _cached(src: str, flags: list[str], key: str, prefix: str, cc: str, make, what: str):
     """The library of ``src`` (cache key ``key``), loaded verified or compiled; or ``None``."""
     if key in _LOADED:
         return _LOADED[key]
@@ -528,7 +528,7 @@ def _cached(src: str, flags: list[str], key: str, prefix: str, cc: str, make):
                 _WARNED_FOLDERS.add(str(folder))
                 notes.append(f"the cache folder {folder} {wrong}, so nothing is written to it")
             outcome = (
-                f"compiled the {prefix} into the private temporary folder {target} for this process"
+                f"compiled the {what} into the private temporary folder {target} for this process"
                 if target is not None
                 else "no private temporary folder could be made either"
             )
@@ -538,7 +538,7 @@ def _cached(src: str, flags: list[str], key: str, prefix: str, cc: str, make):
             except (OSError, subprocess.SubprocessError, _Rejected) as e:
                 outcome = f"compiling failed ({_failure(e, cc)})"
         if loop is None:
-            outcome += f"; CasADi's virtual machine runs the {prefix} instead"
+            outcome += f"; CasADi's virtual machine runs the {what} instead"
         if notes:
             warnings.warn(f"suspopt: {'; '.join(notes)}; {outcome}.", SuspoptWarning, stacklevel=3)
     if loop is not None:
@@ -616,11 +616,17 @@ def _function_source(fns, flags: list[str]) -> tuple[str, str]:
 
 
 class CompiledLibrary:
-    """The :class:`CompiledFunction` objects of one compiled library (``functions``)."""
+    """A loaded library of CasADi Functions; :meth:`functions` wraps them."""
 
     def __init__(self, lib: ctypes.CDLL, path: Path, fns) -> None:
         self.path = path
-        self.functions = [CompiledFunction(lib, path, fn) for fn in fns]
+        self._lib = lib
+        for fn in fns:  # every Function is there (a missing symbol rejects the library)
+            getattr(lib, fn.name())
+
+    def functions(self, fns) -> list:
+        """New :class:`CompiledFunction` wrappers (each with its own buffers) of ``fns``."""
+        return [CompiledFunction(self._lib, self.path, fn) for fn in fns]
 
 
 def compiled_functions(fns, flags: tuple[str, ...] = ("-O2",)) -> list:
@@ -651,8 +657,9 @@ def compiled_functions(fns, flags: tuple[str, ...] = ("-O2",)) -> list:
     if cc is not None:
         all_flags = [*flags, "-shared", "-fPIC", "-fno-math-errno"]
         src, key = _function_source(fns, all_flags)
-        lib = _cached(src, all_flags, key, "fn", cc, lambda h, p: CompiledLibrary(h, p, fns))
-    return lib.functions if lib is not None else [VMFunction(fn) for fn in fns]
+        make = lambda h, p: CompiledLibrary(h, p, fns)  # noqa: E731
+        lib = _cached(src, all_flags, key, "fn", cc, make, "functions")
+    return lib.functions(fns) if lib is not None else [VMFunction(fn) for fn in fns]
 
 
 def compiled_function(fn: ca.Function, flags: tuple[str, ...] = ("-O2",)):

@@ -11,28 +11,46 @@ One Gauss-Newton SQP step of :class:`~suspopt.mpc.NonlinearMPC`'s multiple-shoot
    ΔX_0 = x0 - X_0 (forward, ΔX = T ΔU + t, sparse block products, no Python per
    stage), and forms the dense QP in the command and slack steps: Gauss-Newton Hessian
    2 (J T)ᵀ (J T), gradient, inequality rows and their bounds. The MX Function is
-   generated to C and compiled once per model structure (:func:`suspopt._compile.
-   compiled_function`: gcc, the verified on-disk cache shared with the simulation
-   loops, so a new process loads it; CasADi's virtual machine where no compiler is
-   found or ``SUSPOPT_JIT=0``);
+   generated to C and compiled once per model structure, together with the plan's
+   outputs (``suspopt._compile.compiled_functions``: gcc, the verified on-disk cache
+   shared with the simulation loops, so a new process loads it; CasADi's virtual
+   machine where no compiler is found or ``SUSPOPT_JIT=0``);
 2. **one daqp solve** (Arnström, Bemporad and Axehill's dual active-set method, exact)
-   of that dense QP, from the active set of the previous sample;
+   of that dense QP, from the active set of the previous sample shifted, with the
+   inequality rows far from their bounds left out and checked afterwards
+   (:meth:`CondensedRTI.solve_qp`: still the exact solution);
 3. the state steps recovered as T ΔU + t.
 
 This is what acados's full-condensing HPIPM does; the QP is the same one the sparse
 path (:class:`~suspopt.mpc.nonlinear.NMPCConfig` ``qp_solver="osqp"``) hands to OSQP,
 with the states eliminated, so both take the same step when both solve it exactly.
 
-Measured (one process, methods interleaved, 2-core machine shared with four other
-jobs, so absolute times run above an idle machine's; solver time per RTI step over
-closed-loop steps on ISO C at 20 m/s, N = 20 at 5 ms, valve lag on; see
-``.scratch``-free reproduction in the report of issue 15):
+Measured (one process per vehicle, the two paths one after the other on the same road,
+2000 closed-loop steps on ISO C at 20 m/s, N = 20 at 5 ms, valve lag on; wall time of
+each controller call as ``evaluate`` records it). The machine had 2 cores shared with
+four other jobs (load 4-6: a pure-Python loop ran 5x slower than idle), so absolute
+times are well above an idle machine's and the p99 is dominated by the load; the
+ratios are the finding:
 
-================================  ==========  ==========  =================
-problem                            median      p99         vs RTI + OSQP
-================================  ==========  ==========  =================
-@TABLE@
-================================  ==========  ==========  =================
+=================================  ===============  ===============  =======  =================
+vehicle                            daqp (this)      RTI + OSQP       median   closed-loop cost
+                                   median / p99     median / p99     ratio    daqp / OSQP
+=================================  ===============  ===============  =======  =================
+quarter car (5 states, 1 damper)   0.26 / 20.6 ms   1.91 / 26.1 ms   7.2x     1.40880 / 1.40882
+half truck (16 states, 2 dampers)  1.16 / 25.6 ms   30.0 / 288 ms    26x      3.36002 / 3.35979
+full car (18 states, 4 dampers)    2.38 / 7.7 ms    55.4 / 273 ms    23x      1.07355 / 1.07260
+=================================  ===============  ===============  =======  =================
+
+(an earlier, quieter run: quarter car 0.29 / 1.9 ms against 2.10 / 13.8 ms.) Where the
+time goes on the full car: the compiled call about 1.4 ms (the stage linearisation
+0.25 ms of it, the condensing products the rest), daqp about 0.45 ms from the shifted
+active set (1.1 ms, 200 iterations, cold), the plan and the glue the rest. Tried and
+dropped: the condensing with dense blocks (the nonzero columns only, dense products):
+1.6-1.9x slower than the sparse products with structural zeros kept. Build (transcription,
+code generation, gcc -O1): 2.3 s (quarter car) to 3.3 s (full car) on a cold cache on
+the loaded machine, 0.1-0.7 s from the cache in a new process; most of the cold time is
+gcc on the stage linearisation (about 9000 instructions for the full car's RK4 step and
+its Jacobians).
 
 References
 ----------
