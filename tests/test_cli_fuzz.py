@@ -312,7 +312,7 @@ MPC_RULES = {
         "travel_max": positive_bad(),
         "preview": bool_bad(),
         "method": choice_bad(["rti", "ipopt"]),
-        "qp_solver": choice_bad(["osqp", "qpoases", "qrqp"]),
+        "qp_solver": choice_bad(["auto", "daqp", "osqp", "qpoases", "qrqp"]),
     },
 }
 QUANTITIES = ["body_acc", "body_acc_w", "susp_defl", "tyre_force", "tyre_force/static"]

@@ -292,7 +292,7 @@ Every table and key is optional (:func:`mpc_spec`)::
     backend = "osqp"     # "osqp" | "cvxpy"
     [nmpc]               # the nonlinear MPC (suspopt.mpc.NMPCConfig): dt, horizon,
     method = "rti"       #   travel_max, preview as [mpc], and "rti" | "ipopt"
-    qp_solver = "osqp"   # "osqp" | "qpoases" | "qrqp"
+    qp_solver = "auto"   # "auto" (daqp with RK4) | "daqp" | "osqp" | "qpoases" | "qrqp"
 
 The vehicle needs at least one semi-active damper (``semi_active``,
 ``semi_active_curves`` or ``mr``). Its fastest mode (every damper at the top of its

@@ -101,7 +101,7 @@ def _config_default(cls, name: str):
 
 
 def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
-    from ...mpc import MPCConfig, NMPCConfig
+    from ...mpc import QP_SOLVERS, MPCConfig, NMPCConfig
 
     car = VEHICLES["quarter_car"]
     veh = {k: VEHICLE_KEYS[k] for k in car.params}
@@ -176,7 +176,7 @@ def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
                         "NLP method",
                     ),
                     "qp_solver": Key(
-                        Choice(("osqp", "qpoases", "qrqp")),
+                        Choice(QP_SOLVERS),
                         _config_default(NMPCConfig, "qp_solver"),
                         "QP solver",
                     ),
