@@ -334,8 +334,11 @@ def _unload(lib: ctypes.CDLL) -> None:
             pass
 
 
-def _load_verified(lib: Path, key: str, sizes: tuple[int, int, int, int]) -> CompiledLoop:
+def _load_verified(lib: Path, key: str, make):
     """Load ``lib`` if its digest, permissions and embedded key are right.
+
+    ``make(handle, path)`` wraps the loaded library (raising ``AttributeError`` for a
+    missing function).
 
     Raises ``FileNotFoundError`` if there is no library, :class:`_Rejected` naming what is
     wrong otherwise.
@@ -374,7 +377,7 @@ def _load_verified(lib: Path, key: str, sizes: tuple[int, int, int, int]) -> Com
                 "(a library of another model)"
             )
         try:
-            return CompiledLoop(handle, lib, *sizes)
+            return make(handle, lib)
         except AttributeError as e:
             raise _Rejected(f"{lib} lacks a driver function ({e})") from None
     except BaseException:
@@ -420,8 +423,8 @@ def _write_digest(lib: Path, tmp: Path) -> None:
 
 
 def _build(
-    folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str], sizes
-) -> CompiledLoop:
+    folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str], make, libs=()
+):
     """Compile ``src`` into ``lib`` in ``folder``, write its digest and load it.
 
     Raises ``OSError``, ``subprocess.SubprocessError`` or :class:`_Rejected`.
@@ -433,7 +436,7 @@ def _build(
         c_file.write_text(src)
         tmp_lib = tmp / "loop.so"
         subprocess.run(
-            [cc, *flags, "-o", str(tmp_lib), str(c_file), "-lm"],
+            [cc, *flags, "-o", str(tmp_lib), str(c_file), *map(str, libs), "-lm"],
             check=True,
             capture_output=True,
             timeout=_COMPILE_TIMEOUT,
@@ -447,7 +450,7 @@ def _build(
         with _locked(folder, exclusive=True):
             os.replace(tmp_lib, lib)
             _write_digest(lib, tmp)
-            return _load_verified(lib, key, sizes)
+            return _load_verified(lib, key, make)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -485,14 +488,83 @@ def compiled_loop(step: ca.Function, out: ca.Function, sizes: tuple[int, int, in
     A cached library found damaged, foreign or unsafe is recompiled with one
     :class:`~suspopt.errors.SuspoptWarning` (see the module docstring).
     """
-    cc = _compiler()
-    if cc is None:
+    if _compiler() is None:
         return None
     src, flags, key = _source(step, out, sizes)
+    return _cached(
+        src,
+        flags,
+        key,
+        "loop",
+        lambda handle, path: CompiledLoop(handle, path, *sizes),
+        "CasADi's virtual machine runs the loop instead",
+    )
+
+
+class CompiledLibrary:
+    """A loaded, verified shared library of :func:`compiled_library`: ``lib`` and ``path``."""
+
+    def __init__(self, lib: ctypes.CDLL, path: Path) -> None:
+        self.lib = lib
+        self.path = path
+
+
+def compiled_library(
+    source: str,
+    *,
+    name: str,
+    functions: tuple[ca.Function, ...] = (),
+    flags: tuple[str, ...] = (),
+    libs: tuple[Path, ...] = (),
+    instead: str = "the caller's slower path is used instead",
+):
+    """Compile C ``source`` into a shared library (or load it from the cache, verified).
+
+    The same cache, digests, lock and safety rules as the simulation loops (module
+    docstring). ``functions`` are CasADi Functions generated to C ahead of ``source``;
+    ``flags`` are extra compiler flags (include folders, say); ``libs`` are archives or
+    objects linked in, whose contents enter the cache key with the source, so a changed
+    library is recompiled. Exported functions in ``source`` are marked
+    ``CASADI_SYMBOL_EXPORT`` (defined here when no Function is generated).
+
+    Returns a :class:`CompiledLibrary`, or ``None`` when no C compiler is available or
+    compiling fails (a damaged or unsafe cache costs one
+    :class:`~suspopt.errors.SuspoptWarning` ending with ``instead``, as for the loops).
+    """
+    if _compiler() is None:
+        return None
+    head = ""
+    if functions:
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator("so_lib.c", {"with_header": False})
+            for f in functions:
+                cg.add(f)
+            cg.generate(tmp + os.sep)
+            head = Path(tmp, "so_lib.c").read_text()
+    else:
+        head = (
+            "#ifndef CASADI_SYMBOL_EXPORT\n"
+            '#define CASADI_SYMBOL_EXPORT __attribute__((visibility("default")))\n'
+            "#endif\n"
+        )
+    src = head + source + _KEY_C
+    all_flags = ["-O2", "-shared", "-fPIC", "-fno-math-errno", *flags]
+    h = hashlib.sha256((src + " ".join(all_flags) + ca.CasadiMeta.version()).encode())
+    for lib in libs:
+        h.update(Path(lib).read_bytes())
+    key = h.hexdigest()
+    return _cached(
+        src.replace("@KEY@", key), all_flags, key, name, CompiledLibrary, instead, libs
+    )
+
+
+def _cached(src, flags, key, prefix, make, instead, libs=()):
+    """The library of ``src`` from the cache (verified) or compiled into it (see above)."""
     if key in _LOADED:
         return _LOADED[key]
+    cc = _compiler()
     folder = cache_dir()
-    name = f"loop_{key[:32]}.so"
+    name = f"{prefix}_{key[:32]}.so"
     notes: list[str] = []  # what was wrong, for one warning
     readable, writable, wrong = _folder_state(folder)
     loop = None
@@ -500,7 +572,7 @@ def compiled_loop(step: ca.Function, out: ca.Function, sizes: tuple[int, int, in
         lib = folder / name
         try:
             with _locked(folder, exclusive=False):
-                loop = _load_verified(lib, key, sizes)
+                loop = _load_verified(lib, key, make)
         except FileNotFoundError:
             pass
         except _Rejected as e:
@@ -516,19 +588,20 @@ def compiled_loop(step: ca.Function, out: ca.Function, sizes: tuple[int, int, in
                 _WARNED_FOLDERS.add(str(folder))
                 notes.append(f"the cache folder {folder} {wrong}, so nothing is written to it")
             outcome = (
-                f"compiled the loop into the private temporary folder {target} for this process"
+                f"compiled the {prefix} into the private temporary folder {target} for this "
+                "process"
                 if target is not None
                 else "no private temporary folder could be made either"
             )
         if target is not None:
             try:
-                loop = _build(target, target / name, src, key, cc, flags, sizes)
+                loop = _build(target, target / name, src, key, cc, flags, make, libs)
             except (OSError, subprocess.SubprocessError, _Rejected) as e:
                 outcome = f"compiling failed ({_failure(e, cc)})"
         if loop is None:
-            outcome += "; CasADi's virtual machine runs the loop instead"
+            outcome += f"; {instead}"
         if notes:
-            warnings.warn(f"suspopt: {'; '.join(notes)}; {outcome}.", SuspoptWarning, stacklevel=2)
+            warnings.warn(f"suspopt: {'; '.join(notes)}; {outcome}.", SuspoptWarning, stacklevel=3)
     if loop is not None:
         _LOADED[key] = loop
     return loop

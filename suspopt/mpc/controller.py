@@ -6,15 +6,10 @@ it solves the condensed QP of :mod:`suspopt.mpc.qp` (damper forces as decision
 variables, the semi-active band linearised along the predicted relative velocity, soft
 travel limit, road preview over the horizon) and requests the first force.
 
-Back ends, one formulation:
-
-``"osqp"``
-    OSQP called directly: the matrices are factorised once at set-up, each step only
-    updates the vectors q, l, u and warm-starts from the previous solution shifted by
-    one step (the real-time path).
-``"cvxpy"``
-    The same QP as a cvxpy problem with Parameters (DPP: canonicalised once), solved by
-    OSQP through cvxpy with warm start; readable, slower per step.
+Back ends (:mod:`suspopt.mpc.backends`, where their measured times are tabulated):
+``"daqp"`` (the default: exact, one compiled call a step: vectors, solve, forces),
+``"osqp"`` (ADMM to 1e-3, vectors updated, warm-started) and ``"cvxpy"`` (the same QP
+with cvxpy Parameters).
 
 Fallback (the loop shared with the nonlinear MPC,
 :class:`~suspopt.mpc.predictive.PredictivePolicy`): when the solver does not report
@@ -27,7 +22,6 @@ failed steps.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -38,12 +32,14 @@ from .._validation import nonnegative, one_of
 from ..control.plant import Plant
 from ..errors import SolverError
 from ..models.core import Model
+from .backends import DAQP_STATUS, QP_BACKENDS, CvxpyBackend, DaqpBackend, OSQPBackend
 from .predictive import HorizonSettings, PredictiveController, PredictivePolicy
 from .qp import CondensedQP
 
 __all__ = ["MPCConfig", "MPCPlan", "SemiActiveMPC"]
 
-BACKENDS = ("osqp", "cvxpy")
+#: The QP back ends (the default first); the same tuple as ``QP_BACKENDS``.
+BACKENDS = QP_BACKENDS
 BANDS = ("box", "affine")
 
 #: OSQP settings the MPC passes through ``solver_options`` (OSQP 1.x names), with the
@@ -98,8 +94,10 @@ class MPCConfig(HorizonSettings):
         without it the road ahead is taken as level at its current height (default True).
     terminal : bool
         Whether to add the LQR cost-to-go at the end of the horizon (default True).
-    backend : {"osqp", "cvxpy"}
-        QP back end (default ``"osqp"``).
+    backend : {"daqp", "osqp", "cvxpy"}
+        QP back end (default ``"daqp"``: exact, the fastest measured; see
+        :mod:`suspopt.mpc.backends`). daqp needs a positive definite Hessian:
+        ``travel_weight > 0`` and, with ``band="affine"``, ``band_weight > 0``.
     passive_c : float, optional
         Coefficient of the last-resort fallback [N s/m] (default (c_min + c_max) / 2 of
         each damper); binding raises ``ValueError`` if it lies outside a coefficient
@@ -108,7 +106,8 @@ class MPCConfig(HorizonSettings):
         Whether to predict the dampers' valve lags, as a first-order lag of the force
         (:meth:`Plant.lagged_force_model`; default True; no effect without a lag).
     solver_options : dict
-        OSQP settings overriding :data:`OSQP_DEFAULTS`; unknown keys raise ``TypeError``.
+        OSQP settings overriding :data:`OSQP_DEFAULTS` (used by ``"osqp"`` and
+        ``"cvxpy"``; daqp solves exactly and takes none); unknown keys raise ``TypeError``.
 
     Examples
     --------
@@ -118,7 +117,7 @@ class MPCConfig(HorizonSettings):
 
     band: str = "box"
     band_weight: float = 1.0
-    backend: str = "osqp"
+    backend: str = "daqp"
     lag: bool = True
 
     def __post_init__(self) -> None:
@@ -131,6 +130,16 @@ class MPCConfig(HorizonSettings):
         )
         object.__setattr__(self, "backend", one_of(w, "backend", self.backend, BACKENDS))
         object.__setattr__(self, "band", one_of(w, "band", self.band, BANDS))
+        if self.backend == "daqp":
+            for name, zero in (
+                ("travel_weight", self.travel_weight == 0.0),
+                ("band_weight", self.band == "affine" and self.band_weight == 0.0),
+            ):
+                if zero:
+                    raise ValueError(
+                        f"{w}: backend='daqp' needs a positive definite Hessian, so {name} "
+                        f"must be > 0; got 0. Use backend='osqp' for a zero {name}."
+                    )
         unknown = [k for k in self.solver_options if k not in OSQP_DEFAULTS]
         if unknown:
             raise TypeError(
@@ -171,125 +180,6 @@ class MPCPlan:
     velocity: np.ndarray
     status: str
     solve_time_s: float
-
-
-class _OSQPBackend:
-    """OSQP with the QP's matrices set up once; per step: vectors, warm start, solve.
-
-    ``PRIVATE_FAST_PATH``: call the extension object behind ``osqp.OSQP`` directly when it
-    has the methods used (a private interface; the public one is the fallback, and the
-    test suite runs the MPC with this switched off).
-    """
-
-    PRIVATE_FAST_PATH = True
-
-    def __init__(self, qp: CondensedQP, settings: dict) -> None:
-        import osqp
-
-        self._osqp = osqp
-        self.qp = qp
-        self.settings = settings
-        self.ok = {osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE}
-        self.solver = None
-        self.reset()
-
-    def reset(self) -> None:
-        """A freshly set-up solver: no warm start and no adapted step size (rho) remain.
-
-        A solver not used since its set-up is fresh already and is kept.
-        """
-        if self.solver is not None and not self._used:
-            return
-        self._used = False
-        qp = self.qp
-        self.solver = self._osqp.OSQP()
-        q0, l0, u0 = qp.vectors(np.zeros(qp.nx + (qp.N + 1) * qp.nw), np.zeros(qp.N * qp.nd))
-        self.solver.setup(qp.P, q0, qp.A, l0, u0, **self.settings)
-        # The extension object behind the Python wrapper: calling it directly saves the
-        # wrapper's per-call bookkeeping (about 20 us); the public API is the fallback.
-        core = getattr(self.solver, "_solver", None)
-        fast = all(hasattr(core, a) for a in ("update_data_vec", "warm_start", "solve"))
-        self._core = core if (fast and self.PRIVATE_FAST_PATH) else None
-
-    def solve(self, q, lb, ub, z_warm):
-        self._used = True
-        core = self._core
-        if core is not None:
-            core.update_data_vec(q=q, l=lb, u=ub)
-            if z_warm is not None:
-                core.warm_start(z_warm, None)
-            core.solve()
-            info = core.info
-            z = np.array(core.solution.x)
-            return z, info.status_val in self.ok, str(info.status), float(info.solve_time)
-        self.solver.update(q=q, l=lb, u=ub)  # the public API
-        if z_warm is not None:
-            self.solver.warm_start(x=z_warm)
-        res = self.solver.solve(raise_error=False)
-        return (
-            np.array(res.x),
-            res.info.status_val in self.ok,
-            str(res.info.status),
-            float(res.info.solve_time),
-        )
-
-
-class _CvxpyBackend:
-    """The same QP with cvxpy Parameters (DPP), solved by OSQP through cvxpy."""
-
-    BIG = 1e9  # stands for an infinite bound (cvxpy parameters must be finite)
-
-    def __init__(self, qp: CondensedQP, settings: dict) -> None:
-        import cvxpy as cp
-
-        self.cp = cp
-        n = qp.n_z
-        m = qp.A.shape[0]
-        self.z = cp.Variable(n)
-        self.q = cp.Parameter(n)
-        self.l = cp.Parameter(m)
-        self.u = cp.Parameter(m)
-        L = qp.cholesky_factor()
-        objective = 0.5 * cp.sum_squares(L.T @ self.z) + self.q @ self.z
-        Az = qp.A @ self.z
-        self.problem = cp.Problem(cp.Minimize(objective), [Az >= self.l, Az <= self.u])
-        keep = {
-            "eps_abs",
-            "eps_rel",
-            "max_iter",
-            "polishing",
-            "adaptive_rho",
-            "alpha",
-            "rho",
-            "sigma",
-            "scaling",
-            "check_termination",
-        }
-        self.settings = {k: v for k, v in settings.items() if k in keep}
-        self.reset()
-
-    def reset(self) -> None:
-        """The next solve sets OSQP up afresh (cvxpy keeps the last one to warm-start)."""
-        self._fresh = True
-        self.z.value = None
-
-    def solve(self, q, lb, ub, z_warm):
-        cp = self.cp
-        self.q.value = q
-        self.l.value = np.clip(lb, -self.BIG, self.BIG)
-        self.u.value = np.clip(ub, -self.BIG, self.BIG)
-        if z_warm is not None:
-            self.z.value = z_warm
-        warm, self._fresh = not self._fresh, False
-        t0 = time.perf_counter()
-        try:
-            self.problem.solve(solver=cp.OSQP, warm_start=warm, **self.settings)
-        except cp.error.SolverError as exc:
-            return None, False, f"solver error: {exc}", time.perf_counter() - t0
-        status = self.problem.status
-        ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and self.z.value is not None
-        z = np.array(self.z.value) if ok else None
-        return z, ok, str(status), time.perf_counter() - t0
 
 
 @dataclass(frozen=True, eq=False)
@@ -334,7 +224,7 @@ class SemiActiveMPC(PredictiveController):
 
     @property
     def label(self) -> str:
-        """``MPC (osqp, N=20, preview)``."""
+        """``MPC (daqp, N=20, preview)``."""
         c = self.config
         return f"MPC ({c.backend}, N={c.horizon}{', preview' if c.preview else ''})"
 
@@ -410,17 +300,69 @@ class _MPCPolicy(PredictivePolicy):
         self.c_passive = (
             0.5 * (self.c_min + self.c_max) if c_pas is None else np.full(plant.n_channels, c_pas)
         )
-        settings = cfg.osqp_settings()
-        self.backend = (_OSQPBackend if cfg.backend == "osqp" else _CvxpyBackend)(qp, settings)
+        backend = {"daqp": DaqpBackend, "osqp": OSQPBackend, "cvxpy": CvxpyBackend}[cfg.backend]
+        self.backend = backend(qp, cfg.osqp_settings())
+        # the whole step compiled (daqp): where no valve lag is predicted (the lagged force
+        # is a model output) and the road ahead is previewed
+        fast = None
+        if not self.f_lag.size and self.preview and hasattr(self.backend, "policy_step"):
+            fast = self.backend.policy_step(
+                self.ix,
+                self.iw,
+                self.isoft,
+                self.ihard,
+                len(plant.model.disturbance_names),
+                len(plant.measurement_names),
+                plant.model.nx,
+            )
+        self._fast = fast
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous plan, the solver's warm start and the counters."""
         super().reset()
         self.backend.reset()
-        self.F_plan = None
+        self.F_plan = self._F_c = None  # _F_c: the plan the compiled step holds
         self.last_solve_time = 0.0
         self._zeros = np.zeros(self.N * self.nd)
+        # the back end's input buffers, filled in place: the previous plan shifted, and
+        # the prediction's start and road window
+        self._F_nom = self.backend.F_nom
+        qp = self.qp
+        nx = qp.nx - self.f_lag.size
+        self._theta_buf = self.backend.theta
+        self._theta_x = self._theta_buf[:nx]
+        self._theta_w = self._theta_buf[qp.nx :].reshape(qp.N + 1, qp.nw)
+
+    def __call__(self, t, y, x, w):
+        """The command of each damper now, shape (n_channels,)."""
+        fast = self._fast
+        if fast is None:
+            return super().__call__(t, y, x, w)  # the general path
+        F_plan = self.F_plan
+        if F_plan is not None and F_plan is not self._F_c:  # a plan from elsewhere
+            fast[1](F_plan)
+            self._F_c = F_plan
+        flag = fast[0](x, w, y, F_plan is not None)
+        be = self.backend
+        t_solve = be._info[0]
+        self.last_solve_time = t_solve
+        self.solve_times.append(t_solve)
+        if flag <= 0:
+            self.last_status = DAQP_STATUS.get(flag, str(flag))
+            stage = self._stage_now(None)
+            if stage is None:
+                stage = self._passive(y)
+            return self._command(stage, y)
+        self.last_status = "optimal"
+        if be._info[2]:
+            be.full_solves += 1
+        self.z_prev = be._z.copy()
+        self.F_plan = self._F_c = F = be.plan_F.copy()
+        self._stages = F.reshape(self.N, self.nd)
+        self.plan_age = 0
+        self.last_fallback = False
+        return be.plan_cmd.copy()
 
     def _x_pred(self, x_full: np.ndarray, w0: np.ndarray) -> np.ndarray:
         """The prediction's state: mechanical states, then each lagged damper's force.
@@ -439,21 +381,29 @@ class _MPCPolicy(PredictivePolicy):
 
         A success makes the forces the nominal of the next step's linearisation.
         """
-        qp = self.qp
         nd = self.nd
-        theta = self._theta(self._x_pred(x_full, W[:, 0]), W)
+        N = self.N
+        if self.f_lag.size or not self.preview or W.shape[1] < N + 1:
+            theta = self._theta(self._x_pred(x_full, W[:, 0]), W)
+        else:  # the common case in place: [x; w_0 .. w_N] into one reused array
+            theta = self._theta_buf
+            np.take(x_full, self.ix, out=self._theta_x)
+            self._theta_w[...] = W[self.iw, : N + 1].T
         F_plan = self.F_plan
-        F_nom = self._zeros if F_plan is None else np.concatenate([F_plan[nd:], F_plan[-nd:]])
-        q, lb, ub = qp.vectors(theta, F_nom)
-        z_warm = None if self.z_prev is None else qp.shift(self.z_prev)
-        z, ok, status, t_solve = self.backend.solve(q, lb, ub, z_warm)
+        if F_plan is None:
+            F_nom = self._zeros
+        else:
+            F_nom = self._F_nom
+            F_nom[:-nd] = F_plan[nd:]
+            F_nom[-nd:] = F_plan[-nd:]
+        z, ok, status, t_solve = self.backend.step(theta, F_nom, self.z_prev)
         self.last_status = status
         self.last_solve_time = t_solve
         self.solve_times.append(t_solve)
-        if not ok or z is None or not np.all(np.isfinite(z)):
+        if not ok or z is None or not np.isfinite(z).all():
             return None, theta
         self.z_prev = z
-        self.F_plan = F = qp.forces(z)
+        self.F_plan = F = z[: N * nd] * self.qp.F_scale
         return F, theta
 
     def solve(self, x_full: np.ndarray, W: np.ndarray) -> MPCPlan | None:

@@ -50,11 +50,11 @@ BIG = 1e30
 
 #: Relative velocities at which a measured-curve damper's band is tabulated [m/s]: the
 #: curves are piecewise linear, sampled every 2.5 mm/s (beyond ±5 m/s: the end values).
-_V_GRID = np.linspace(-5.0, 5.0, 4001)
+V_GRID = np.linspace(-5.0, 5.0, 4001)
 
 
 def _band_tables(plant: Plant, ss) -> tuple[np.ndarray, np.ndarray]:
-    """Each channel's band, min and max of its soft and hard forces, on :data:`_V_GRID`.
+    """Each channel's band, min and max of its soft and hard forces, on :data:`V_GRID`.
 
     Read from the model's own ``damper_force_soft`` / ``damper_force_hard`` outputs at
     states that give the channel that relative velocity (and the others none); shape
@@ -65,14 +65,14 @@ def _band_tables(plant: Plant, ss) -> tuple[np.ndarray, np.ndarray]:
     rows = [ss.output_names.index(c.velocity) for c in plant.channels]
     Cv = ss.C[np.ix_(rows, range(len(keep)))]
     pinv = np.linalg.pinv(Cv)
-    out = m.out.map(_V_GRID.size)
-    lo = np.empty((plant.n_channels, _V_GRID.size))
+    out = m.out.map(V_GRID.size)
+    lo = np.empty((plant.n_channels, V_GRID.size))
     hi = np.empty_like(lo)
     for j, ch in enumerate(plant.channels):
-        X = np.zeros((m.nx, _V_GRID.size))
-        X[keep] = np.outer(pinv[:, j], _V_GRID)
+        X = np.zeros((m.nx, V_GRID.size))
+        X[keep] = np.outer(pinv[:, j], V_GRID)
         Y = np.asarray(
-            out(X, np.zeros((m.nu, _V_GRID.size)), np.zeros((m.nw, _V_GRID.size)), plant.p),
+            out(X, np.zeros((m.nu, V_GRID.size)), np.zeros((m.nw, V_GRID.size)), plant.p),
             dtype=float,
         )
         soft = Y[m.output_names.index(ch.soft)]
@@ -328,7 +328,7 @@ class CondensedQP:
         ns = N * nt
         tab_lo, tab_hi = _band_tables(plant, ss)
         curved = np.array([not c.coefficient_band for c in plant.channels])
-        hard_at = np.array([np.interp(0.25, _V_GRID, -lo) for lo in tab_lo])
+        hard_at = np.array([np.interp(0.25, V_GRID, -lo) for lo in tab_lo])
         # the force of the hard setting at 0.25 m/s
         F_scale = float(np.mean(np.where(curved, hard_at, plant.c_max * 0.25)))
         S_scale = 0.01  # m
@@ -456,8 +456,8 @@ class CondensedQP:
             lo[:nf] = self._neg_cmax_s * vp + self._neg_cmin_s * vn
             up[:nf] = self._neg_cmin_s * vp + self._neg_cmax_s * vn
             for i, r in enumerate(self.curve_rows):  # measured curves: their tables
-                lo[r] = np.interp(v_hat[r], _V_GRID, self.curve_lo[i])
-                up[r] = np.interp(v_hat[r], _V_GRID, self.curve_hi[i])
+                lo[r] = np.interp(v_hat[r], V_GRID, self.curve_lo[i])
+                up[r] = np.interp(v_hat[r], V_GRID, self.curve_hi[i])
         ns = dc.size
         Ss = self.S_scale
         lo[nb : nb + ns] = -BIG

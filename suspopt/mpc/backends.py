@@ -1,0 +1,892 @@
+"""The QP MPC's solver back ends: one step of :class:`~suspopt.mpc.qp.CondensedQP`.
+
+Every back end takes ``step(theta, F_nom, z_prev)`` (the prediction's start and road
+window, the nominal forces, the previous solution) and returns ``(z, ok, status,
+seconds)``: the scaled solution, whether it is the solver's success, its status and
+the solver's own time for the step.
+
+``"daqp"`` (:class:`DaqpBackend`, the default)
+    The dual active-set solver daqp, exact (the optimum to its primal tolerance 1e-6 in
+    the scaled units, far below the 1e-6 relative the tests ask for). One compiled call
+    a step (:func:`suspopt._compile.compiled_library`): the vectors from ``theta`` and
+    ``F_nom`` (the band along the predicted velocity, the travel bounds: the numpy work
+    of :meth:`CondensedQP.vectors` in C), then daqp on the QP whose Hessian was factorised
+    once at set-up, hot-started from the previous step's working set. The QP is first
+    solved without the travel slacks (forces and band slacks only): when its solution
+    keeps every travel row satisfied with zero slack it is the optimum of the whole QP
+    (the slacks cost a nonnegative linear term and are coupled to nothing else, so zero
+    slack meets the optimality conditions), else the whole QP is solved. daqp's C library
+    and headers come with CasADi (``casadi/include/daqp``, ``libdaqpstat.a``); where they
+    or a C compiler are missing, each step calls the ``daqp`` Python package on the whole
+    QP instead (the same answer, slower: the Hessian is factorised every step).
+``"osqp"`` (:class:`OSQPBackend`)
+    OSQP called directly: the matrices are factorised once at set-up, each step only
+    updates the vectors q, l, u and warm-starts from the previous solution shifted by
+    one step. ADMM to 1e-3: fast, but the first force can be off the QP's optimum by a
+    few newtons on the quarter car and by hundreds on the full car.
+``"cvxpy"`` (:class:`CvxpyBackend`)
+    The same QP as a cvxpy problem with Parameters (DPP: canonicalised once), solved by
+    OSQP through cvxpy with warm start; readable, slower per step.
+
+Measured (median and 99th percentile of the whole controller step, ``policy(t, y, x,
+w)``, over 400 closed-loop steps on ISO 8608 class C at 20 m/s, horizon 20 at 5 ms,
+methods interleaved in one process on a shared two-core machine under load, so the
+ratios matter more than the absolute times; ``"first force error"`` is the largest
+difference of the applied first force from a tight reference solve of the same QP,
+relative to the largest force):
+
+@TABLE@
+"""
+
+from __future__ import annotations
+
+import ctypes
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .qp import V_GRID, CondensedQP
+
+__all__ = ["QP_BACKENDS", "CvxpyBackend", "DaqpBackend", "OSQPBackend", "daqp_library"]
+
+#: The back ends of :class:`~suspopt.mpc.SemiActiveMPC`, the default first.
+QP_BACKENDS = ("daqp", "osqp", "cvxpy")
+
+_DRIVER = r"""
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <math.h>
+#include "api.h"
+#include "daqp.h"
+#include "utils.h"
+#include "auxiliary.h"
+
+/* One daqp problem over the first n decision variables: each variable's simple bound
+   read from one row of A (bound_row, bound_a), the other rows (gen_rows) general. */
+typedef struct {
+  int n, mg, ok;
+  int *bound_row, *gen_rows;
+  double *bound_a;
+  DAQPProblem qp;
+  DAQPWorkspace *work;
+  DAQPResult res;
+} SoDaqp;
+
+typedef struct {
+  int n, nrow, nf, ns, nd, N, ntheta, ng, affine, ncurve, ngrid, nb, nchk;
+  double F_scale, S_scale, travel_max, v0, dv;
+  double *G, *Vu, *q_const, *ncmin, *ncmax, *clo, *chi, *lb_slack, *ub_slack, *A;
+  int *crows, *chk_rows;
+  double *g, *vhat, *q, *lo, *up;
+  SoDaqp red, full;
+  /* the policy step: where theta's states and road inputs come from, the dampers'
+     measured soft and hard forces, the previous plan */
+  int pol_nx, pol_nw, pol_nd, *pol_ix, *pol_iw, *pol_isoft, *pol_ihard;
+  double *theta, *fnom, *fprev;
+} SoQP;
+
+#define BIG 1e30
+/* daqp fixes a row whose bounds lie closer than its zero tolerance (1e-11) as an equality
+   for good; no row is an equality here, so each interval is kept at least this wide. */
+#define MIN_WIDTH 1e-10
+/* A row involving the travel slacks counts as satisfied by the reduced solution within
+   this (scaled) tolerance. */
+#define CHECK_TOL 1e-9
+
+static double *so_copy(const double *a, long n) {
+  double *b = (double *) malloc((n > 0 ? n : 1) * sizeof(double));
+  if (b && n > 0) memcpy(b, a, n * sizeof(double));
+  return b;
+}
+static int *so_copyi(const int *a, long n) {
+  int *b = (int *) malloc((n > 0 ? n : 1) * sizeof(int));
+  if (b && n > 0) memcpy(b, a, n * sizeof(int));
+  return b;
+}
+
+/* H: the leading n x n block of the (ld x ld) Hessian; A: all rows, ld columns. */
+static void so_daqp_init(SoDaqp *d, int n, int ld, const double *H, const double *A,
+    const int *bound_row, const double *bound_a, const int *gen_rows, int mg) {
+  d->n = n; d->mg = mg; d->ok = -100;
+  d->bound_row = so_copyi(bound_row, n); d->bound_a = so_copy(bound_a, n);
+  d->gen_rows = so_copyi(gen_rows, mg);
+  int m = n + mg;
+  d->qp.n = n; d->qp.m = m; d->qp.ms = n;
+  d->qp.H = (double *) malloc((long) n * n * sizeof(double));
+  for (int i = 0; i < n; ++i) for (int j = 0; j < n; ++j) d->qp.H[(long) i * n + j] = H[(long) i * ld + j];
+  d->qp.A = (double *) malloc(((long) mg * n + 1) * sizeof(double));
+  for (int r = 0; r < mg; ++r) for (int j = 0; j < n; ++j)
+    d->qp.A[(long) r * n + j] = A[(long) gen_rows[r] * ld + j];
+  d->qp.f = (double *) calloc(n, sizeof(double));
+  d->qp.bupper = (double *) malloc(m * sizeof(double));
+  d->qp.blower = (double *) malloc(m * sizeof(double));
+  d->qp.sense = (int *) calloc(m, sizeof(int));
+  for (int i = 0; i < m; ++i) { d->qp.bupper[i] = DAQP_INF; d->qp.blower[i] = -DAQP_INF; }
+  d->res.x = (double *) calloc(n + 1, sizeof(double));
+  d->res.lam = (double *) calloc(m + 1, sizeof(double));
+  /* zeroed, with room to spare: the workspace's tail depends on daqp's build options */
+  d->work = (DAQPWorkspace *) calloc(1, sizeof(DAQPWorkspace) + 256);
+  if (!d->qp.H || !d->qp.A || !d->qp.f || !d->qp.bupper || !d->qp.blower || !d->qp.sense
+      || !d->res.x || !d->res.lam || !d->work || !d->bound_row || !d->bound_a || !d->gen_rows)
+    return;
+  double t;
+  d->ok = setup_daqp(&d->qp, d->work, &t); /* the Hessian is factorised here, once */
+}
+
+static void so_daqp_free(SoDaqp *d) {
+  if (d->ok >= 0) { free_daqp_workspace(d->work); free_daqp_ldp(d->work); }
+  free(d->work); free(d->bound_row); free(d->bound_a); free(d->gen_rows);
+  free(d->qp.H); free(d->qp.A); free(d->qp.f); free(d->qp.bupper); free(d->qp.blower);
+  free(d->qp.sense); free(d->res.x); free(d->res.lam);
+}
+
+static void so_daqp_cold(SoDaqp *d) {
+  if (d->ok < 0) return;
+  deactivate_constraints(d->work);
+  reset_daqp_workspace(d->work);
+}
+
+/* Vectors in, solve from the last working set (once more from none on a failure). */
+static int so_daqp_solve(SoDaqp *d, const double *q, const double *lo, const double *up) {
+  if (d->ok < 0) return d->ok;
+  int n = d->n;
+  for (int j = 0; j < n; ++j) {
+    d->qp.f[j] = q[j];
+    int r = d->bound_row[j];
+    if (r < 0) { d->qp.bupper[j] = DAQP_INF; d->qp.blower[j] = -DAQP_INF; continue; }
+    double a = d->bound_a[j], l = lo[r], u = up[r];
+    l = l <= -BIG ? -DAQP_INF : l / a;
+    u = u >= BIG ? DAQP_INF : u / a;
+    d->qp.blower[j] = l;
+    d->qp.bupper[j] = u - l < MIN_WIDTH ? l + MIN_WIDTH : u;
+  }
+  for (int i = 0; i < d->mg; ++i) {
+    int r = d->gen_rows[i];
+    double l = lo[r], u = up[r];
+    d->qp.blower[n + i] = l;
+    d->qp.bupper[n + i] = u - l < MIN_WIDTH ? l + MIN_WIDTH : u;
+  }
+  int flag = update_ldp(UPDATE_v + UPDATE_d, d->work);
+  if (flag < 0) return flag;
+  daqp_solve(&d->res, d->work);
+  if (d->res.exitflag < 0) {
+    so_daqp_cold(d);
+    daqp_solve(&d->res, d->work);
+  }
+  return d->res.exitflag;
+}
+
+/* ints: n, nrow, nf, ns, nd, N, ntheta, affine, ncurve, ngrid, n_band_rows,
+         n_red, mg_red, mg_full, n_check;
+   dbl: F_scale, S_scale, travel_max, v0, dv */
+CASADI_SYMBOL_EXPORT void *so_new(const int *ints, const double *dbl, const double *H,
+    const double *A, const double *G, const double *Vu, const double *q_const,
+    const double *ncmin, const double *ncmax, const int *crows, const double *clo,
+    const double *chi, const double *lb_slack, const double *ub_slack,
+    const int *red_bound_row, const double *red_bound_a, const int *red_gen,
+    const int *full_bound_row, const double *full_bound_a, const int *full_gen,
+    const int *chk_rows) {
+  SoQP *s = (SoQP *) calloc(1, sizeof(SoQP));
+  if (!s) return NULL;
+  s->n = ints[0]; s->nrow = ints[1]; s->nf = ints[2]; s->ns = ints[3]; s->nd = ints[4];
+  s->N = ints[5]; s->ntheta = ints[6]; s->affine = ints[7]; s->ncurve = ints[8];
+  s->ngrid = ints[9]; s->nb = ints[10];
+  int n_red = ints[11], mg_red = ints[12], mg_full = ints[13];
+  s->nchk = ints[14];
+  s->ng = 2 * s->nf + s->ns;
+  s->F_scale = dbl[0]; s->S_scale = dbl[1]; s->travel_max = dbl[2]; s->v0 = dbl[3];
+  s->dv = dbl[4];
+  int n = s->n, nf = s->nf, nsl = s->nrow - s->nb - 2 * s->ns;
+  s->G = so_copy(G, (long) s->ng * s->ntheta);
+  s->Vu = so_copy(Vu, (long) nf * nf);
+  s->q_const = so_copy(q_const, n);
+  s->ncmin = so_copy(ncmin, nf); s->ncmax = so_copy(ncmax, nf);
+  s->crows = so_copyi(crows, (long) s->ncurve * s->N);
+  s->clo = so_copy(clo, (long) s->ncurve * s->ngrid);
+  s->chi = so_copy(chi, (long) s->ncurve * s->ngrid);
+  s->lb_slack = so_copy(lb_slack, nsl); s->ub_slack = so_copy(ub_slack, nsl);
+  s->A = so_copy(A, (long) s->nrow * n);
+  s->chk_rows = so_copyi(chk_rows, s->nchk);
+  s->g = (double *) malloc(s->ng * sizeof(double));
+  s->vhat = (double *) malloc((nf + 1) * sizeof(double));
+  s->q = (double *) malloc(n * sizeof(double));
+  s->lo = (double *) malloc(s->nrow * sizeof(double));
+  s->up = (double *) malloc(s->nrow * sizeof(double));
+  if (n_red > 0) /* else no reduced problem: every step solves the whole QP */
+    so_daqp_init(&s->red, n_red, n, H, A, red_bound_row, red_bound_a, red_gen, mg_red);
+  else
+    s->red.ok = -100;
+  so_daqp_init(&s->full, n, n, H, A, full_bound_row, full_bound_a, full_gen, mg_full);
+  return s;
+}
+
+/* daqp's set-up flags of the reduced and the full problem (negative: failed). */
+CASADI_SYMBOL_EXPORT void so_status(void *h, int *flags) {
+  SoQP *s = (SoQP *) h;
+  flags[0] = s->red.ok; flags[1] = s->full.ok;
+}
+
+static double so_interp(const double *tab, int ngrid, double v0, double dv, double v) {
+  double x = (v - v0) / dv;
+  if (x <= 0.0) return tab[0];
+  if (x >= ngrid - 1) return tab[ngrid - 1];
+  int i = (int) x;
+  if (i > ngrid - 2) i = ngrid - 2;
+  double a = x - i;
+  return (1.0 - a) * tab[i] + a * tab[i + 1];
+}
+
+/* q (n), lo / up (rows of A): CondensedQP.vectors. */
+CASADI_SYMBOL_EXPORT void so_vectors(void *h, const double *theta, const double *fnom,
+    double *q, double *lo, double *up) {
+  SoQP *s = (SoQP *) h;
+  int nf = s->nf, ns = s->ns, nt = s->ntheta, nb = s->nb;
+  for (int i = 0; i < s->ng; ++i) {
+    const double *r = s->G + (long) i * nt;
+    double acc = 0.0;
+    for (int j = 0; j < nt; ++j) acc += r[j] * theta[j];
+    s->g[i] = acc;
+  }
+  for (int i = 0; i < s->n; ++i) q[i] = s->q_const[i];
+  for (int i = 0; i < nf; ++i) q[i] = s->g[i] * s->F_scale;
+  const double *vc = s->g + nf, *dc = s->g + 2 * nf;
+  for (int i = 0; i < nf; ++i) {
+    const double *r = s->Vu + (long) i * nf;
+    double acc = vc[i];
+    for (int j = 0; j < nf; ++j) acc += r[j] * fnom[j];
+    s->vhat[i] = acc;
+  }
+  if (s->affine) {
+    for (int i = 0; i < nf; ++i) {
+      int pos = s->vhat[i] >= 0.0;
+      double a_off = s->ncmin[i] * vc[i], c_off = s->ncmax[i] * vc[i];
+      lo[i] = -BIG;
+      up[i] = pos ? a_off : BIG;
+      lo[nf + i] = pos ? -BIG : a_off;
+      up[nf + i] = BIG;
+      lo[2 * nf + i] = pos ? c_off : -BIG;
+      up[2 * nf + i] = BIG;
+      lo[3 * nf + i] = -BIG;
+      up[3 * nf + i] = pos ? BIG : c_off;
+    }
+  } else {
+    for (int i = 0; i < nf; ++i) {
+      double v = s->vhat[i], vp = v > 0.0 ? v : 0.0, vn = v - vp;
+      lo[i] = s->ncmax[i] * vp + s->ncmin[i] * vn;
+      up[i] = s->ncmin[i] * vp + s->ncmax[i] * vn;
+    }
+    for (int c = 0; c < s->ncurve; ++c) {
+      const double *tl = s->clo + (long) c * s->ngrid, *th = s->chi + (long) c * s->ngrid;
+      for (int k = 0; k < s->N; ++k) {
+        int r = s->crows[c * s->N + k];
+        lo[r] = so_interp(tl, s->ngrid, s->v0, s->dv, s->vhat[r]);
+        up[r] = so_interp(th, s->ngrid, s->v0, s->dv, s->vhat[r]);
+      }
+    }
+  }
+  double Ss = s->S_scale, tm = s->travel_max;
+  for (int i = 0; i < ns; ++i) {
+    lo[nb + i] = -BIG;
+    up[nb + i] = (tm - dc[i]) / Ss;
+    lo[nb + ns + i] = (-tm - dc[i]) / Ss;
+    up[nb + ns + i] = BIG;
+  }
+  int nsl = s->nrow - nb - 2 * ns;
+  for (int i = 0; i < nsl; ++i) {
+    lo[nb + 2 * ns + i] = s->lb_slack[i];
+    up[nb + 2 * ns + i] = s->ub_slack[i];
+  }
+}
+
+/* One step: the vectors, then the QP without the travel slacks (forces and band slacks
+   only); if its solution keeps every row with a travel slack satisfied at zero slack, it
+   is the full QP's optimum (the slacks cost a nonnegative linear term and are coupled to
+   nothing else), else the full QP is solved. Each from its last working set, with the
+   Hessian factorised at set-up. z (n) out; info: [seconds, iterations, full QP solved].
+   Returns daqp's exit flag (> 0: optimal). */
+CASADI_SYMBOL_EXPORT int so_step(void *h, const double *theta, const double *fnom, double *z,
+    double *info) {
+  SoQP *s = (SoQP *) h;
+  struct timespec t0, t1;
+  clock_gettime(CLOCK_MONOTONIC, &t0);
+  so_vectors(h, theta, fnom, s->q, s->lo, s->up);
+  int n = s->n, nr = s->red.n, flag = -100, iters = 0, full = 1;
+  if (s->red.ok >= 0) {
+    flag = so_daqp_solve(&s->red, s->q, s->lo, s->up);
+    iters += s->red.res.iter;
+    if (flag > 0) {
+      full = 0;
+      for (int i = 0; i < s->nchk && !full; ++i) {
+        int r = s->chk_rows[i];
+        const double *a = s->A + (long) r * n;
+        double acc = 0.0;
+        for (int j = 0; j < nr; ++j) acc += a[j] * s->red.res.x[j];
+        if (acc > s->up[r] + CHECK_TOL || acc < s->lo[r] - CHECK_TOL) full = 1;
+      }
+      if (!full) {
+        for (int j = 0; j < nr; ++j) z[j] = s->red.res.x[j];
+        for (int j = nr; j < n; ++j) z[j] = 0.0;
+      }
+    }
+  }
+  if (full) {
+    flag = so_daqp_solve(&s->full, s->q, s->lo, s->up);
+    iters += s->full.res.iter;
+    for (int j = 0; j < n; ++j) z[j] = s->full.res.x[j];
+  }
+  clock_gettime(CLOCK_MONOTONIC, &t1);
+  info[0] = (double) (t1.tv_sec - t0.tv_sec) + 1e-9 * (double) (t1.tv_nsec - t0.tv_nsec);
+  info[1] = iters;
+  info[2] = full;
+  return flag;
+}
+
+/* Where the policy step reads theta (states ix of x, road inputs iw of w) and the soft and
+   hard forces of each damper in the measurements y. */
+CASADI_SYMBOL_EXPORT int so_policy_setup(void *h, int nx, const int *ix, int nw, const int *iw,
+    int nd, const int *isoft, const int *ihard) {
+  SoQP *s = (SoQP *) h;
+  s->pol_nx = nx; s->pol_nw = nw; s->pol_nd = nd;
+  s->pol_ix = so_copyi(ix, nx); s->pol_iw = so_copyi(iw, nw);
+  s->pol_isoft = so_copyi(isoft, nd); s->pol_ihard = so_copyi(ihard, nd);
+  s->theta = (double *) calloc(s->ntheta, sizeof(double));
+  s->fnom = (double *) calloc(s->nf, sizeof(double));
+  s->fprev = (double *) calloc(s->nf, sizeof(double));
+  return s->pol_ix && s->pol_iw && s->pol_isoft && s->pol_ihard && s->theta && s->fnom
+         && s->fprev;
+}
+
+/* The whole controller step on a success: theta from the plant state x and the road w
+   (n_dist rows, ncols columns, C order; past its last column the road is held), the
+   nominal forces (the previous plan shifted when have_plan, else zero), so_step, the plan
+   F (nf) [N] and the command: its first stage projected onto [min, max] of the measured
+   soft and hard forces in y. A failure (flag <= 0, or a solution not finite) leaves F and
+   cmd alone and the previous plan in place. */
+CASADI_SYMBOL_EXPORT int so_policy(void *h, const double *x, const double *w, int ncols,
+    const double *y, int have_plan, double *cmd, double *F, double *z, double *info) {
+  SoQP *s = (SoQP *) h;
+  int nx = s->pol_nx, nw = s->pol_nw, nd = s->pol_nd, nf = s->nf;
+  for (int i = 0; i < nx; ++i) s->theta[i] = x[s->pol_ix[i]];
+  for (int k = 0; k <= s->N; ++k) {
+    int col = k < ncols ? k : ncols - 1;
+    for (int j = 0; j < nw; ++j) s->theta[nx + k * nw + j] = w[(long) s->pol_iw[j] * ncols + col];
+  }
+  if (have_plan) {
+    for (int i = 0; i < nf - nd; ++i) s->fnom[i] = s->fprev[i + nd];
+    for (int i = nf - nd; i < nf; ++i) s->fnom[i] = s->fprev[i];
+  } else {
+    for (int i = 0; i < nf; ++i) s->fnom[i] = 0.0;
+  }
+  int flag = so_step(h, s->theta, s->fnom, z, info);
+  if (flag <= 0) return flag;
+  for (int j = 0; j < s->n; ++j) if (!isfinite(z[j])) return -101;
+  for (int i = 0; i < nf; ++i) s->fprev[i] = F[i] = z[i] * s->F_scale;
+  for (int c = 0; c < nd; ++c) {
+    double a = y[s->pol_isoft[c]], b = y[s->pol_ihard[c]];
+    double lo = a < b ? a : b, hi = a < b ? b : a, f = F[c];
+    cmd[c] = f < lo ? lo : (f > hi ? hi : f);
+  }
+  return flag;
+}
+
+/* The previous plan (nf) [N] the next policy step shifts into its nominal forces. */
+CASADI_SYMBOL_EXPORT void so_set_plan(void *h, const double *F) {
+  SoQP *s = (SoQP *) h;
+  for (int i = 0; i < s->nf; ++i) s->fprev[i] = F[i];
+}
+
+/* Forget the working sets: the next solves start from none. */
+CASADI_SYMBOL_EXPORT void so_reset(void *h) {
+  SoQP *s = (SoQP *) h;
+  so_daqp_cold(&s->red);
+  so_daqp_cold(&s->full);
+}
+
+CASADI_SYMBOL_EXPORT void so_free(void *h) {
+  SoQP *s = (SoQP *) h;
+  if (!s) return;
+  so_daqp_free(&s->red);
+  so_daqp_free(&s->full);
+  free(s->G); free(s->Vu); free(s->q_const); free(s->ncmin); free(s->ncmax); free(s->crows);
+  free(s->clo); free(s->chi); free(s->lb_slack); free(s->ub_slack); free(s->A);
+  free(s->pol_ix); free(s->pol_iw); free(s->pol_isoft); free(s->pol_ihard);
+  free(s->theta); free(s->fnom); free(s->fprev);
+  free(s->chk_rows); free(s->g); free(s->vhat); free(s->q); free(s->lo); free(s->up);
+  free(s);
+}
+"""
+
+_DAQP_LIBRARY: list = []  # the compiled driver of this process once tried: [lib or None]
+
+
+def _daqp_sources() -> tuple[Path, Path] | None:
+    """CasADi's daqp headers and static library, or None where it ships none."""
+    import casadi
+
+    root = Path(casadi.__file__).parent
+    inc, lib = root / "include" / "daqp", root / "libdaqpstat.a"
+    if (inc / "api.h").is_file() and lib.is_file():
+        return inc, lib
+    return None
+
+
+def daqp_library():
+    """The compiled daqp driver (:func:`suspopt._compile.compiled_library`), or None.
+
+    None where no C compiler, no daqp shipped with CasADi or no successful compile is
+    available (once per process); the daqp back end then calls the ``daqp`` package.
+    """
+    if not _DAQP_LIBRARY:
+        from .._compile import compiled_library
+
+        found = _daqp_sources()
+        lib = None
+        if found is not None:
+            inc, archive = found
+            lib = compiled_library(
+                _DRIVER,
+                name="qp_daqp",
+                flags=(f"-I{inc}", "-fvisibility=hidden"),
+                libs=(archive,),
+                instead="the daqp Python package solves each step instead",
+            )
+        if lib is not None:
+            c = lib.lib
+            vp, ip = ctypes.c_void_p, ctypes.c_void_p
+            c.so_new.restype = vp
+            c.so_new.argtypes = [vp] * 21
+            c.so_step.restype = ctypes.c_int
+            c.so_step.argtypes = [vp] * 5
+            c.so_vectors.restype = None
+            c.so_vectors.argtypes = [vp] * 6
+            c.so_reset.restype = None
+            c.so_reset.argtypes = [vp]
+            c.so_free.restype = None
+            c.so_free.argtypes = [vp]
+            c.so_status.restype = None
+            c.so_status.argtypes = [vp, ip]
+            c.so_policy_setup.restype = ctypes.c_int
+            c.so_policy_setup.argtypes = [vp, ctypes.c_int, vp, ctypes.c_int, vp, ctypes.c_int, vp, vp]
+            c.so_set_plan.restype = None
+            c.so_set_plan.argtypes = [vp, vp]
+            c.so_policy.restype = ctypes.c_int
+            c.so_policy.argtypes = [vp, vp, vp, ctypes.c_int, vp, ctypes.c_int, vp, vp, vp, vp]
+        _DAQP_LIBRARY.append(lib)
+    return _DAQP_LIBRARY[0]
+
+
+def _bounds_and_rows(A: np.ndarray, n: int, rows: np.ndarray):
+    """daqp's split of ``rows`` of ``A`` over the first ``n`` variables.
+
+    A row with one nonzero, positive, at a variable not yet bounded becomes that
+    variable's simple bound; the others are general rows. Returns (bound_row (n,) int32,
+    -1 for none; bound_a (n,); general rows int32).
+    """
+    bound_row = np.full(n, -1, dtype=np.int32)
+    bound_a = np.ones(n)
+    general = []
+    for r in rows:
+        nz = np.flatnonzero(A[r, :n])
+        if nz.size == 1 and A[r, nz[0]] > 0 and bound_row[nz[0]] < 0:
+            bound_row[nz[0]] = r
+            bound_a[nz[0]] = A[r, nz[0]]
+        else:
+            general.append(r)
+    return bound_row, bound_a, np.array(general, dtype=np.int32)
+
+
+class _Backend:
+    """The shared step: vectors in numpy, warm start from the shifted solution, solve."""
+
+    def __init__(self, qp: CondensedQP) -> None:
+        self.qp = qp
+        #: Input buffers a caller may fill in place (``step(b.theta, b.F_nom, ...)``).
+        self.theta = np.zeros(qp.nx + (qp.N + 1) * qp.nw)
+        self.F_nom = np.zeros(qp.N * qp.nd)
+
+    def step(self, theta: np.ndarray, F_nom: np.ndarray, z_prev):
+        """(z, ok, status, seconds) for ``theta`` and the nominal forces [N]."""
+        q, lb, ub = self.qp.vectors(theta, F_nom)
+        z_warm = None if z_prev is None else self.qp.shift(z_prev)
+        return self.solve(q, lb, ub, z_warm)
+
+
+class OSQPBackend(_Backend):
+    """OSQP with the QP's matrices set up once; per step: vectors, warm start, solve.
+
+    ``PRIVATE_FAST_PATH``: call the extension object behind ``osqp.OSQP`` directly when it
+    has the methods used (a private interface; the public one is the fallback, and the
+    test suite runs the MPC with this switched off).
+
+    Parameters
+    ----------
+    qp : CondensedQP
+        The QP.
+    settings : dict
+        OSQP settings (:meth:`suspopt.mpc.MPCConfig.osqp_settings`).
+    """
+
+    PRIVATE_FAST_PATH = True
+
+    def __init__(self, qp: CondensedQP, settings: dict) -> None:
+        import osqp
+
+        super().__init__(qp)
+        self._osqp = osqp
+        self.settings = settings
+        self.ok = {osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE}
+        self.solver = None
+        self.reset()
+
+    def reset(self) -> None:
+        """A freshly set-up solver: no warm start and no adapted step size (rho) remain.
+
+        A solver not used since its set-up is fresh already and is kept.
+        """
+        if self.solver is not None and not self._used:
+            return
+        self._used = False
+        qp = self.qp
+        self.solver = self._osqp.OSQP()
+        q0, l0, u0 = qp.vectors(np.zeros(qp.nx + (qp.N + 1) * qp.nw), np.zeros(qp.N * qp.nd))
+        self.solver.setup(qp.P, q0, qp.A, l0, u0, **self.settings)
+        # The extension object behind the Python wrapper: calling it directly saves the
+        # wrapper's per-call bookkeeping (about 20 us); the public API is the fallback.
+        core = getattr(self.solver, "_solver", None)
+        fast = all(hasattr(core, a) for a in ("update_data_vec", "warm_start", "solve"))
+        self._core = core if (fast and self.PRIVATE_FAST_PATH) else None
+
+    def solve(self, q, lb, ub, z_warm):
+        """(z, ok, status, seconds) of the QP with vectors ``q, lb, ub``."""
+        self._used = True
+        core = self._core
+        if core is not None:
+            core.update_data_vec(q=q, l=lb, u=ub)
+            if z_warm is not None:
+                core.warm_start(z_warm, None)
+            core.solve()
+            info = core.info
+            z = np.array(core.solution.x)
+            return z, info.status_val in self.ok, str(info.status), float(info.solve_time)
+        self.solver.update(q=q, l=lb, u=ub)  # the public API
+        if z_warm is not None:
+            self.solver.warm_start(x=z_warm)
+        res = self.solver.solve(raise_error=False)
+        return (
+            np.array(res.x),
+            res.info.status_val in self.ok,
+            str(res.info.status),
+            float(res.info.solve_time),
+        )
+
+
+class CvxpyBackend(_Backend):
+    """The same QP with cvxpy Parameters (DPP), solved by OSQP through cvxpy.
+
+    Parameters
+    ----------
+    qp : CondensedQP
+        The QP.
+    settings : dict
+        OSQP settings; those cvxpy passes on are used.
+    """
+
+    BIG = 1e9  # stands for an infinite bound (cvxpy parameters must be finite)
+
+    def __init__(self, qp: CondensedQP, settings: dict) -> None:
+        import cvxpy as cp
+
+        super().__init__(qp)
+        self.cp = cp
+        n = qp.n_z
+        m = qp.A.shape[0]
+        self.z = cp.Variable(n)
+        self.q = cp.Parameter(n)
+        self.l = cp.Parameter(m)
+        self.u = cp.Parameter(m)
+        L = qp.cholesky_factor()
+        objective = 0.5 * cp.sum_squares(L.T @ self.z) + self.q @ self.z
+        Az = qp.A @ self.z
+        self.problem = cp.Problem(cp.Minimize(objective), [Az >= self.l, Az <= self.u])
+        keep = {
+            "eps_abs",
+            "eps_rel",
+            "max_iter",
+            "polishing",
+            "adaptive_rho",
+            "alpha",
+            "rho",
+            "sigma",
+            "scaling",
+            "check_termination",
+        }
+        self.settings = {k: v for k, v in settings.items() if k in keep}
+        self.reset()
+
+    def reset(self) -> None:
+        """The next solve sets OSQP up afresh (cvxpy keeps the last one to warm-start)."""
+        self._fresh = True
+        self.z.value = None
+
+    def solve(self, q, lb, ub, z_warm):
+        """(z, ok, status, seconds) of the QP with vectors ``q, lb, ub``."""
+        cp = self.cp
+        self.q.value = q
+        self.l.value = np.clip(lb, -self.BIG, self.BIG)
+        self.u.value = np.clip(ub, -self.BIG, self.BIG)
+        if z_warm is not None:
+            self.z.value = z_warm
+        warm, self._fresh = not self._fresh, False
+        t0 = time.perf_counter()
+        try:
+            self.problem.solve(solver=cp.OSQP, warm_start=warm, **self.settings)
+        except cp.error.SolverError as exc:
+            return None, False, f"solver error: {exc}", time.perf_counter() - t0
+        status = self.problem.status
+        ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and self.z.value is not None
+        z = np.array(self.z.value) if ok else None
+        return z, ok, str(status), time.perf_counter() - t0
+
+
+#: daqp's exit flags (api.h): > 0 optimal.
+DAQP_STATUS = {
+    1: "optimal",
+    2: "soft optimal",
+    -1: "infeasible",
+    -2: "cycling",
+    -3: "unbounded",
+    -4: "iteration limit",
+    -5: "nonconvex",
+    -6: "overdetermined initial working set",
+}
+
+
+class DaqpBackend(_Backend):
+    """daqp, exact: the compiled one-call step, or the ``daqp`` package per step.
+
+    See the module docstring. :attr:`compiled` says which; :attr:`full_solves` counts the
+    steps that needed the whole QP (a travel row active).
+
+    Parameters
+    ----------
+    qp : CondensedQP
+        The QP; its Hessian must be positive definite (positive travel and band
+        weights), which :class:`~suspopt.mpc.MPCConfig` checks.
+    """
+
+    def __init__(self, qp: CondensedQP, settings: dict | None = None) -> None:
+        super().__init__(qp)
+        A = qp.A.toarray()
+        n = qp.n_z
+        self._A = A
+        self._H = np.ascontiguousarray(qp.P.toarray())
+        self.full_solves = 0
+        lib = daqp_library()
+        self.compiled = lib is not None
+        self._h = None
+        if lib is not None:
+            self._setup_compiled(lib, A, n)
+        else:
+            import daqp
+
+            self._daqp = daqp
+            br, ba, gen = _bounds_and_rows(A, n, np.arange(A.shape[0]))
+            self._py = (br, ba, gen, np.ascontiguousarray(A[gen]))
+        self.reset()
+
+    def _setup_compiled(self, lib, A: np.ndarray, n: int) -> None:
+        qp = self.qp
+        nf = qp.N * qp.nd
+        nr = nf + qp.n_e  # the variables of the QP without travel slacks
+        uses_s = np.any(A[:, nr:] != 0.0, axis=1)
+        red_rows = np.flatnonzero(~uses_s)
+        chk_rows = np.flatnonzero(uses_s).astype(np.int32)
+        # the reduction is exact only if the travel slacks are coupled to nothing in the
+        # cost and cost a nonnegative linear term (zero slack then is optimal)
+        decoupled = not np.any(self._H[:nr, nr:]) and np.all(qp.q_const[nr:] >= 0.0)
+        if not decoupled or nr == n:
+            nr, red_rows, chk_rows = 0, red_rows[:0], chk_rows[:0]
+        rb = _bounds_and_rows(A, nr, red_rows)
+        fb = _bounds_and_rows(A, n, np.arange(A.shape[0]))
+        ints = np.array(
+            [
+                n,
+                A.shape[0],
+                nf,
+                qp.N * qp.nt,
+                qp.nd,
+                qp.N,
+                qp.G.shape[1],
+                int(qp.band == "affine"),
+                qp.curve_rows.shape[0],
+                V_GRID.size,
+                qp.n_band_rows,
+                nr,
+                rb[2].size,
+                fb[2].size,
+                chk_rows.size,
+            ],
+            dtype=np.int32,
+        )
+        dbl = np.array(
+            [qp.F_scale, qp.S_scale, qp.travel_max, V_GRID[0], V_GRID[1] - V_GRID[0]]
+        )
+
+        def f64(a):
+            return np.ascontiguousarray(a, dtype=np.float64)
+
+        def i32(a):
+            return np.ascontiguousarray(a, dtype=np.int32)
+
+        args = [
+            ints,
+            dbl,
+            self._H,
+            f64(A),
+            f64(qp.G),
+            f64(qp.Vu),
+            f64(qp.q_const),
+            f64(-qp.c_min / qp.F_scale),
+            f64(-qp.c_max / qp.F_scale),
+            i32(qp.curve_rows),
+            f64(qp.curve_lo),
+            f64(qp.curve_hi),
+            f64(qp.l_bounds),
+            f64(qp.u_bounds),
+            i32(rb[0]),
+            f64(rb[1]),
+            i32(rb[2]),
+            i32(fb[0]),
+            f64(fb[1]),
+            i32(fb[2]),
+            chk_rows,
+        ]
+        c = lib.lib
+        h = c.so_new(*[a.ctypes.data for a in args])  # copies what it keeps
+        if not h:
+            raise MemoryError("SemiActiveMPC: the daqp back end could not allocate its QP.")
+        self._h = h
+        self._lib = lib  # keeps the library loaded while the handle lives
+        self._free = c.so_free
+        flags = np.zeros(2, dtype=np.int32)
+        c.so_status(h, flags.ctypes.data)
+        if flags[1] < 0 or (nr and flags[0] < 0):
+            raise ValueError(
+                "SemiActiveMPC: daqp could not set the QP up (status "
+                f"{DAQP_STATUS.get(int(min(flags)), int(min(flags)))!r}): its Hessian must "
+                "be positive definite."
+            )
+        self._z = np.zeros(n)
+        self._info = np.zeros(3)
+        self._c_step, self._c_reset, self._c_vectors = c.so_step, c.so_reset, c.so_vectors
+        self._ptr = (self._z.ctypes.data, self._info.ctypes.data)
+        self._in_ptr = (self.theta.ctypes.data, self.F_nom.ctypes.data)
+
+    def policy_step(self, ix, iw, isoft, ihard, n_dist: int, n_y: int, n_xp: int):
+        """A compiled whole controller step for a policy, or None without the compiled path.
+
+        Returns ``(run, set_plan)``: ``set_plan(F)`` makes ``F`` [N] the previous plan;
+        ``run(x, w, y, have_plan) -> flag`` copies the plant state ``x``
+        (``n_xp``,), the road ``w`` (``n_dist``, >= 1 columns) and the measurements ``y``
+        (``n_y``,) into its buffers and calls ``so_policy``; on a success (flag > 0) the
+        plan is in :attr:`plan_F` [N], the command in :attr:`plan_cmd` [N] and the
+        solution in the step's ``z``; ``info`` as for :meth:`step`.
+        """
+        if self._h is None:
+            return None
+        i32 = [np.ascontiguousarray(a, dtype=np.int32) for a in (ix, iw, isoft, ihard)]
+        ok = self._lib.lib.so_policy_setup(
+            self._h, i32[0].size, i32[0].ctypes.data, i32[1].size, i32[1].ctypes.data,
+            i32[2].size, i32[2].ctypes.data, i32[3].ctypes.data,
+        )
+        if not ok:
+            return None
+        nf = self.qp.N * self.qp.nd
+        self.plan_F = np.zeros(nf)
+        self.plan_cmd = np.zeros(self.qp.nd)
+        xb, yb = np.zeros(n_xp), np.zeros(n_y)
+        cols = self.qp.N + 1
+        wb = np.zeros((n_dist, cols))
+        c_pol = self._lib.lib.so_policy
+        h = self._h
+        fixed = (self.plan_cmd.ctypes.data, self.plan_F.ctypes.data, *self._ptr)
+        xp, yp, wp = xb.ctypes.data, yb.ctypes.data, wb.ctypes.data
+
+        def run(x, w, y, have_plan):
+            xb[:] = x
+            yb[:] = y
+            nc = w.shape[1]
+            if nc >= cols:
+                wb[:] = w[:, :cols]
+                nc = cols
+            else:
+                wb[:, :nc] = w
+            return c_pol(h, xp, wp, nc, yp, have_plan, *fixed)
+
+        c_set = self._lib.lib.so_set_plan
+
+        def set_plan(F):
+            F = np.ascontiguousarray(F, dtype=np.float64)
+            c_set(h, F.ctypes.data)
+
+        return run, set_plan
+
+    def __del__(self) -> None:
+        h, self._h = getattr(self, "_h", None), None
+        if h:
+            self._free(h)
+
+    def reset(self) -> None:
+        """Forget the working sets: the next step starts from none."""
+        if self._h is not None:
+            self._c_reset(self._h)
+        self._x_prev = None
+
+    def vectors(self, theta: np.ndarray, F_nom: np.ndarray):
+        """``q, l, u`` as the compiled step computes them (:meth:`CondensedQP.vectors`)."""
+        if self._h is None:
+            return self.qp.vectors(theta, F_nom)
+        theta = np.ascontiguousarray(theta, dtype=np.float64)
+        F_nom = np.ascontiguousarray(F_nom, dtype=np.float64)
+        q = np.empty(self.qp.n_z)
+        lo = np.empty(self._A.shape[0])
+        up = np.empty_like(lo)
+        self._c_vectors(
+            self._h, theta.ctypes.data, F_nom.ctypes.data, q.ctypes.data, lo.ctypes.data,
+            up.ctypes.data,
+        )
+        return q, lo, up
+
+    def step(self, theta: np.ndarray, F_nom: np.ndarray, z_prev):
+        """(z, ok, status, seconds): one compiled call (see the class)."""
+        if self._h is None:
+            return super().step(theta, F_nom, z_prev)
+        if theta is not self.theta:
+            self.theta[:] = theta
+        if F_nom is not self.F_nom:
+            self.F_nom[:] = F_nom
+        flag = self._c_step(self._h, *self._in_ptr, *self._ptr)
+        info = self._info
+        if info[2]:
+            self.full_solves += 1
+        return self._z.copy(), flag > 0, DAQP_STATUS.get(flag, str(flag)), float(info[0])
+
+    def solve(self, q, lb, ub, z_warm):
+        """The ``daqp`` package on the whole QP (no compiled driver)."""
+        br, ba, gen, Ag = self._py
+        has = br >= 0
+        r = np.where(has, br, 0)
+        lo_b = np.where(has & (lb[r] > -1e30), lb[r] / ba, -1e30)
+        up_b = np.where(has & (ub[r] < 1e30), ub[r] / ba, 1e30)
+        blower = np.concatenate([lo_b, lb[gen]])
+        bupper = np.concatenate([up_b, ub[gen]])
+        bupper = np.maximum(bupper, blower + 1e-10)  # no row is an equality (see the C)
+        t0 = time.perf_counter()
+        x, _, flag, _ = self._daqp.solve(
+            self._H, q, Ag, bupper, blower, np.zeros(bupper.size, dtype=np.int32)
+        )
+        dt = time.perf_counter() - t0
+        ok = flag > 0
+        return (np.array(x) if ok else None), ok, DAQP_STATUS.get(flag, str(flag)), dt
