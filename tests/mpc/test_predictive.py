@@ -101,7 +101,8 @@ def test_the_road_window_holds_the_last_sample_or_levels_the_road(columns, previ
 def _failing(pol, name):
     """Make every later solve of ``pol`` fail, as its solver would report it."""
     if name == "SemiActiveMPC":
-        pol.backend.solve = lambda q, lo, up, z: (None, False, "forced failure", 0.0)
+        pol.backend.step = lambda theta, F_nom, z: (None, False, "forced failure", 0.0)
+        pol._fast = None  # the compiled step (daqp) too: every step through backend.step
     else:
         pol.solver.solve = lambda z0, theta: (None, False, "forced failure", 0)
 

@@ -136,7 +136,10 @@ def test_closed_loop_reacts_to_a_bump_before_the_wheel_reaches_it():
 
 def test_fallback_is_counted_and_passive():
     mpc = SemiActiveMPC(
-        CAR, config=MPCConfig(solver_options={"max_iter": 1, "check_termination": 1})
+        CAR,
+        config=MPCConfig(
+            backend="osqp", solver_options={"max_iter": 1, "check_termination": 1}
+        ),
     )
     ev = evaluate(CAR, mpc, road=iso8608("C", 40.0, 0.05, seed=1), speed_mps=20.0, duration_s=0.2)
     run = ev.runs[0]
@@ -147,19 +150,25 @@ def test_fallback_is_counted_and_passive():
     assert run.metrics["max_band_distance_N"] <= 1e-9
 
 
-def test_fallback_uses_the_previous_plan_shifted():
-    pol = SemiActiveMPC(CAR).policy()
+@pytest.mark.parametrize("backend", ["daqp", "osqp"])
+def test_fallback_uses_the_previous_plan_shifted(backend):
+    pol = SemiActiveMPC(CAR, config=MPCConfig(backend=backend)).policy()
     plant = pol.mpc.plant
     y = np.asarray(plant.measure(X_MOVING, [C_MIN], [0.0, 0.0], plant.p), dtype=float).ravel()
     iv = plant.velocity_index[0]
     W = np.zeros((2, 21))
     pol(0.0, y, X_MOVING, W)
     plan = pol.F_plan.copy()
-    pol.backend.solve = lambda q, lo, u, z: (None, False, "forced failure", 0.0)
+    if pol._fast is not None:  # the compiled step reports daqp's iteration limit
+        pol._fast = (lambda x, w, y, have_plan: -4, pol._fast[1])
+        status = "iteration limit"
+    else:
+        pol.backend.step = lambda theta, F_nom, z: (None, False, "forced failure", 0.0)
+        status = "forced failure"
     F = pol(0.005, y, X_MOVING, W)
     lo, hi = band(y[iv], C_MIN, C_MAX)
     assert F[0] == pytest.approx(np.clip(plan[1], lo, hi))
-    assert pol.fallbacks == 1 and pol.last_fallback and pol.last_status == "forced failure"
+    assert pol.fallbacks == 1 and pol.last_fallback and pol.last_status == status
 
 
 class _Recorder:
@@ -174,7 +183,7 @@ class _Recorder:
 
 
 def test_real_time_path_updates_only_vectors():
-    pol = SemiActiveMPC(CAR).policy()
+    pol = SemiActiveMPC(CAR, config=MPCConfig(backend="osqp")).policy()
     rec = _Recorder(pol.backend._core)
     pol.backend._core = rec
     plant = pol.mpc.plant
@@ -305,14 +314,14 @@ def test_the_public_osqp_interface_gives_the_same_commands_as_the_fast_path(monk
     from suspopt.models import quarter_car
     from suspopt.models.semiactive import SemiActive
     from suspopt.mpc import MPCConfig, SemiActiveMPC
-    from suspopt.mpc.controller import _OSQPBackend
+    from suspopt.mpc.backends import OSQPBackend as _OSQPBackend
     from suspopt.road import iso8608
 
     car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=SemiActive(300.0, 4000.0))
     road = iso8608("C", 40.0, 0.05, seed=2)
 
     def run():
-        mpc = SemiActiveMPC(car, config=MPCConfig(horizon=10))
+        mpc = SemiActiveMPC(car, config=MPCConfig(horizon=10, backend="osqp"))
         ev = evaluate(car, mpc, road=road, speed_mps=20.0, duration_s=0.3)
         return ev.runs[0].commands
 
