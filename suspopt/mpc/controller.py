@@ -41,6 +41,9 @@ __all__ = ["MPCConfig", "MPCPlan", "SemiActiveMPC"]
 #: The QP back ends (the default first); the same tuple as ``QP_BACKENDS``.
 BACKENDS = QP_BACKENDS
 BANDS = ("box", "affine")
+#: QP formulations: "auto" chooses; the condensed dense QP is the one implemented, so
+#: "auto" is "condensed" at every horizon (a sparse, stage-wise form is not built yet).
+FORMULATIONS = ("auto", "condensed")
 
 #: OSQP settings the MPC passes through ``solver_options`` (OSQP 1.x names), with the
 #: MPC's defaults: tolerances suited to forces of O(1 kN), warm start on, a bounded
@@ -98,6 +101,11 @@ class MPCConfig(HorizonSettings):
         QP back end (default ``"daqp"``: exact, the fastest measured; see
         :mod:`suspopt.mpc.backends`). daqp needs a positive definite Hessian:
         ``travel_weight > 0`` and, with ``band="affine"``, ``band_weight > 0``.
+    formulation : {"auto", "condensed"}
+        The QP's form (default ``"auto"``): ``"condensed"`` eliminates the states (the
+        forces and slacks are the variables, the dense Hessian factorised once);
+        ``"auto"`` chooses the form by the horizon and the sizes, and with the condensed
+        form the only one implemented it is ``"condensed"`` at every horizon.
     passive_c : float, optional
         Coefficient of the last-resort fallback [N s/m] (default (c_min + c_max) / 2 of
         each damper); binding raises ``ValueError`` if it lies outside a coefficient
@@ -118,6 +126,7 @@ class MPCConfig(HorizonSettings):
     band: str = "box"
     band_weight: float = 1.0
     backend: str = "daqp"
+    formulation: str = "auto"
     lag: bool = True
 
     def __post_init__(self) -> None:
@@ -130,6 +139,9 @@ class MPCConfig(HorizonSettings):
         )
         object.__setattr__(self, "backend", one_of(w, "backend", self.backend, BACKENDS))
         object.__setattr__(self, "band", one_of(w, "band", self.band, BANDS))
+        object.__setattr__(
+            self, "formulation", one_of(w, "formulation", self.formulation, FORMULATIONS)
+        )
         if self.backend == "daqp":
             for name, zero in (
                 ("travel_weight", self.travel_weight == 0.0),

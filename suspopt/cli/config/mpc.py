@@ -101,7 +101,7 @@ def _config_default(cls, name: str):
 
 
 def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
-    from ...mpc import MPCConfig, NMPCConfig
+    from ...mpc import QP_BACKENDS, MPCConfig, NMPCConfig
 
     car = VEHICLES["quarter_car"]
     veh = {k: VEHICLE_KEYS[k] for k in car.params}
@@ -161,7 +161,7 @@ def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
                 {
                     **horizon_keys(MPCConfig),
                     "backend": Key(
-                        Choice(("osqp", "cvxpy")),
+                        Choice(QP_BACKENDS),
                         _config_default(MPCConfig, "backend"),
                         "QP back end",
                     ),
