@@ -422,9 +422,7 @@ def _write_digest(lib: Path, tmp: Path) -> None:
     os.replace(tmp_digest, lib.with_suffix(".sha256"))
 
 
-def _build(
-    folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str], make, libs=()
-):
+def _build(folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str], make, libs=()):
     """Compile ``src`` into ``lib`` in ``folder``, write its digest and load it.
 
     Raises ``OSError``, ``subprocess.SubprocessError`` or :class:`_Rejected`.
@@ -553,9 +551,7 @@ def compiled_library(
     for lib in libs:
         h.update(Path(lib).read_bytes())
     key = h.hexdigest()
-    return _cached(
-        src.replace("@KEY@", key), all_flags, key, name, CompiledLibrary, instead, libs
-    )
+    return _cached(src.replace("@KEY@", key), all_flags, key, name, CompiledLibrary, instead, libs)
 
 
 def _cached(src, flags, key, prefix, make, instead, libs=()):
@@ -588,8 +584,7 @@ def _cached(src, flags, key, prefix, make, instead, libs=()):
                 _WARNED_FOLDERS.add(str(folder))
                 notes.append(f"the cache folder {folder} {wrong}, so nothing is written to it")
             outcome = (
-                f"compiled the {prefix} into the private temporary folder {target} for this "
-                "process"
+                f"compiled the {prefix} into the private temporary folder {target} for this process"
                 if target is not None
                 else "no private temporary folder could be made either"
             )

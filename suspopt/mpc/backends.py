@@ -22,8 +22,8 @@ the solver's own time for the step.
 ``"osqp"`` (:class:`OSQPBackend`)
     OSQP called directly: the matrices are factorised once at set-up, each step only
     updates the vectors q, l, u and warm-starts from the previous solution shifted by
-    one step. ADMM to 1e-3: fast, but the first force can be off the QP's optimum by a
-    few newtons on the quarter car and by hundreds on the full car.
+    one step. ADMM to 1e-3: the first force can be off the QP's optimum by newtons on
+    the quarter car and by tens to hundreds of newtons on the full car.
 ``"cvxpy"`` (:class:`CvxpyBackend`)
     The same QP as a cvxpy problem with Parameters (DPP: canonicalised once), solved by
     OSQP through cvxpy with warm start; readable, slower per step.
@@ -31,11 +31,36 @@ the solver's own time for the step.
 Measured (median and 99th percentile of the whole controller step, ``policy(t, y, x,
 w)``, over 400 closed-loop steps on ISO 8608 class C at 20 m/s, horizon 20 at 5 ms,
 methods interleaved in one process on a shared two-core machine under load, so the
-ratios matter more than the absolute times; ``"first force error"`` is the largest
-difference of the applied first force from a tight reference solve of the same QP,
-relative to the largest force):
+ratios matter more than the absolute times; the first force error is the largest
+difference of the QP's first force from a tight reference solve of the same QP)::
 
-@TABLE@
+    method                        quarter car [ms]   full car [ms]   first force error
+                                  median / p99       median / p99
+    daqp, one compiled call       0.012 / 0.032      0.25 / 6.3      < 1e-6 relative
+      its solver time alone       0.006              0.23
+    osqp (ADMM to 1e-3)           0.107 / 0.253      1.76 / 7.7      0.7 N / 6.9 N
+      its solver time alone       0.041              1.37
+    cvxpy (DPP, OSQP)             3.9 / 11.6         24.7 / 73.9     as osqp
+
+daqp is 9x (quarter car) and 7x (full car, four dampers) faster than OSQP per whole
+step, and exact; OSQP's first force was up to 0.7 N (quarter car) and 6.9 N (full car)
+off the optimum over these steps (issue 15 measured up to 1.5 N and 193 N).
+
+Horizon scan, full car, 200 steps each, median of the whole step [ms]::
+
+    N        10      20      40      80     log-log slope
+    daqp     0.038   0.22    3.9     69     3.7
+    osqp     0.36    1.31    10.6    117    2.8
+
+The condensed dense QP grows faster than linearly in N (an active-set iteration costs
+O(N²) and the number of active-set changes per step grows with N); past N = 20 or so
+the full car misses a 5 ms sample. A sparse, stage-wise form was tried with CasADi's
+``hpipm`` conic (a Riccati interior point; the same QP, its forces agreed with daqp's
+to 1e-9 relative): it did not reach residuals below 1e-8 in 200 iterations, at 1e-7 it
+stopped 1e-5 (relative) off the optimum, and a step took about 8 ms at N = 10 on the
+full car through CasADi's interface (and the conic wrapped in an MX Function crashed
+CasADi 3.8.2), so it is not offered: ``MPCConfig(formulation="auto")`` is the condensed
+form at every horizon.
 """
 
 from __future__ import annotations
@@ -115,7 +140,8 @@ static void so_daqp_init(SoDaqp *d, int n, int ld, const double *H, const double
   int m = n + mg;
   d->qp.n = n; d->qp.m = m; d->qp.ms = n;
   d->qp.H = (double *) malloc((long) n * n * sizeof(double));
-  for (int i = 0; i < n; ++i) for (int j = 0; j < n; ++j) d->qp.H[(long) i * n + j] = H[(long) i * ld + j];
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) d->qp.H[(long) i * n + j] = H[(long) i * ld + j];
   d->qp.A = (double *) malloc(((long) mg * n + 1) * sizeof(double));
   for (int r = 0; r < mg; ++r) for (int j = 0; j < n; ++j)
     d->qp.A[(long) r * n + j] = A[(long) gen_rows[r] * ld + j];
@@ -468,7 +494,16 @@ def daqp_library():
             c.so_status.restype = None
             c.so_status.argtypes = [vp, ip]
             c.so_policy_setup.restype = ctypes.c_int
-            c.so_policy_setup.argtypes = [vp, ctypes.c_int, vp, ctypes.c_int, vp, ctypes.c_int, vp, vp]
+            c.so_policy_setup.argtypes = [
+                vp,
+                ctypes.c_int,
+                vp,
+                ctypes.c_int,
+                vp,
+                ctypes.c_int,
+                vp,
+                vp,
+            ]
             c.so_set_plan.restype = None
             c.so_set_plan.argtypes = [vp, vp]
             c.so_policy.restype = ctypes.c_int
@@ -478,7 +513,7 @@ def daqp_library():
 
 
 def _bounds_and_rows(A: np.ndarray, n: int, rows: np.ndarray):
-    """daqp's split of ``rows`` of ``A`` over the first ``n`` variables.
+    """The split of ``rows`` of ``A`` over the first ``n`` variables for daqp.
 
     A row with one nonzero, positive, at a variable not yet bounded becomes that
     variable's simple bound; the others are general rows. Returns (bound_row (n,) int32,
@@ -730,9 +765,7 @@ class DaqpBackend(_Backend):
             ],
             dtype=np.int32,
         )
-        dbl = np.array(
-            [qp.F_scale, qp.S_scale, qp.travel_max, V_GRID[0], V_GRID[1] - V_GRID[0]]
-        )
+        dbl = np.array([qp.F_scale, qp.S_scale, qp.travel_max, V_GRID[0], V_GRID[1] - V_GRID[0]])
 
         def f64(a):
             return np.ascontiguousarray(a, dtype=np.float64)
@@ -798,8 +831,14 @@ class DaqpBackend(_Backend):
             return None
         i32 = [np.ascontiguousarray(a, dtype=np.int32) for a in (ix, iw, isoft, ihard)]
         ok = self._lib.lib.so_policy_setup(
-            self._h, i32[0].size, i32[0].ctypes.data, i32[1].size, i32[1].ctypes.data,
-            i32[2].size, i32[2].ctypes.data, i32[3].ctypes.data,
+            self._h,
+            i32[0].size,
+            i32[0].ctypes.data,
+            i32[1].size,
+            i32[1].ctypes.data,
+            i32[2].size,
+            i32[2].ctypes.data,
+            i32[3].ctypes.data,
         )
         if not ok:
             return None
@@ -854,7 +893,11 @@ class DaqpBackend(_Backend):
         lo = np.empty(self._A.shape[0])
         up = np.empty_like(lo)
         self._c_vectors(
-            self._h, theta.ctypes.data, F_nom.ctypes.data, q.ctypes.data, lo.ctypes.data,
+            self._h,
+            theta.ctypes.data,
+            F_nom.ctypes.data,
+            q.ctypes.data,
+            lo.ctypes.data,
             up.ctypes.data,
         )
         return q, lo, up

@@ -137,9 +137,7 @@ def test_closed_loop_reacts_to_a_bump_before_the_wheel_reaches_it():
 def test_fallback_is_counted_and_passive():
     mpc = SemiActiveMPC(
         CAR,
-        config=MPCConfig(
-            backend="osqp", solver_options={"max_iter": 1, "check_termination": 1}
-        ),
+        config=MPCConfig(backend="osqp", solver_options={"max_iter": 1, "check_termination": 1}),
     )
     ev = evaluate(CAR, mpc, road=iso8608("C", 40.0, 0.05, seed=1), speed_mps=20.0, duration_s=0.2)
     run = ev.runs[0]

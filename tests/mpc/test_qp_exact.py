@@ -104,7 +104,11 @@ CASES = {
         lambda: iso8608("D", 40.0, 0.05, seed=3),
         {"travel_max": 0.004},
     ),
-    "quarter car, affine band": (QUARTER, lambda: iso8608("C", 40.0, 0.05, seed=3), {"band": "affine"}),
+    "quarter car, affine band": (
+        QUARTER,
+        lambda: iso8608("C", 40.0, 0.05, seed=3),
+        {"band": "affine"},
+    ),
     "quarter car, measured curves": (CURVE_CAR, lambda: iso8608("C", 40.0, 0.05, seed=3), {}),
     "full car": (FULL, lambda: two_tracks("C", 40.0, 0.05, seed=3), {}),
 }
@@ -125,9 +129,7 @@ def test_applied_first_force_is_the_exact_qp_optimum_in_closed_loop(case):
         np.testing.assert_allclose(F0, F_ref, rtol=0, atol=REL * scale)
         band_lo = np.minimum(y[isoft], y[ihard])
         band_hi = np.maximum(y[isoft], y[ihard])
-        np.testing.assert_allclose(
-            cmd, np.clip(F_ref, band_lo, band_hi), rtol=0, atol=REL * scale
-        )
+        np.testing.assert_allclose(cmd, np.clip(F_ref, band_lo, band_hi), rtol=0, atol=REL * scale)
     if "travel limit" in case:  # the whole QP (travel slacks) was needed on some steps
         assert pol.backend.full_solves > 0
     elif case == "quarter car":
@@ -183,7 +185,10 @@ def test_daqp_is_the_default_and_osqp_and_cvxpy_stay():
 
 @pytest.mark.parametrize(
     "kwargs, name",
-    [(dict(travel_weight=0.0), "travel_weight"), (dict(band="affine", band_weight=0.0), "band_weight")],
+    [
+        (dict(travel_weight=0.0), "travel_weight"),
+        (dict(band="affine", band_weight=0.0), "band_weight"),
+    ],
 )
 def test_daqp_needs_a_positive_definite_hessian(kwargs, name):
     with pytest.raises(ValueError, match=rf"backend='daqp' .* {name} must be > 0; got 0"):
@@ -195,3 +200,33 @@ def test_solve_times_report_the_solver_time_per_step():
     pol, rec = _closed_loop(QUARTER, iso8608("C", 40.0, 0.05, seed=3), MPCConfig(horizon=10), 0.1)
     assert len(pol.solve_times) == len(rec.steps) == 20
     assert all(0.0 < t < 1.0 for t in pol.solve_times)
+
+
+def test_without_the_compiled_step_the_daqp_package_gives_the_same_plan(monkeypatch):
+    """No C compiler (or no daqp shipped with CasADi): each step calls the daqp package."""
+    from suspopt.mpc import backends
+
+    x = np.array([0.01, 0.25, -0.004, -0.3])
+    W = np.vstack([0.02 * (np.arange(21) >= 6), np.zeros(21)])
+    cfg = MPCConfig(horizon=20, travel_max=0.004)
+    compiled = SemiActiveMPC(QUARTER, config=cfg).plan(x=x, w_ahead=W)
+    monkeypatch.setattr(backends, "daqp_library", lambda: None)
+    mpc = SemiActiveMPC(QUARTER, config=cfg)
+    pol = mpc.policy()
+    assert not pol.backend.compiled and pol._fast is None
+    plain = mpc.plan(x=x, w_ahead=W)
+    qp = pol.qp
+    theta = np.concatenate([x, W.T.ravel()])
+    F_ref = qp.forces(reference(qp, *qp.vectors(theta, np.zeros(qp.N))))
+    scale = np.abs(F_ref).max()
+    np.testing.assert_allclose(plain.forces[0], F_ref, rtol=0, atol=REL * scale)
+    np.testing.assert_allclose(compiled.forces[0], F_ref, rtol=0, atol=REL * scale)
+
+
+@pytest.mark.parametrize("formulation", ["auto", "condensed"])
+def test_formulation_auto_is_the_condensed_qp(formulation):
+    assert MPCConfig(formulation=formulation).formulation == formulation
+    with pytest.raises(
+        ValueError, match="unknown formulation 'banded'; available: auto, condensed"
+    ):
+        MPCConfig(formulation="banded")
