@@ -7,6 +7,9 @@ kept in the cache folder (``$SUSPOPT_CACHE``, else ``$XDG_CACHE_HOME/suspopt``, 
 ``~/.cache/suspopt``), so a model structure is compiled once per machine, not per call.
 Where no C compiler is found (or ``SUSPOPT_JIT=0``), :func:`compiled_loop` returns
 ``None`` and the caller evaluates the same Functions in CasADi's virtual machine.
+:func:`compiled_library` compiles any C source (optionally after CasADi Functions, and
+linked with given archives, whose contents enter the key) into the same cache under the
+same rules; the QP MPC's daqp step (:mod:`suspopt.mpc.backends`) is one.
 
 The cache is verified, not trusted. Beside each ``loop_<key>.so`` lies
 ``loop_<key>.sha256`` (``sha256sum`` format), written after the library is complete and

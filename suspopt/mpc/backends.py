@@ -463,6 +463,17 @@ def daqp_library():
 
     None where no C compiler, no daqp shipped with CasADi or no successful compile is
     available (once per process); the daqp back end then calls the ``daqp`` package.
+
+    Returns
+    -------
+    CompiledLibrary or None
+        The loaded, verified library (its ``lib`` has ``so_new``, ``so_step``, ...).
+
+    Examples
+    --------
+    >>> lib = daqp_library()
+    >>> lib is None or callable(lib.lib.so_step)
+    True
     """
     if not _DAQP_LIBRARY:
         from .._compile import compiled_library
@@ -542,7 +553,24 @@ class _Backend:
         self.F_nom = np.zeros(qp.N * qp.nd)
 
     def step(self, theta: np.ndarray, F_nom: np.ndarray, z_prev):
-        """(z, ok, status, seconds) for ``theta`` and the nominal forces [N]."""
+        """One step: the vectors (:meth:`CondensedQP.vectors`), a warm start, the solve.
+
+        Parameters
+        ----------
+        theta : ndarray
+            The prediction's start and the road samples over the horizon,
+            ``[x0; w_0 .. w_N]`` (SI units).
+        F_nom : ndarray
+            The nominal forces F_0 ... F_{N-1} [N] (the previous plan shifted).
+        z_prev : ndarray or None
+            The previous step's solution (scaled), for a warm start; None for none.
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)``: the scaled solution (None on a failure),
+            whether the solver succeeded, its status and its time [s].
+        """
         q, lb, ub = self.qp.vectors(theta, F_nom)
         z_warm = None if z_prev is None else self.qp.shift(z_prev)
         return self.solve(q, lb, ub, z_warm)
@@ -594,7 +622,22 @@ class OSQPBackend(_Backend):
         self._core = core if (fast and self.PRIVATE_FAST_PATH) else None
 
     def solve(self, q, lb, ub, z_warm):
-        """(z, ok, status, seconds) of the QP with vectors ``q, lb, ub``."""
+        """The QP with vectors ``q, lb, ub`` solved by OSQP.
+
+        Parameters
+        ----------
+        q : ndarray
+            Linear cost of the scaled QP.
+        lb, ub : ndarray
+            Bounds of the rows of ``A`` (±1e30: none).
+        z_warm : ndarray or None
+            Warm start (the previous solution shifted), or None.
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)`` as for :meth:`step`.
+        """
         self._used = True
         core = self._core
         if core is not None:
@@ -666,7 +709,22 @@ class CvxpyBackend(_Backend):
         self.z.value = None
 
     def solve(self, q, lb, ub, z_warm):
-        """(z, ok, status, seconds) of the QP with vectors ``q, lb, ub``."""
+        """The QP with vectors ``q, lb, ub`` solved through cvxpy.
+
+        Parameters
+        ----------
+        q : ndarray
+            Linear cost of the scaled QP.
+        lb, ub : ndarray
+            Bounds of the rows of ``A`` (±1e30: none).
+        z_warm : ndarray or None
+            Warm start (the previous solution shifted), or None.
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)`` as for :meth:`step`.
+        """
         cp = self.cp
         self.q.value = q
         self.l.value = np.clip(lb, -self.BIG, self.BIG)
@@ -709,6 +767,9 @@ class DaqpBackend(_Backend):
     qp : CondensedQP
         The QP; its Hessian must be positive definite (positive travel and band
         weights), which :class:`~suspopt.mpc.MPCConfig` checks.
+    settings : dict, optional
+        Not used (daqp solves exactly and takes no settings); accepted so that every
+        back end is built the same way.
     """
 
     def __init__(self, qp: CondensedQP, settings: dict | None = None) -> None:
@@ -820,12 +881,31 @@ class DaqpBackend(_Backend):
     def policy_step(self, ix, iw, isoft, ihard, n_dist: int, n_y: int, n_xp: int):
         """A compiled whole controller step for a policy, or None without the compiled path.
 
-        Returns ``(run, set_plan)``: ``set_plan(F)`` makes ``F`` [N] the previous plan;
-        ``run(x, w, y, have_plan) -> flag`` copies the plant state ``x``
-        (``n_xp``,), the road ``w`` (``n_dist``, >= 1 columns) and the measurements ``y``
-        (``n_y``,) into its buffers and calls ``so_policy``; on a success (flag > 0) the
-        plan is in :attr:`plan_F` [N], the command in :attr:`plan_cmd` [N] and the
-        solution in the step's ``z``; ``info`` as for :meth:`step`.
+        ``set_plan(F)`` makes ``F`` [N] the previous plan; ``run(x, w, y, have_plan) ->
+        flag`` copies the plant state ``x`` (``n_xp``,), the road ``w`` (``n_dist``, >= 1
+        columns) and the measurements ``y`` (``n_y``,) into its buffers and calls
+        ``so_policy``; on a success (flag > 0) the plan is in :attr:`plan_F` [N], the
+        command in :attr:`plan_cmd` [N] and the solution in the step's ``z``.
+
+        Parameters
+        ----------
+        ix : array_like of int
+            Positions in the plant state of the prediction's states.
+        iw : array_like of int
+            Rows of the plant's road of the prediction's road inputs.
+        isoft, ihard : array_like of int
+            Positions in the measurements of each damper's soft and hard force.
+        n_dist : int
+            Number of the plant's road inputs (rows of the road window).
+        n_y : int
+            Number of measurements.
+        n_xp : int
+            Number of plant states.
+
+        Returns
+        -------
+        tuple or None
+            ``(run, set_plan)``.
         """
         if self._h is None:
             return None
@@ -884,7 +964,20 @@ class DaqpBackend(_Backend):
         self._x_prev = None
 
     def vectors(self, theta: np.ndarray, F_nom: np.ndarray):
-        """``q, l, u`` as the compiled step computes them (:meth:`CondensedQP.vectors`)."""
+        """``q, l, u`` as the compiled step computes them (:meth:`CondensedQP.vectors`).
+
+        Parameters
+        ----------
+        theta : ndarray
+            ``[x0; w_0 .. w_N]`` (SI units).
+        F_nom : ndarray
+            The nominal forces [N].
+
+        Returns
+        -------
+        q, l, u : ndarray
+            Linear cost and row bounds of the scaled QP.
+        """
         if self._h is None:
             return self.qp.vectors(theta, F_nom)
         theta = np.ascontiguousarray(theta, dtype=np.float64)
@@ -903,7 +996,24 @@ class DaqpBackend(_Backend):
         return q, lo, up
 
     def step(self, theta: np.ndarray, F_nom: np.ndarray, z_prev):
-        """(z, ok, status, seconds): one compiled call (see the class)."""
+        """One compiled call (see the class): vectors, the QP without travel slacks, the QP.
+
+        Parameters
+        ----------
+        theta : ndarray
+            The prediction's start and the road samples over the horizon,
+            ``[x0; w_0 .. w_N]`` (SI units).
+        F_nom : ndarray
+            The nominal forces F_0 ... F_{N-1} [N] (the previous plan shifted).
+        z_prev : ndarray or None
+            The previous step's solution (scaled), for a warm start; None for none.
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)``: the scaled solution (None on a failure),
+            whether the solver succeeded, its status and its time [s].
+        """
         if self._h is None:
             return super().step(theta, F_nom, z_prev)
         if theta is not self.theta:
@@ -917,7 +1027,22 @@ class DaqpBackend(_Backend):
         return self._z.copy(), flag > 0, DAQP_STATUS.get(flag, str(flag)), float(info[0])
 
     def solve(self, q, lb, ub, z_warm):
-        """The ``daqp`` package on the whole QP (no compiled driver)."""
+        """The ``daqp`` package on the whole QP (the path without the compiled driver).
+
+        Parameters
+        ----------
+        q : ndarray
+            Linear cost of the scaled QP.
+        lb, ub : ndarray
+            Bounds of the rows of ``A`` (±1e30: none).
+        z_warm : ndarray or None
+            Warm start (the previous solution shifted), or None.
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)`` as for :meth:`step`.
+        """
         br, ba, gen, Ag = self._py
         has = br >= 0
         r = np.where(has, br, 0)

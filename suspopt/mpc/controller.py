@@ -349,7 +349,7 @@ class _MPCPolicy(PredictivePolicy):
     def __call__(self, t, y, x, w):
         """The command of each damper now, shape (n_channels,)."""
         fast = self._fast
-        if fast is None:
+        if fast is None or w.shape[1] < 1:
             return super().__call__(t, y, x, w)  # the general path
         F_plan = self.F_plan
         if F_plan is not None and F_plan is not self._F_c:  # a plan from elsewhere
