@@ -6,8 +6,8 @@ seconds)``: the scaled solution, whether it is the solver's success, its status 
 the solver's own time for the step.
 
 ``"daqp"`` (:class:`DaqpBackend`, the default)
-    The dual active-set solver daqp, exact (the optimum to its primal tolerance 1e-6 in
-    the scaled units, far below the 1e-6 relative the tests ask for). One compiled call
+    The dual active-set solver daqp, exact (the optimum to a primal tolerance of 1e-9 in
+    the scaled units, about 1e-6 N). One compiled call
     a step (:func:`suspopt._compile.compiled_library`): the vectors from ``theta`` and
     ``F_nom`` (the band along the predicted velocity, the travel bounds: the numpy work
     of :meth:`CondensedQP.vectors` in C), then daqp on the QP whose Hessian was factorised
@@ -119,6 +119,9 @@ typedef struct {
 /* A row involving the travel slacks counts as satisfied by the reduced solution within
    this (scaled) tolerance. */
 #define CHECK_TOL 1e-9
+/* daqp's primal tolerance (1e-6 by default), in the scaled units of the QP (forces in
+   units of F_scale, about 1 kN): 1e-9 is about 1e-6 N. */
+#define PRIMAL_TOL 1e-9
 
 static double *so_copy(const double *a, long n) {
   double *b = (double *) malloc((n > 0 ? n : 1) * sizeof(double));
@@ -159,6 +162,12 @@ static void so_daqp_init(SoDaqp *d, int n, int ld, const double *H, const double
     return;
   double t;
   d->ok = setup_daqp(&d->qp, d->work, &t); /* the Hessian is factorised here, once */
+  /* The settings daqp allocated: tightened only where they read as daqp's defaults (the
+     workspace's layout past its first fields depends on daqp's build options). */
+  DAQPSettings *st = d->ok >= 0 ? d->work->settings : NULL;
+  if (st && st->primal_tol == DEFAULT_PRIM_TOL && st->iter_limit == DEFAULT_ITER_LIMIT
+      && st->zero_tol == DEFAULT_ZERO_TOL)
+    st->primal_tol = PRIMAL_TOL;
 }
 
 static void so_daqp_free(SoDaqp *d) {
@@ -1053,7 +1062,13 @@ class DaqpBackend(_Backend):
         bupper = np.maximum(bupper, blower + 1e-10)  # no row is an equality (see the C)
         t0 = time.perf_counter()
         x, _, flag, _ = self._daqp.solve(
-            self._H, q, Ag, bupper, blower, np.zeros(bupper.size, dtype=np.int32)
+            self._H,
+            q,
+            Ag,
+            bupper,
+            blower,
+            np.zeros(bupper.size, dtype=np.int32),
+            primal_tol=1e-9,  # as the compiled driver's PRIMAL_TOL
         )
         dt = time.perf_counter() - t0
         ok = flag > 0

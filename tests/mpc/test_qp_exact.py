@@ -10,6 +10,7 @@ and roads (the plan path).
 
 import cvxpy as cp
 import numpy as np
+import osqp
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -37,21 +38,34 @@ REL = 1e-6
 
 
 def reference(qp, q, lo, up):
-    """The QP's solution by Clarabel (an interior-point method), tight tolerances."""
+    """The QP's solution by another solver, tight: Clarabel (an interior point), then, where
+    OSQP's polishing (the KKT system of the active set Clarabel's solution shows) succeeds
+    at 1e-10, its polished solution (Clarabel alone stops about 1e-6 N off the optimum)."""
     z = cp.Variable(qp.n_z)
     P = cp.psd_wrap(qp.P.toarray())
     A = qp.A.tocsr()
     has_lo, has_up = lo > -1e29, up < 1e29  # only the finite sides (1e30: no bound)
     cons = [A[has_lo] @ z >= lo[has_lo], A[has_up] @ z <= up[has_up]]
     prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, P) + q @ z), cons)
-    prob.solve(
-        solver=cp.CLARABEL,
-        tol_gap_abs=1e-10,
-        tol_gap_rel=1e-10,
-        tol_feas=1e-10,
-        max_iter=500,
-    )
+    prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
     assert prob.status == cp.OPTIMAL, prob.status
+    s = osqp.OSQP()
+    s.setup(
+        qp.P,
+        q,
+        qp.A,
+        lo,
+        up,
+        eps_abs=1e-10,
+        eps_rel=1e-10,
+        max_iter=100000,
+        polishing=True,
+        verbose=False,
+    )
+    s.warm_start(x=z.value)
+    res = s.solve(raise_error=False)
+    if res.info.status_polish == 1:  # polished: the exact optimum of that active set
+        return res.x
     return z.value
 
 
@@ -155,6 +169,8 @@ def test_plan_is_the_exact_qp_optimum_for_any_state_and_road(x, bump, travel_max
     theta = np.concatenate([np.array(x), W.T.ravel()])
     F_ref = qp.forces(reference(qp, *qp.vectors(theta, np.zeros(qp.N))))
     scale = max(np.abs(F_ref).max(), 1.0)
+    # the applied first force, and the whole plan
+    assert abs(plan.forces[0, 0] - F_ref[0]) <= REL * max(abs(F_ref[0]), 1.0)
     np.testing.assert_allclose(plan.forces[0], F_ref, rtol=0, atol=REL * scale)
 
 
