@@ -8,7 +8,7 @@ the solver's own time for the step.
 ``"daqp"`` (:class:`DaqpBackend`, the default)
     The dual active-set solver daqp, exact (the optimum to a primal tolerance of 1e-9 in
     the scaled units, about 1e-6 N). One compiled call
-    a step (:func:`suspopt._compile.compiled_library`): the vectors from ``theta`` and
+    a step (``suspopt._compile.compiled_library``): the vectors from ``theta`` and
     ``F_nom`` (the band along the predicted velocity, the travel bounds: the numpy work
     of :meth:`CondensedQP.vectors` in C), then daqp on the QP whose Hessian was factorised
     once at set-up, hot-started from the previous step's working set. The QP is first
@@ -468,7 +468,7 @@ def _daqp_sources() -> tuple[Path, Path] | None:
 
 
 def daqp_library():
-    """The compiled daqp driver (:func:`suspopt._compile.compiled_library`), or None.
+    """The compiled daqp driver (``suspopt._compile.compiled_library``), or None.
 
     None where no C compiler, no daqp shipped with CasADi or no successful compile is
     available (once per process); the daqp back end then calls the ``daqp`` package.
@@ -768,7 +768,7 @@ DAQP_STATUS = {
 class DaqpBackend(_Backend):
     """daqp, exact: the compiled one-call step, or the ``daqp`` package per step.
 
-    See the module docstring. :attr:`compiled` says which; :attr:`full_solves` counts the
+    See the module docstring. ``compiled`` says which; ``full_solves`` counts the
     steps that needed the whole QP (a travel row active).
 
     Parameters
@@ -893,8 +893,8 @@ class DaqpBackend(_Backend):
         ``set_plan(F)`` makes ``F`` [N] the previous plan; ``run(x, w, y, have_plan) ->
         flag`` copies the plant state ``x`` (``n_xp``,), the road ``w`` (``n_dist``, >= 1
         columns) and the measurements ``y`` (``n_y``,) into its buffers and calls
-        ``so_policy``; on a success (flag > 0) the plan is in :attr:`plan_F` [N], the
-        command in :attr:`plan_cmd` [N] and the solution in the step's ``z``.
+        ``so_policy``; on a success (flag > 0) the plan is in ``plan_F`` [N], the
+        command in ``plan_cmd`` [N] and the solution in the step's ``z``.
 
         Parameters
         ----------
