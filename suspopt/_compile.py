@@ -7,6 +7,9 @@ kept in the cache folder (``$SUSPOPT_CACHE``, else ``$XDG_CACHE_HOME/suspopt``, 
 ``~/.cache/suspopt``), so a model structure is compiled once per machine, not per call.
 Where no C compiler is found (or ``SUSPOPT_JIT=0``), :func:`compiled_loop` returns
 ``None`` and the caller evaluates the same Functions in CasADi's virtual machine.
+:func:`compiled_library` compiles any C source (optionally after CasADi Functions, and
+linked with given archives, whose contents enter the key) into the same cache under the
+same rules; the QP MPC's daqp step (:mod:`suspopt.mpc.backends`) is one.
 
 Any other CasADi Functions with dense inputs and outputs (the nonlinear MPC's condensed
 QP data, say) go the same way through :func:`compiled_functions`: one library
@@ -343,8 +346,8 @@ def _unload(lib: ctypes.CDLL) -> None:
 def _load_verified(lib: Path, key: str, make):
     """Load ``lib`` if its digest, permissions and embedded key are right.
 
-    ``make(handle, path)`` wraps the loaded library (a :class:`CompiledLoop` or a
-    :class:`CompiledFunction`); an ``AttributeError`` from it (a missing symbol) rejects it.
+    ``make(handle, path)`` wraps the loaded library (raising ``AttributeError`` for a
+    missing function).
 
     Raises ``FileNotFoundError`` if there is no library, :class:`_Rejected` naming what is
     wrong otherwise.
@@ -428,7 +431,7 @@ def _write_digest(lib: Path, tmp: Path) -> None:
     os.replace(tmp_digest, lib.with_suffix(".sha256"))
 
 
-def _build(folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str], make):
+def _build(folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str], make, libs=()):
     """Compile ``src`` into ``lib`` in ``folder``, write its digest and load it.
 
     Raises ``OSError``, ``subprocess.SubprocessError`` or :class:`_Rejected`.
@@ -440,7 +443,7 @@ def _build(folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str
         c_file.write_text(src)
         tmp_lib = tmp / "loop.so"
         subprocess.run(
-            [cc, *flags, "-o", str(tmp_lib), str(c_file), "-lm"],
+            [cc, *flags, "-o", str(tmp_lib), str(c_file), *map(str, libs), "-lm"],
             check=True,
             capture_output=True,
             timeout=_COMPILE_TIMEOUT,
@@ -492,17 +495,72 @@ def compiled_loop(step: ca.Function, out: ca.Function, sizes: tuple[int, int, in
     A cached library found damaged, foreign or unsafe is recompiled with one
     :class:`~suspopt.errors.SuspoptWarning` (see the module docstring).
     """
-    cc = _compiler()
-    if cc is None:
+    if _compiler() is None:
         return None
     src, flags, key = _source(step, out, sizes)
-    return _cached(src, flags, key, "loop", cc, lambda h, p: CompiledLoop(h, p, *sizes), "loop")
+    return _cached(
+        src,
+        flags,
+        key,
+        "loop",
+        lambda handle, path: CompiledLoop(handle, path, *sizes),
+        "CasADi's virtual machine runs the loop instead",
+    )
 
 
-def _cached(src: str, flags: list[str], key: str, prefix: str, cc: str, make, what: str):
-    """The library of ``src`` (cache key ``key``), loaded verified or compiled; or ``None``."""
+def compiled_library(
+    source: str,
+    *,
+    name: str,
+    functions: tuple[ca.Function, ...] = (),
+    flags: tuple[str, ...] = (),
+    libs: tuple[Path, ...] = (),
+    instead: str = "the caller's slower path is used instead",
+):
+    """Compile C ``source`` into a shared library (or load it from the cache, verified).
+
+    The same cache, digests, lock and safety rules as the simulation loops (module
+    docstring). ``functions`` are CasADi Functions generated to C ahead of ``source``;
+    ``flags`` are extra compiler flags (include folders, say); ``libs`` are archives or
+    objects linked in, whose contents enter the cache key with the source, so a changed
+    library is recompiled. Exported functions in ``source`` are marked
+    ``CASADI_SYMBOL_EXPORT`` (defined here when no Function is generated).
+
+    Returns a :class:`CompiledLibrary`, or ``None`` when no C compiler is available or
+    compiling fails (a damaged or unsafe cache costs one
+    :class:`~suspopt.errors.SuspoptWarning` ending with ``instead``, as for the loops).
+    """
+    if _compiler() is None:
+        return None
+    head = ""
+    if functions:
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator("so_lib.c", {"with_header": False})
+            for f in functions:
+                cg.add(f)
+            cg.generate(tmp + os.sep)
+            head = Path(tmp, "so_lib.c").read_text()
+    else:
+        head = (
+            "#ifndef CASADI_SYMBOL_EXPORT\n"
+            '#define CASADI_SYMBOL_EXPORT __attribute__((visibility("default")))\n'
+            "#endif\n"
+        )
+    src = head + source + _KEY_C
+    all_flags = ["-O2", "-shared", "-fPIC", "-fno-math-errno", *flags]
+    h = hashlib.sha256((src + " ".join(all_flags) + ca.CasadiMeta.version()).encode())
+    for lib in libs:
+        h.update(Path(lib).read_bytes())
+    key = h.hexdigest()
+    make = lambda handle, path: CompiledLibrary(handle, path, functions)  # noqa: E731
+    return _cached(src.replace("@KEY@", key), all_flags, key, name, make, instead, libs)
+
+
+def _cached(src, flags, key, prefix, make, instead, libs=()):
+    """The library of ``src`` from the cache (verified) or compiled into it (see above)."""
     if key in _LOADED:
         return _LOADED[key]
+    cc = _compiler()
     folder = cache_dir()
     name = f"{prefix}_{key[:32]}.so"
     notes: list[str] = []  # what was wrong, for one warning
@@ -528,17 +586,17 @@ def _cached(src: str, flags: list[str], key: str, prefix: str, cc: str, make, wh
                 _WARNED_FOLDERS.add(str(folder))
                 notes.append(f"the cache folder {folder} {wrong}, so nothing is written to it")
             outcome = (
-                f"compiled the {what} into the private temporary folder {target} for this process"
+                f"compiled the {prefix} into the private temporary folder {target} for this process"
                 if target is not None
                 else "no private temporary folder could be made either"
             )
         if target is not None:
             try:
-                loop = _build(target, target / name, src, key, cc, flags, make)
+                loop = _build(target, target / name, src, key, cc, flags, make, libs)
             except (OSError, subprocess.SubprocessError, _Rejected) as e:
                 outcome = f"compiling failed ({_failure(e, cc)})"
         if loop is None:
-            outcome += f"; CasADi's virtual machine runs the {what} instead"
+            outcome += f"; {instead}"
         if notes:
             warnings.warn(f"suspopt: {'; '.join(notes)}; {outcome}.", SuspoptWarning, stacklevel=3)
     if loop is not None:
@@ -603,30 +661,23 @@ class VMFunction:
         return [np.array(o) if o.size2() > 1 else np.array(o).ravel() for o in out]
 
 
-def _function_source(fns, flags: list[str]) -> tuple[str, str]:
-    """(C source of the Functions ``fns`` with the key embedded, cache key)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator("so_fn.c", {"with_header": False})
-        for fn in fns:
-            cg.add(fn)
-        cg.generate(tmp + os.sep)
-        src = Path(tmp, "so_fn.c").read_text() + _KEY_C
-    key = hashlib.sha256((src + " ".join(flags) + ca.CasadiMeta.version()).encode()).hexdigest()
-    return src.replace("@KEY@", key), key
-
-
 class CompiledLibrary:
-    """A loaded library of CasADi Functions; :meth:`functions` wraps them."""
+    """A loaded, verified shared library of :func:`compiled_library`.
 
-    def __init__(self, lib: ctypes.CDLL, path: Path, fns) -> None:
+    ``lib`` (the ``ctypes.CDLL``) and ``path``; every CasADi Function generated into it
+    is checked to be there (a missing symbol rejects the library), and
+    :meth:`functions` wraps them.
+    """
+
+    def __init__(self, lib: ctypes.CDLL, path: Path, fns=()) -> None:
+        self.lib = lib
         self.path = path
-        self._lib = lib
-        for fn in fns:  # every Function is there (a missing symbol rejects the library)
+        for fn in fns:
             getattr(lib, fn.name())
 
     def functions(self, fns) -> list:
         """New :class:`CompiledFunction` wrappers (each with its own buffers) of ``fns``."""
-        return [CompiledFunction(self._lib, self.path, fn) for fn in fns]
+        return [CompiledFunction(self.lib, self.path, fn) for fn in fns]
 
 
 def compiled_functions(fns, flags: tuple[str, ...] = ("-O2",)) -> list:
@@ -652,13 +703,13 @@ def compiled_functions(fns, flags: tuple[str, ...] = ("-O2",)) -> list:
                     )
     if len({fn.name() for fn in fns}) != len(fns):
         raise ValueError(f"compiled_functions: the names {[f.name() for f in fns]} repeat.")
-    cc = _compiler()
-    lib = None
-    if cc is not None:
-        all_flags = [*flags, "-shared", "-fPIC", "-fno-math-errno"]
-        src, key = _function_source(fns, all_flags)
-        make = lambda h, p: CompiledLibrary(h, p, fns)  # noqa: E731
-        lib = _cached(src, all_flags, key, "fn", cc, make, "functions")
+    lib = compiled_library(
+        "",
+        name="fn",
+        functions=tuple(fns),
+        flags=tuple(flags),
+        instead="CasADi's virtual machine runs the functions instead",
+    )
     return lib.functions(fns) if lib is not None else [VMFunction(fn) for fn in fns]
 
 
