@@ -696,6 +696,24 @@ def test_ctrl_c_during_a_run(tmp_path):
     assert not folder.exists() or list(folder.iterdir()) == []
 
 
+@pytest.mark.parametrize("wrap", [SystemError, RuntimeError])
+def test_a_ctrl_c_turned_into_another_error_is_an_interrupt(monkeypatch, capsys, wrap):
+    """A Ctrl-C that C code surfaces as another error chained to the KeyboardInterrupt
+    (SystemError: returned a result with an exception set): exit 130, the one line."""
+
+    def interrupted(*args, **kwargs):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise wrap("<built-in method get> returned a result with an exception set") from exc
+
+    monkeypatch.setattr(cli_simulate, "read_vehicle_file", interrupted)
+    code = main(["simulate", "--vehicle", str(EXAMPLE), "--out", "never.csv"])
+    err = capsys.readouterr().err
+    assert code == 130
+    assert err == "suspopt simulate: interrupted (Ctrl-C); no file of this run was written.\n"
+
+
 # ----------------------------------------------------------------------- examples
 def test_example_files_pass_the_checks():
     """examples/design.toml and examples/mpc.toml are valid (checked, not run)."""

@@ -436,6 +436,22 @@ class _OneLineWarnings:
         return self._ctx.__exit__(*exc)
 
 
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` stems from a Ctrl-C: a KeyboardInterrupt in its cause or context.
+
+    A SIGINT that arrives while C code runs a Python callback (a hash, a comparison) can
+    surface as a ``SystemError`` ("returned a result with an exception set") chained to
+    the KeyboardInterrupt.
+    """
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line.
 
@@ -510,6 +526,9 @@ def _run(argv: list[str]) -> int:
     except Exception as exc:
         if debug:
             raise
+        if _interrupted(exc):  # a Ctrl-C that a C extension turned into another error
+            _err(f"{prog}: interrupted (Ctrl-C); no file of this run was written.")
+            return 130
         _err(
             f"{prog}: error: unexpected {type(exc).__name__}: {exc} (a bug: rerun with "
             "--debug for the traceback and please report it)"
