@@ -52,32 +52,84 @@ from ..linear.weighting import weighting as weighting_filter
 from ..models.core import Model
 from ..road.spectral import N0, iso8608_psd, isotropic_coherence
 
-__all__ = ["MAX_CONDITION", "ModalVariances"]
+__all__ = ["MAX_CONDITION", "DenseCall", "ModalVariances"]
 
 #: Largest condition number (1-norm) of the eigenvector matrix for which the modal formulas
 #: are used; above it the evaluator solves directly (module docstring).
 MAX_CONDITION = 1e7
-#: Frequencies per block of the PSD sums (keeps every matrix product small).
-_CHUNK = 256
 
 
 _CONTROLLER: list = []
+_DEPTH = [0]
 
 
 @contextmanager
 def _one_blas_thread():
-    """Run the block inside one BLAS thread (threadpoolctl).
+    """Run the block inside one BLAS thread (threadpoolctl); re-entrant.
 
     The evaluator's matrix products are small (tens of thousands of multiply-adds): a
     second BLAS thread gains nothing on them and, on a machine whose cores are busy,
-    waiting for it costs ten to a hundred times the product itself.
+    waiting for it costs ten to a hundred times the product itself. Setting the limit
+    costs tens of microseconds, so a caller that evaluates many times (a solve) enters it
+    once (:meth:`ModalVariances.single_thread`) and the evaluations inside skip it.
     """
+    if _DEPTH[0]:
+        _DEPTH[0] += 1
+        try:
+            yield
+        finally:
+            _DEPTH[0] -= 1
+        return
     if not _CONTROLLER:
         from threadpoolctl import ThreadpoolController
 
         _CONTROLLER.append(ThreadpoolController())
     with _CONTROLLER[0].limit(limits=1, user_api="blas"):
-        yield
+        _DEPTH[0] += 1
+        try:
+            yield
+        finally:
+            _DEPTH[0] -= 1
+
+
+class DenseCall:
+    """A CasADi Function of dense vectors called through preallocated buffers.
+
+    ``Function.__call__`` converts every argument and result between numpy and DM (about
+    0.1 ms a call); the Function's buffer interface reads the inputs from and writes the
+    results into fixed numpy arrays in place (microseconds). Every output of ``fn`` must
+    be dense (``ca.densify``): the buffer holds the nonzeros only.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        Inputs and outputs dense, any shapes.
+
+    Notes
+    -----
+    Not for concurrent use from several threads (one set of buffers per instance).
+    """
+
+    def __init__(self, fn: ca.Function) -> None:
+        for i in range(fn.n_out()):
+            if not fn.sparsity_out(i).is_dense():
+                raise ValueError(f"DenseCall: output {i} of {fn.name()!r} is sparse; densify it.")
+        self.fn = fn
+        self._in = [np.zeros(fn.numel_in(i)) for i in range(fn.n_in())]
+        self._out = [np.zeros(fn.numel_out(i)) for i in range(fn.n_out())]
+        self._shapes = [(fn.size1_out(i), fn.size2_out(i)) for i in range(fn.n_out())]
+        self._buf, self._eval = fn.buffer()
+        for i, a in enumerate(self._in):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self._out):
+            self._buf.set_res(i, memoryview(a))
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        """Outputs (new arrays, column-major into each output's shape) at ``args``."""
+        for dst, a in zip(self._in, args, strict=True):
+            dst[:] = np.ravel(a, order="F")
+        self._eval()
+        return [o.reshape(c, r).T.copy() for o, (r, c) in zip(self._out, self._shapes, strict=True)]
 
 
 def _sym_matrices(model: Model):
@@ -182,6 +234,8 @@ class ModalVariances:
                 wf = weighting_filter(ch.weighting)
                 wch.append(np.abs(wf.freqresp(f, "a", "a_w")) ** 2)
         self._w = np.array(wch) * (G * wts)[None, :]  # (n_ch, nf)
+        # w_o K̃_ij for every channel, (i, j, o, f): the one product g needs per evaluation
+        self._WK = self._Kt[:, :, None, :] * self._w[None, None, :, :]
         self._jw = 1j * omega
         outs = [model.output_names.index(ch.output) for ch in channels]
         Bz, Bv = B[:, iz], B[:, iv]
@@ -191,7 +245,7 @@ class ModalVariances:
         # zr_dot = jω zr folded in: h = C R (Bz + A Bv) + (Dz + C Bv) + jω Dv
         Be = Bz + A @ Bv
         De = Dz + Cs @ Bv
-        self._mats = _with_jacobians("psd_matrices", p, x, [A, Be, Cs, De, Dv])
+        self._mats = DenseCall(_with_jacobians("psd_matrices", p, x, [A, Be, Cs, De, Dv]))
         self.n_in = len(iz)
 
     # ----------------------------------------------------------- covariance
@@ -236,12 +290,12 @@ class ModalVariances:
             c[: n + 1] = c[: n + 1] + filt.D[0, 0] * Ca[o, :]
             rows[ch.name] = c
         Cm = ca.vertcat(*[rows[ch.name] for ch in channels])
-        self._mats = _with_jacobians("cov_matrices", p, x, [Aall, Gall, Cm])
+        self._mats = DenseCall(_with_jacobians("cov_matrices", p, x, [Aall, Gall, Cm]))
         self.m = m
 
     # ------------------------------------------------------------ evaluation
     def _unpack(self, pfull: np.ndarray, shapes):
-        v = np.asarray(self._mats(pfull), dtype=float).ravel()
+        v = self._mats(pfull)[0].ravel()
         mats, jacs, k = [], [], 0
         for r, c in shapes:
             mats.append(v[k : k + r * c].reshape(c, r).T)
@@ -261,6 +315,15 @@ class ModalVariances:
             if self.method == "psd":
                 return self._psd(pfull, gradient)
             return self._cov(pfull, gradient)
+
+    @staticmethod
+    def single_thread():
+        """Context manager: one BLAS thread for every evaluation inside (a whole solve).
+
+        Each call of the evaluator limits BLAS to one thread on its own; inside this block
+        the limit is set once, which saves tens of microseconds an evaluation.
+        """
+        return _one_blas_thread()
 
     @staticmethod
     def _modes(A: np.ndarray):
@@ -287,56 +350,34 @@ class ModalVariances:
             self.last_path = "direct"
             return self._psd_direct(A, Be, C, De, Dv, dA, dBe, dC, dDe, dDv, gradient)
         self.last_path = "modal"
-        jw = self._jw
-        nf = jw.size
+        jw, r = self._jw, None
         Bt = Vi @ Be  # modal coordinates: h = Cp diag(r) Bt + De + jω Dv
         Cp = C @ V
-        CB = (Cp[:, None, :] * Bt.T[None, :, :]).reshape(nch * nin, n)  # Cp_ok Bt_ki
-        var = np.zeros(nch)
-        M0 = np.zeros((n, nch, n), complex)  # Σ_f r_k Zg_ol
-        Q0 = np.zeros((n, nch, nin), complex)  # Σ_f r_k g_oi
-        Pk = np.zeros((nch, n), complex)
-        sg = np.zeros((nch, nin), complex)
-        sjg = np.zeros((nch, nin), complex)
-        for s in range(0, nf, _CHUNK):  # blocks: every product stays in one BLAS thread
-            e = min(s + _CHUNK, nf)
-            m, jwc = e - s, jw[s:e]
-            r = 1.0 / (jwc[None, :] - lam[:, None])  # (n, m): the modes' resolvent
-            h = (CB @ r).reshape(nch, nin, m)
-            h += De[:, :, None] + jwc[None, None, :] * Dv[:, :, None]
-            # g_oi(f) = w_o(f) Σ_j K̃_ij conj(h_oj): σ²_o = Re Σ_f Σ_i h_oi g_oi
-            hc = h.conj()
-            Kt = self._Kt[:, :, s:e]
-            g = Kt[None, :, 0, :] * hc[:, None, 0, :]
-            for j in range(1, nin):
-                g += Kt[None, :, j, :] * hc[:, None, j, :]
-            g *= self._w[:, None, s:e]
-            var += np.einsum("oif,oif->o", h, g).real
-            if not gradient:
-                continue
-            # Zg_ol = Σ_i (R B)_li g_oi = r_l Σ_i Bt_li g_oi
-            Zg = (Bt @ g.transpose(1, 0, 2).reshape(nin, nch * m)).reshape(n, nch, m)
-            Zg *= r[:, None, :]
-            M0 += (
-                (r @ Zg.transpose(2, 0, 1).reshape(m, n * nch))
-                .reshape(n, n, nch)
-                .transpose(0, 2, 1)
-            )
-            Q0 += (r @ g.transpose(2, 0, 1).reshape(m, nch * nin)).reshape(n, nch, nin)
-            Pk += Zg.sum(axis=2).T
-            sg += g.sum(axis=2)
-            sjg += g @ jwc
+        CB = (Bt.T[:, None, :] * Cp[None, :, :]).reshape(nin * nch, n)  # (i, o) rows: Cp_ok Bt_ki
+        r = 1.0 / (jw[None, :] - lam[:, None])  # (n, nf): the modes' resolvent
+        h = (CB @ r).reshape(nin, nch, -1)  # h[i, o, f]
+        h += De.T[:, :, None] + jw[None, None, :] * Dv.T[:, :, None]
+        # g_io(f) = w_o(f) Σ_j K̃_ij conj(h_jo): σ²_o = Re Σ_f Σ_i h_io g_io
+        g = np.einsum("ijof,jof->iof", self._WK, h.conj())
+        var = np.einsum("iof,iof->o", h, g).real
         if not gradient:
             return var, None
+        # (R B g)_lo = r_l Σ_i Bt_li g_io; M0_klo = Σ_f r_k r_l Σ_i Bt_li g_io
+        rG = (Bt @ g.reshape(nin, -1)).reshape(n, nch, -1)
+        rG *= r[:, None, :]
+        M0 = (r @ rG.reshape(n * nch, -1).T).reshape(n, n, nch)
+        Q0 = (r @ g.reshape(nin * nch, -1).T).reshape(n, nin, nch)  # Σ_f r_k g_io
+        Pk = np.einsum("ki,kio->ok", Bt, Q0)  # Σ_f (R B g)_ko
+        sg = g.sum(axis=2)
+        sjg = g @ jw
         # C R dA R B = Cp diag(r) (V⁻¹ dA V) diag(r) Bt; C R dB; dC R B
-        M = Cp.T[:, :, None] * M0  # (k, o, l)
-        Q = Cp.T[:, :, None] * Q0  # (k, o, i)
+        dAt = (Vi @ dA @ V).reshape(self.npar, n * n)
         t = (
-            np.einsum("pkl,kol->op", Vi @ dA @ V, M)
-            + np.einsum("pki,koi->op", Vi @ dBe, Q)
+            (dAt @ (Cp.T[:, None, :] * M0).reshape(n * n, nch)).T
+            + np.einsum("pki,kio->op", Vi @ dBe, Cp.T[:, None, :] * Q0)
             + np.einsum("pok,ok->op", dC @ V, Pk)
-            + np.einsum("poi,oi->op", dDe, sg)
-            + np.einsum("poi,oi->op", dDv, sjg)
+            + np.einsum("poi,io->op", dDe, sg)
+            + np.einsum("poi,io->op", dDv, sjg)
         )
         return var, 2.0 * t.real
 

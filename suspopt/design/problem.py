@@ -19,6 +19,7 @@ optimum and the same independent check of it (:meth:`DesignProblem.reference_qua
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 import warnings
@@ -35,7 +36,7 @@ from ..models.core import Model
 from ._analysis import Channel, Road, covariance_variances, psd_variances, white_feedthrough
 from ._statics import corner_table, static_expressions
 from .config import DesignConfig
-from .modal import ModalVariances
+from .modal import DenseCall, ModalVariances
 from .quantities import RmsQuantities, parse_spec, quantity_names
 from .results import ConstraintValue, DesignResult, InfeasibleDesign, StartRecord, frozen_map
 
@@ -231,8 +232,12 @@ class DesignProblem:
         if self.config.derivatives == "modal":
             x = ca.SX.sym("x", len(idx))
             q_x = self._assemble(var, ca.DM(base) + ca.DM(sel) @ x)
-            self._q_parts = ca.Function(
-                "q_parts", [x, var], [q_x, ca.jacobian(q_x, x), ca.jacobian(q_x, var)]
+            self._q_parts = DenseCall(
+                ca.Function(
+                    "q_parts",
+                    [x, var],
+                    [ca.densify(e) for e in (q_x, ca.jacobian(q_x, x), ca.jacobian(q_x, var))],
+                )
             )
             self._modal = (
                 ModalVariances(model, chans, self.road, idx, self.method, self.n_freq, self._layout)
@@ -293,7 +298,7 @@ class DesignProblem:
                 var, dvar = np.zeros(0), np.zeros((0, x.size))
             else:
                 var, dvar = self._modal(p, jacobian)
-            q, qx, qv = (np.asarray(o, dtype=float) for o in self._q_parts(x, var))
+            q, qx, qv = self._q_parts(x, var)
             q = q.ravel()
             J = qx + qv @ dvar if jacobian else None
         self._cache = (x.copy(), q, J)
@@ -540,6 +545,11 @@ class DesignProblem:
         fref: float | None = None,
     ) -> dict:
         """One solve (SLSQP or IPOPT); returns raw numbers in physical units."""
+        modal = getattr(self, "_modal", None)
+        with modal.single_thread() if modal is not None else contextlib.nullcontext():
+            return self._solve_in_thread(x0, wobj, cons, warm=warm, fref=fref)
+
+    def _solve_in_thread(self, x0, wobj, cons, *, warm, fref) -> dict:
         x0 = np.clip(np.asarray(x0, dtype=float), self.lower, self.upper)
         q0 = np.asarray(self._q(x0), dtype=float).ravel()
         if not np.all(np.isfinite(q0)):
