@@ -63,6 +63,14 @@ class DesignConfig:
         ``Maximum_Iterations_Exceeded``), else as ``"SLSQP: <message>"``, and the
         multipliers are fitted to the KKT conditions at the optimum with the exact
         gradients. ``"ipopt"``: IPOPT through CasADi.
+    stop_after_same : int
+        Stop the multi-start early, >= 0 (default 2): once this many converged feasible
+        starts have reached the best design found so far (every variable within 1e-6 of
+        its box span, the objective within 1e-8 relative), the remaining starts are not
+        solved (their :class:`~suspopt.design.StartRecord` says ``"Skipped: the same
+        optimum was reached by N starts"``, ``success=False``, ``iterations=0``). The
+        starts run in order (the model's values first), so the reported optimum is the
+        best of the starts solved. ``0``: solve every start.
     verify : bool
         Re-evaluate the optimum with :func:`suspopt.linear.rms` (scipy) and the model's
         static loads and raise :class:`~suspopt.SolverError` if any quantity differs by
@@ -87,12 +95,13 @@ class DesignConfig:
     n_freq: int = 400
     derivatives: str = "modal"
     solver: str = "auto"
+    stop_after_same: int = 2
     verify: bool = True
     solver_options: Mapping[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         w = "DesignConfig"
-        for name, lo in (("n_starts", 1), ("n_freq", 100)):
+        for name, lo in (("n_starts", 1), ("n_freq", 100), ("stop_after_same", 0)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
                 raise ValueError(f"{w}: {name} must be an integer >= {lo}; got {v!r}.")

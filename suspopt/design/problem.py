@@ -228,7 +228,9 @@ class DesignProblem:
         self._w_obj = np.array([self.objective.get(q, 0.0) for q in self.quantities])
         self._solvers: dict[bool, ca.Function] = {}
         self._symbolic: dict | None = None
-        self._cache: tuple | None = None
+        # the last evaluations by the bytes of x: a solver asks for the value and the
+        # gradient at one point separately, the checks after a solve revisit its optimum
+        self._cache: dict[bytes, tuple] = {}
         if self.config.derivatives == "modal":
             x = ca.SX.sym("x", len(idx))
             q_x = self._assemble(var, ca.DM(base) + ca.DM(sel) @ x)
@@ -284,9 +286,10 @@ class DesignProblem:
     def _evaluate(self, x: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Quantities (nq,) and, if asked, their Jacobian (nq, n_decision) at ``x``."""
         x = np.asarray(x, dtype=float).ravel()
-        c = self._cache
-        if c is not None and np.array_equal(c[0], x) and (c[2] is not None or not jacobian):
-            return c[1], c[2]
+        key = x.tobytes()
+        c = self._cache.get(key)
+        if c is not None and (c[1] is not None or not jacobian):
+            return c
         if self._symbolic is not None and self.config.derivatives == "symbolic":
             s = self._symbolic
             q = np.asarray(s["q"](x), dtype=float).ravel()
@@ -301,7 +304,9 @@ class DesignProblem:
             q, qx, qv = self._q_parts(x, var)
             q = q.ravel()
             J = qx + qv @ dvar if jacobian else None
-        self._cache = (x.copy(), q, J)
+        if len(self._cache) >= _CACHE_SIZE:
+            del self._cache[next(iter(self._cache))]  # the oldest
+        self._cache[key] = (q, J)
         return q, J
 
     def _q(self, x) -> np.ndarray:
@@ -791,7 +796,21 @@ class DesignProblem:
         tick = getattr(progress, "update", progress)
         runs = []
         for s in starts:
-            runs.append(self._solve_once(s, self._w_obj, self.constraints))
+            same = self._same_as_best(runs)
+            if same and same >= self.config.stop_after_same > 0:
+                runs.append(
+                    {
+                        "success": False,
+                        "status": f"Skipped: the same optimum was reached by {same} starts",
+                        "iterations": 0,
+                        "time_s": 0.0,
+                        "x0": s,
+                        "x": s,
+                        "f": math.nan,
+                    }
+                )
+            else:
+                runs.append(self._solve_once(s, self._w_obj, self.constraints))
             if tick is not None:
                 tick(1)
         solve_time = time.perf_counter() - t0
@@ -802,6 +821,26 @@ class DesignProblem:
             self._raise_failure(runs)
         best = min(good, key=lambda r: r["f"])
         return self._result(best, runs, solve_time)
+
+    def _same_as_best(self, runs: Sequence[dict]) -> int:
+        """How many converged feasible runs reached the best design of ``runs`` so far.
+
+        The same design: every variable within 1e-6 of its box span and the objective
+        within 1e-8 relative of the best's (``DesignConfig.stop_after_same``).
+        """
+        good = [
+            r for r in runs if r["success"] and self._violation(r["x"], self.constraints) <= 1e-6
+        ]
+        if not good:
+            return 0
+        best = min(good, key=lambda r: r["f"])
+        span = self.upper - self.lower
+        return sum(
+            1
+            for r in good
+            if np.all(np.abs(r["x"] - best["x"]) <= 1e-6 * span)
+            and abs(r["f"] - best["f"]) <= 1e-8 * max(abs(best["f"]), 1e-300)
+        )
 
     def _result(
         self,
@@ -955,6 +994,8 @@ class DesignProblem:
         )
 
 
+#: Evaluations kept by DesignProblem (the newest; see ``_evaluate``).
+_CACHE_SIZE = 16
 #: SLSQP's exit modes reported in IPOPT's words where they mean the same thing.
 _SLSQP_STATUS = {0: "Solve_Succeeded", 9: "Maximum_Iterations_Exceeded"}
 
