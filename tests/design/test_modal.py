@@ -142,7 +142,7 @@ def test_defective_a_falls_back_to_direct_solves_with_the_right_gradient(method)
     x2 = {"c": 1.3 * c, "k": k}
     g_modal = prob.gradient(x2)
     assert prob._modal.last_path == "modal"
-    prob._cache = None
+    prob._cache.clear()
     saved = modal.MAX_CONDITION
     try:
         modal.MAX_CONDITION = 0.0  # force the direct solves
@@ -282,3 +282,66 @@ def test_the_solvers_agree_and_the_options_are_checked():
         design.DesignConfig(derivatives="fd")
     with pytest.raises(ValueError, match="unknown solver 'nlopt'"):
         design.DesignConfig(solver="nlopt")
+
+
+def test_multistart_stops_once_two_starts_reach_the_same_optimum():
+    """DesignConfig.stop_after_same (default 2): the starts after two that converged to the
+    same design are skipped and recorded; the optimum is the one SLSQP with finite
+    differences on linear.rms finds, and the one every start gives when all are solved."""
+    car = quarter_car(**QCAR, damper=dampers.Linear(c=1500.0))
+    f_ref, x_ref = slsqp_fd(car, QBOX, {"susp_defl": 0.012}, "covariance")
+    res = design.optimize(car, QBOX, "body_acc_w", {"susp_defl": 0.012})
+    assert len(res.starts) == 4
+    solved, skipped = res.starts[:2], res.starts[2:]
+    assert all(s.success and s.iterations > 0 for s in solved)
+    for s in skipped:
+        assert s.status == "Skipped: the same optimum was reached by 2 starts"
+        assert not s.success and s.iterations == 0 and s.x == s.x0
+    every = design.optimize(
+        car, QBOX, "body_acc_w", {"susp_defl": 0.012}, config=design.DesignConfig(stop_after_same=0)
+    )
+    assert all(s.success for s in every.starts)
+    for r in (res, every):
+        assert r.objective == pytest.approx(f_ref, rel=1e-6)
+        for k in QBOX:
+            assert r.params[k] == pytest.approx(x_ref[k], rel=1e-4), k
+    assert res.objective == pytest.approx(every.objective, rel=1e-8)
+    with pytest.raises(ValueError, match="stop_after_same must be an integer >= 0; got -1"):
+        design.DesignConfig(stop_after_same=-1)
+
+
+@settings(max_examples=8, deadline=None)
+@given(n_starts=st.integers(1, 5), same=st.integers(0, 5))
+def test_the_number_of_starts_solved_follows_the_rule(n_starts, same):
+    """On the quarter car every start converges to the one optimum: min(n_starts, same)
+    starts are solved (all of them for same = 0), the rest skipped."""
+    car = quarter_car(**QCAR, damper=dampers.Linear(c=1500.0))
+    cfg = design.DesignConfig(n_starts=n_starts, stop_after_same=same)
+    res = design.optimize(car, QBOX, "body_acc_w", {"susp_defl": 0.012}, config=cfg)
+    n_solved = n_starts if same == 0 else min(n_starts, same)
+    assert [s.iterations > 0 for s in res.starts] == [True] * n_solved + [False] * (
+        n_starts - n_solved
+    )
+    assert sum(s.status.startswith("Skipped") for s in res.starts) == n_starts - n_solved
+
+
+def test_dense_call_equals_the_casadi_call_and_refuses_sparse_outputs():
+    import casadi as ca
+
+    x = ca.SX.sym("x", 3)
+    y = ca.SX.sym("y", 2, 2)
+    f = ca.Function(
+        "f", [x, y], [ca.densify(ca.vertcat(x[0] * y[0, 1], ca.sin(x[2]))), ca.densify(y @ y.T)]
+    )
+    call = modal.DenseCall(f)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        xv, yv = rng.normal(size=3), rng.normal(size=(2, 2))
+        got = call(xv, yv)
+        for g, want in zip(got, f(xv, yv), strict=True):
+            assert g.shape == want.shape
+            np.testing.assert_allclose(g, np.asarray(want), rtol=1e-15, atol=0)
+        np.testing.assert_allclose(got[1], yv @ yv.T, rtol=1e-14)
+    sparse = ca.Function("s", [x], [ca.jacobian(x[0] * x[1], x)])
+    with pytest.raises(ValueError, match="output 0 of 's' is sparse; densify it"):
+        modal.DenseCall(sparse)
