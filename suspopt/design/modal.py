@@ -54,6 +54,9 @@ from ..road.spectral import N0, iso8608_psd, isotropic_coherence
 
 __all__ = ["MAX_CONDITION", "DenseCall", "ModalVariances"]
 
+#: Eigenvalue pairs closer than this relative to their modulus get their PSD double sums
+#: directly rather than by partial fractions (``ModalVariances._double_sums``).
+_CLOSE = 1e-3
 #: Largest condition number (1-norm) of the eigenvector matrix for which the modal formulas
 #: are used; above it the evaluator solves directly (module docstring).
 MAX_CONDITION = 1e7
@@ -234,8 +237,10 @@ class ModalVariances:
                 wf = weighting_filter(ch.weighting)
                 wch.append(np.abs(wf.freqresp(f, "a", "a_w")) ** 2)
         self._w = np.array(wch) * (G * wts)[None, :]  # (n_ch, nf)
-        # w_o K̃_ij for every channel, (i, j, o, f): the one product g needs per evaluation
-        self._WK = self._Kt[:, :, None, :] * self._w[None, None, :, :]
+        # w_o K̃_ij for every channel, (j, i, o, f): the one product g needs per evaluation
+        self._WK = np.ascontiguousarray(
+            (self._Kt[:, :, None, :] * self._w[None, None, :, :]).transpose(1, 0, 2, 3)
+        )
         self._jw = 1j * omega
         outs = [model.output_names.index(ch.output) for ch in channels]
         Bz, Bv = B[:, iz], B[:, iv]
@@ -356,18 +361,27 @@ class ModalVariances:
         CB = (Bt.T[:, None, :] * Cp[None, :, :]).reshape(nin * nch, n)  # (i, o) rows: Cp_ok Bt_ki
         r = 1.0 / (jw[None, :] - lam[:, None])  # (n, nf): the modes' resolvent
         h = (CB @ r).reshape(nin, nch, -1)  # h[i, o, f]
-        h += De.T[:, :, None] + jw[None, None, :] * Dv.T[:, :, None]
+        h += De.T[:, :, None]
+        if Dv.any():
+            h += jw[None, None, :] * Dv.T[:, :, None]
         # g_io(f) = w_o(f) Σ_j K̃_ij conj(h_jo): σ²_o = Re Σ_f Σ_i h_io g_io
-        g = np.einsum("ijof,jof->iof", self._WK, h.conj())
+        hc = h.conj()
+        WK = self._WK
+        g = WK[0] * hc[0]
+        for j in range(1, nin):
+            g += WK[j] * hc[j]
         var = np.einsum("iof,iof->o", h, g).real
         if not gradient:
             return var, None
-        # (R B g)_lo = r_l Σ_i Bt_li g_io; M0_klo = Σ_f r_k r_l Σ_i Bt_li g_io
-        rG = (Bt @ g.reshape(nin, -1)).reshape(n, nch, -1)
-        rG *= r[:, None, :]
-        M0 = (r @ rG.reshape(n * nch, -1).T).reshape(n, n, nch)
-        Q0 = (r @ g.reshape(nin * nch, -1).T).reshape(n, nin, nch)  # Σ_f r_k g_io
-        Pk = np.einsum("ki,kio->ok", Bt, Q0)  # Σ_f (R B g)_ko
+        # Σ_f r_k g_io and Σ_f r_k² g_io: the only sums over frequencies the gradient needs
+        rr = np.empty((2 * n, r.shape[1]), complex)
+        rr[:n] = r
+        np.multiply(r, r, out=rr[n:])
+        Q = (rr @ g.reshape(nin * nch, -1).T).reshape(2, n, nin, nch)
+        Q0 = Q[0]
+        X = np.einsum("li,kio->klo", Bt, Q0)  # Σ_f r_k (R B g)_lo / r_l
+        Pk = np.einsum("kko->ok", X)  # Σ_f (R B g)_ko
+        M0 = self._double_sums(lam, r, Bt, g, X, np.einsum("ki,kio->ko", Bt, Q[1]))
         sg = g.sum(axis=2)
         sjg = g @ jw
         # C R dA R B = Cp diag(r) (V⁻¹ dA V) diag(r) Bt; C R dB; dC R B
@@ -380,6 +394,31 @@ class ModalVariances:
             + np.einsum("poi,io->op", dDv, sjg)
         )
         return var, 2.0 * t.real
+
+    @staticmethod
+    def _double_sums(lam, r, Bt, g, X, diag):
+        """M0_klo = Σ_f r_k r_l (Σ_i Bt_li g_io) from single sums, by partial fractions.
+
+        r_k r_l = (r_k - r_l) / (λ_k - λ_l) for λ_k ≠ λ_l, so M0_klo = (X_klo - X_llo) /
+        (λ_k - λ_l) with X_klo = Σ_f r_k (Σ_i Bt_li g_io); the diagonal is ``diag``
+        (Σ_f r_k² ...). The difference loses about |jω - λ| / |λ_k - λ_l| in rounding, with
+        |jω - λ| of the order of |λ| where the weighted response is large, so pairs with
+        |λ_k - λ_l| <= :data:`_CLOSE` max(|λ_k|, |λ_l|) (repeated eigenvalues among them)
+        are summed over the frequencies directly.
+        """
+        n = lam.size
+        dl = lam[:, None] - lam[None, :]
+        mod = np.abs(lam)
+        close = np.abs(dl) <= _CLOSE * np.maximum(mod[:, None], mod[None, :])
+        np.fill_diagonal(close, True)
+        M0 = (X - np.diagonal(X, axis1=0, axis2=1).T[None, :, :]) / np.where(close, 1.0, dl)[
+            :, :, None
+        ]
+        idx = np.arange(n)
+        M0[idx, idx, :] = diag
+        for k, l in zip(*np.nonzero(close & ~np.eye(n, dtype=bool)), strict=True):
+            M0[k, l, :] = np.einsum("f,i,iof->o", r[k] * r[l], Bt[l], g)
+        return M0
 
     def _psd_direct(self, A, Be, C, De, Dv, dA, dBe, dC, dDe, dDv, gradient):
         """The PSD sums by one complex LU per frequency (A defective or nearly so)."""
