@@ -345,3 +345,27 @@ def test_dense_call_equals_the_casadi_call_and_refuses_sparse_outputs():
     sparse = ca.Function("s", [x], [ca.jacobian(x[0] * x[1], x)])
     with pytest.raises(ValueError, match="output 0 of 's' is sparse; densify it"):
         modal.DenseCall(sparse)
+
+
+@pytest.mark.parametrize("close", [0.0, np.inf], ids=["partial-fractions", "direct-sums"])
+def test_psd_double_sums_by_partial_fractions_and_directly_give_the_gradient(monkeypatch, close):
+    """The PSD gradient's double sums over frequencies, every mode pair by partial fractions
+    (_CLOSE = 0) or every pair summed directly (_CLOSE = inf, the path of close or repeated
+    eigenvalues), against central differences of linear.rms on the full car."""
+    monkeypatch.setattr(modal, "_CLOSE", close)
+    model = make_car()
+    prob = design.DesignProblem(model, PER_AXLE, "body_acc_w", AXLE_LIMITS)
+    x = {"k1": 21e3, "k2": 33e3, "c1": 1900.0, "c2": 2600.0}
+    kw = dict(method="psd", n_freq=400, weighting=W)
+    ref = rms(model, "C", 20.0, params=x, **kw)
+    assert prob.evaluate(x)["body_acc_w"] == pytest.approx(ref["body_acc_w"], rel=1e-9)
+    assert prob._modal.last_path == "modal"
+    for name in ("body_acc_w", "susp_defl[FL]", "tyre_force[RL]/static"):
+        grad = prob.gradient(x, quantity=name)
+        key = name.removesuffix("/static")
+        scale = model.static_loads(x)[key] if name.endswith("/static") else 1.0
+        fd = {
+            k: central(lambda p, n=key: rms(model, "C", 20.0, params=p, **kw)[n], x, k) / scale
+            for k in x
+        }
+        assert_gradient(grad, fd, ref[key] / scale, x)
