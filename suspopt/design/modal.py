@@ -13,14 +13,20 @@ from the wheels' road displacements is h(ω) = C R (Bz + A Bv) + (Dz + C Bv) + j
 velocity inputs folded in, as :func:`suspopt.linear.output_psd`). A variance is
 σ² = Σ_f w_f Re(h K̃ hᴴ) with K̃ the wheels' cross-spectral matrix (delay phases and
 coherence) and w_f the quadrature weights times the road PSD and the ISO weighting's
-|W|²; its derivative is 2 Re Σ_f w_f (dh K̃ hᴴ), with dh = dC R B + C R dA R B + C R dB +
-dD, evaluated by the adjoint: with g = w K̃ hᴴ, the sums Σ_f (C R)ᵀ (R B g)ᵀ,
-Σ_f (C R)ᵀ gᵀ, Σ_f R B g, Σ_f g and Σ_f jω g are formed once per evaluation and
-contracted with each parameter's dA, dB, dC, dD (in modal coordinates V⁻¹ dA V, V⁻¹ dB,
-dC V). No eigenvector derivative appears, so repeated eigenvalues with a full set of
-eigenvectors are fine. The sums run over blocks of frequencies as small matrix products
-(a few tens of thousands of multiply-adds each), inside one BLAS thread
-(``_one_blas_thread``).
+|W|² (the products w K̃ are formed once, at construction); its derivative is
+2 Re Σ_f w_f (dh K̃ hᴴ), with dh = dC R B + C R dA R B + C R dB + dD, evaluated by the
+adjoint: with g = w K̃ hᴴ, the sums Σ_f (C R)ᵀ (R B g)ᵀ, Σ_f (C R)ᵀ gᵀ, Σ_f R B g, Σ_f g
+and Σ_f jω g are formed once per evaluation and contracted with each parameter's dA, dB,
+dC, dD (in modal coordinates V⁻¹ dA V, V⁻¹ dB, dC V). No eigenvector derivative
+appears, so repeated eigenvalues with a full set of eigenvectors are fine. In modal
+coordinates the double sum Σ_f r_k r_l (B̃ g)_l needs only the single sums Σ_f r_k g and
+Σ_f r_k² g, by the partial fractions r_k r_l = (r_k - r_l) / (λ_k - λ_l); pairs of
+eigenvalues closer than ``_CLOSE`` relative (repeated ones among them) are summed
+directly. So one evaluation is a handful of products over all frequencies at once
+(the resolvent of the modes, the responses, two sums against g), inside one BLAS thread
+(``_one_blas_thread``; a solve sets it once, :meth:`ModalVariances.single_thread`), and
+the CasADi function of the matrices is called through preallocated buffers
+(:class:`DenseCall`).
 
 ``"covariance"``: the Lyapunov equation A P + P Aᵀ + Q = 0 of the augmented system of
 ``_analysis`` (road low cut, weighting filters in series), solved in the modal basis
@@ -403,7 +409,7 @@ class ModalVariances:
         (λ_k - λ_l) with X_klo = Σ_f r_k (Σ_i Bt_li g_io); the diagonal is ``diag``
         (Σ_f r_k² ...). The difference loses about |jω - λ| / |λ_k - λ_l| in rounding, with
         |jω - λ| of the order of |λ| where the weighted response is large, so pairs with
-        |λ_k - λ_l| <= :data:`_CLOSE` max(|λ_k|, |λ_l|) (repeated eigenvalues among them)
+        |λ_k - λ_l| <= ``_CLOSE`` max(|λ_k|, |λ_l|) (repeated eigenvalues among them)
         are summed over the frequencies directly.
         """
         n = lam.size
@@ -416,8 +422,8 @@ class ModalVariances:
         ]
         idx = np.arange(n)
         M0[idx, idx, :] = diag
-        for k, l in zip(*np.nonzero(close & ~np.eye(n, dtype=bool)), strict=True):
-            M0[k, l, :] = np.einsum("f,i,iof->o", r[k] * r[l], Bt[l], g)
+        for k, j in zip(*np.nonzero(close & ~np.eye(n, dtype=bool)), strict=True):
+            M0[k, j, :] = np.einsum("f,i,iof->o", r[k] * r[j], Bt[j], g)
         return M0
 
     def _psd_direct(self, A, Be, C, De, Dv, dA, dBe, dC, dDe, dDv, gradient):
