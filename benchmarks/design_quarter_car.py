@@ -1,7 +1,8 @@
 """Design optimisation: suspopt.design.optimize against scipy SLSQP with finite differences.
 
-Two problems, class C at 20 m/s, default settings of suspopt (four starts, the modal
-evaluator with exact gradients, SLSQP, the independent check of the optimum):
+Two problems, class C at 20 m/s, default settings of suspopt (four starts, stopped once
+two have converged to the same optimum; the modal evaluator with exact gradients, SLSQP,
+the independent check of the optimum):
 
 - quarter car (ms 250 kg, mu 35 kg, kt 160 kN/m): minimise the Wk-weighted RMS body
   acceleration over (ks, cs) subject to RMS susp_defl <= 12 mm (covariance objective);
@@ -21,23 +22,35 @@ included). The ratio is SLSQP-FD's median over suspopt's warm median, in the sam
 ``--symbolic`` adds the symbolic transcription (CasADi graph, IPOPT with the exact
 Hessian; ``DesignConfig(derivatives="symbolic")``, one start) for comparison.
 
-Measured on a loaded 2-core machine (load average 4.5-5.3: five engineers' processes at
-once; absolute times there run several times above an idle one, where the brief measured
-SLSQP-FD on the full car at 0.15 s; the ratios are the stable figures), ``--repeats 7
---cold 3 --symbolic``:
+Measured on a loaded 2-core machine (load average 2.5-3: other engineers' processes at
+once; ``import suspopt`` took 1.3 s there against about 0.2 s quiet, so absolute times
+run well above an idle one; the ratios, interleaved in one process, are the stable
+figures), ``--repeats 9 --cold 5 --symbolic``:
 
-| problem | warm, 4 starts | worst | cold | SLSQP-FD, 1 start | ratio | optimum vs SLSQP-FD |
+| problem | warm, default starts | worst | cold | SLSQP-FD, 1 start | ratio | optimum vs SLSQP-FD |
 |---|---|---|---|---|---|---|
-| quarter car | 60.5 ms | 63 ms | 0.10 s | 81 ms | 1.3 | -5.4e-10 |
-| quarter car, symbolic IPOPT, 1 start | 45.5 ms | | 0.23 s | | 1.8 | -8.8e-09 |
-| full car per axle | 370 ms | 466 ms | 0.42 s | 2505 ms | 6.8 | -1.9e-14 |
-| full car per axle, symbolic IPOPT, 1 start | 10.9 s | | 15.5 s | | 0.2 | -1.8e-08 |
+| quarter car | 22.6 ms | 36 ms | 0.06 s | 68 ms | 3.0 | -5.4e-10 |
+| quarter car, symbolic IPOPT, 1 start | 94.5 ms | | 0.38 s | | 0.7 | -8.8e-09 |
+| full car per axle | 122.6 ms | 171 ms | 0.21 s | 1389 ms | 11.3 | -5.6e-16 |
+| full car per axle, symbolic IPOPT, 1 start | 16.3 s | | 31.9 s | | 0.1 | -1.8e-08 |
 
-Full car: 45 evaluations in all (SLSQP iterations 7, 12, 8, 8), each about 2 ms on an idle
-core (value 1.1 ms, gradient 1 ms more), 4x cheaper than one ``rms`` call; the
-independent check of the optimum (one ``rms`` on the outputs needed) is about a tenth.
-The quarter car is bound by Python overhead per evaluation (a 13-state Lyapunov in the
-modal basis, about 0.5 ms) times 38 evaluations over four starts.
+The same run before this round of work (same machine, load 4.5-5.3): quarter car 60.5 ms
+warm (ratio 1.3), full car 370 ms (ratio 6.8). What changed, measured on the warm full-car
+solve: the PSD sums over all 934 frequencies in one pass with the weighted coherence
+products formed once, and the gradient's double sums Σ_f r_k r_l (...) by partial
+fractions over the modes (two sums against g instead of a product with n² nch columns):
+an evaluation with its gradient about 1.4 ms, the value alone 0.9 ms (was 2.2 and 1.2 ms
+at best); the CasADi functions called through preallocated buffers (0.06-0.1 ms a call to
+microseconds); the BLAS thread limit set once per start instead of per evaluation (tens
+of microseconds to half a millisecond each on a busy machine); the multi-start stopped
+once two starts reach the same optimum (``DesignConfig.stop_after_same``; both problems
+solve two starts of four: 19 SLSQP iterations instead of 35 (full car) or 32 (quarter
+car)); a cache of the last evaluations by point, so the checks after a solve
+(violation, KKT fit, the early-stop test) evaluate nothing again. Full car now: about 25
+evaluations in all; the independent check of the optimum (one ``rms`` on the outputs
+needed, once per optimize) is about 8 ms of it. The quarter car: 19 evaluations of about
+0.27 ms (a 13-state Lyapunov in the modal basis; half of it the eigendecomposition),
+2.2 ms of independent check, the rest scipy's SLSQP wrapper and Python.
 
 Run: ``.venv/bin/python benchmarks/design_quarter_car.py [--repeats N] [--symbolic]``.
 """
@@ -191,10 +204,12 @@ def main() -> int:
             f"{sp * 1e3:6.0f} ms {sp / warm:6.1f}  {res.objective / f_sp - 1:+.1e} "
             f"({res.objective:.8f}; cold {f_cold / f_sp - 1:+.1e})"
         )
-        its = [s.iterations for s in res.starts]
+        solved = [s for s in res.starts if not s.status.startswith("Skipped")]
+        its = [s.iterations for s in solved]
         print(
-            f"{'':42s} {len(res.starts)} starts, SLSQP iterations {its}; SLSQP-FD one start, "
-            f"{nfev} rms evaluations; import suspopt {imp:.2f} s (not in cold)"
+            f"{'':42s} {len(res.starts)} starts, {len(solved)} solved (the rest skipped: the "
+            f"same optimum), SLSQP iterations {its}; SLSQP-FD one start, {nfev} rms "
+            f"evaluations; import suspopt {imp:.2f} s (not in cold)"
         )
         if args.symbolic:
             cfg = design.DesignConfig(n_starts=1, derivatives="symbolic")
