@@ -68,9 +68,9 @@ class DesignConfig:
         starts have reached the best design found so far (every variable within 1e-6 of
         its box span, the objective within 1e-8 relative), the remaining starts are not
         solved (their :class:`~suspopt.design.StartRecord` says ``"Skipped: the same
-        optimum was reached by N starts"``, ``success=False``, ``iterations=0``). The
-        starts run in order (the model's values first), so the reported optimum is the
-        best of the starts solved. ``0``: solve every start.
+        optimum was reached by N starts"``, ``success=False``, ``iterations=0``, ``x``
+        its start). The starts run in order (the model's values first), so the reported
+        optimum is the best of the starts solved. ``0``: solve every start.
     verify : bool
         Re-evaluate the optimum with :func:`suspopt.linear.rms` (scipy) and the model's
         static loads and raise :class:`~suspopt.SolverError` if any quantity differs by
