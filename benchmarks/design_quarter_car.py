@@ -34,6 +34,10 @@ figures), ``--repeats 9 --cold 5 --symbolic``:
 | full car per axle | 122.6 ms | 171 ms | 0.21 s | 1389 ms | 11.3 | -5.6e-16 |
 | full car per axle, symbolic IPOPT, 1 start | 16.3 s | | 31.9 s | | 0.1 | -1.8e-08 |
 
+A second run (load average 1.5-2.1, ``--repeats 9 --cold 5``): quarter car 20.2 ms warm
+(worst 26 ms), 0.04 s cold, SLSQP-FD 69 ms, ratio 3.4; full car 99.2 ms warm (worst
+139 ms), 0.15 s cold, SLSQP-FD 1230 ms, ratio 12.4; the same optima.
+
 The same run before this round of work (same machine, load 4.5-5.3): quarter car 60.5 ms
 warm (ratio 1.3), full car 370 ms (ratio 6.8). What changed, measured on the warm full-car
 solve: the PSD sums over all 934 frequencies in one pass with the weighted coherence
