@@ -45,7 +45,7 @@ from ..linear.weighting import weighting as weighting_filter
 from ..models.core import Model
 from ..road.spectral import DEFAULT_BAND, N0, iso8608_psd, isotropic_coherence
 
-__all__ = ["Channel", "Road", "DEFAULT_WEIGHTING", "white_feedthrough"]
+__all__ = ["Channel", "Road", "DEFAULT_WEIGHTING", "road_filter_system", "white_feedthrough"]
 
 #: ISO 2631-1 weightings used for ``<output>_w`` unless ``weighting=`` says otherwise:
 #: Wk for vertical acceleration, We for rotational (Table A.2, §8.2).
@@ -196,14 +196,39 @@ def _dup_indices(m: int):
     return idx, pos
 
 
-def covariance_variances(
-    model: Model, channels: Sequence[Channel], road: Road
-) -> tuple[ca.Function, ca.Function]:
-    """Variances of the channels and their white-noise feedthroughs, as functions of p.
+def road_filter_system(model: Model, channels: Sequence[Channel], road: Road, A, B, C, D):
+    """The vehicle driven by the first-order road filter, with each weighting filter.
 
-    Returns ``var(p) -> (n_ch,)`` (an MX Function with one sparse linear solve) and
-    ``feed(p) -> (n_ch,)``, the direct white road-velocity term of each channel (its RMS
-    is infinite unless it is zero).
+    The road height is white road velocity through zr' = -wc zr + ξ (wc = 2π n0_band V,
+    ξ of one-sided PSD φ); each weighted channel's output drives its own weighting
+    filter. States [x, zr, filter states...].
+
+    Parameters
+    ----------
+    model : Model
+        The vehicle; one road input ``zr`` with its rate ``zr_dot``.
+    channels : sequence of Channel
+        The quantities (output and weighting of each).
+    road : Road
+        Class and speed.
+    A, B, C, D : casadi.SX
+        The model's linearisation (:func:`linear_matrices`), in any symbols.
+
+    Returns
+    -------
+    phi : float
+        One-sided PSD of the road velocity [(m/s)²/Hz]: (2π n0)² Gd(n0) V.
+    Aall : casadi.SX
+        (m, m) state matrix of the augmented system.
+    Gall : casadi.SX
+        (m, 1) input of the white road velocity.
+    Cm : casadi.SX
+        (n_channels, m) each channel's (weighted) output row.
+
+    Raises
+    ------
+    ValueError
+        The model has no single road input zr, zr_dot.
     """
     if "zr" not in model.disturbance_names or "zr_dot" not in model.disturbance_names:
         raise ValueError(
@@ -213,16 +238,10 @@ def covariance_variances(
     V = road.speed_mps
     phi = (2 * math.pi * N0) ** 2 * road.gd0() * V  # one-sided PSD of the road velocity
     wc = 2 * math.pi * road.band[0] * V
-    A, B, C, D = linear_matrices(model)(model.p)
     n = model.nx
     iz, iv = model.disturbance_names.index("zr"), model.disturbance_names.index("zr_dot")
-    filters = {}
-    for ch in channels:
-        if ch.weighting is not None and ch.weighting not in filters:
-            filters[ch.weighting] = None
     # one filter block per weighted channel (each is driven by its own output)
-    blocks = []
-    m = n + 1
+    blocks, m = [], n + 1
     for ch in channels:
         if ch.weighting is not None:
             f = weighting_filter(ch.weighting)
@@ -240,8 +259,7 @@ def covariance_variances(
     rows = {}
     for ch in channels:
         o = model.output_names.index(ch.output)
-        c = ca.horzcat(Ca[o, :], ca.SX.zeros(1, m - n - 1))
-        rows[ch.name] = c
+        rows[ch.name] = ca.horzcat(Ca[o, :], ca.SX.zeros(1, m - n - 1))
     for ch, f, k in blocks:
         o = model.output_names.index(ch.output)
         nf = f.A.shape[0]
@@ -252,6 +270,23 @@ def covariance_variances(
         c[k : k + nf] = ca.DM(f.C[0]).T
         c[: n + 1] = c[: n + 1] + f.D[0, 0] * Ca[o, :]
         rows[ch.name] = c
+    return phi, Aall, Gall, ca.vertcat(*[rows[ch.name] for ch in channels])
+
+
+def covariance_variances(
+    model: Model, channels: Sequence[Channel], road: Road
+) -> tuple[ca.Function, ca.Function]:
+    """Variances of the channels and their white-noise feedthroughs, as functions of p.
+
+    Returns ``var(p) -> (n_ch,)`` (an MX Function with one sparse linear solve) and
+    ``feed(p) -> (n_ch,)``, the direct white road-velocity term of each channel (its RMS
+    is infinite unless it is zero).
+    """
+    phi, Aall, Gall, Cm = road_filter_system(
+        model, channels, road, *linear_matrices(model)(model.p)
+    )
+    m = Aall.shape[0]
+    rows = {ch.name: Cm[q, :] for q, ch in enumerate(channels)}
     idx, pos = _dup_indices(m)
     nh = len(idx)
     Q = (phi / 2.0) * (Gall @ Gall.T)

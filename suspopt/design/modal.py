@@ -56,7 +56,8 @@ import scipy.linalg
 from ..linear.spectra import WheelLayout, psd_quadrature
 from ..linear.weighting import weighting as weighting_filter
 from ..models.core import Model
-from ..road.spectral import N0, iso8608_psd, isotropic_coherence
+from ..road.spectral import iso8608_psd, isotropic_coherence
+from ._analysis import road_filter_system
 
 __all__ = ["MAX_CONDITION", "DenseCall", "ModalVariances"]
 
@@ -261,46 +262,8 @@ class ModalVariances:
 
     # ----------------------------------------------------------- covariance
     def _init_cov(self, model, channels, road, p, x, A, B, C, D) -> None:
-        if "zr" not in model.disturbance_names or "zr_dot" not in model.disturbance_names:
-            raise ValueError(
-                f"design: the covariance objective needs one road input zr, zr_dot; model "
-                f"{model.name!r} has {', '.join(model.disturbance_names)}: use method='psd'."
-            )
-        V = road.speed_mps
-        self._phi = (2 * math.pi * N0) ** 2 * road.gd0() * V
-        wc = 2 * math.pi * road.band[0] * V
-        n = model.nx
-        iz, iv = model.disturbance_names.index("zr"), model.disturbance_names.index("zr_dot")
-        blocks, m = [], n + 1
-        for ch in channels:
-            if ch.weighting is not None:
-                filt = weighting_filter(ch.weighting)
-                blocks.append((ch, filt, m))
-                m += filt.A.shape[0]
-        Aall = ca.SX.zeros(m, m)
-        Aall[:n, :n] = A
-        Aall[:n, n] = B[:, iz] - wc * B[:, iv]
-        Aall[n, n] = -wc
-        Gall = ca.SX.zeros(m, 1)
-        Gall[:n] = B[:, iv]
-        Gall[n] = 1.0
-        Ca = ca.horzcat(C, D[:, iz] - wc * D[:, iv])
-        Da = D[:, iv]
-        rows = {}
-        for ch in channels:
-            o = model.output_names.index(ch.output)
-            rows[ch.name] = ca.horzcat(Ca[o, :], ca.SX.zeros(1, m - n - 1))
-        for ch, filt, k in blocks:
-            o = model.output_names.index(ch.output)
-            nf = filt.A.shape[0]
-            Aall[k : k + nf, k : k + nf] = ca.DM(filt.A)
-            Aall[k : k + nf, : n + 1] = ca.DM(filt.B[:, 0]) @ Ca[o, :]
-            Gall[k : k + nf] = ca.DM(filt.B[:, 0]) * Da[o]
-            c = ca.SX.zeros(1, m)
-            c[k : k + nf] = ca.DM(filt.C[0]).T
-            c[: n + 1] = c[: n + 1] + filt.D[0, 0] * Ca[o, :]
-            rows[ch.name] = c
-        Cm = ca.vertcat(*[rows[ch.name] for ch in channels])
+        self._phi, Aall, Gall, Cm = road_filter_system(model, channels, road, A, B, C, D)
+        m = Aall.shape[0]
         self._mats = DenseCall(_with_jacobians("cov_matrices", p, x, [Aall, Gall, Cm]))
         self.m = m
 
