@@ -276,7 +276,7 @@ def interleaved(policies: dict, seen, hooks=None) -> dict:
             pol(0.0, y, x, w[:, : pol.preview_steps + 1])
             times[n].append(time.perf_counter() - t0)
             if hooks and n in hooks:
-                hooks[n]()
+                hooks[n](x, w)
     return times
 
 
@@ -293,10 +293,13 @@ def build(make):
 class ExactCheck:
     """Distance of a QP policy's first force from the exact optimum of the QP it solved.
 
-    Wraps the policy's QP back end to keep the step's vectors and solution, then solves
-    the same QP (``qp.P``, ``qp.A``) with Clarabel to 1e-10. Works with the controller's
-    internals as of this script (``pol.qp``, ``pol.backend.solve``); where they differ,
-    :attr:`available` is False and the column prints n/a.
+    After each step, the QP of that step is formed again from the public pieces of the
+    policy (``pol.qp.vectors`` of the measured state and road window, with the previous
+    plan shifted as the nominal forces) and solved with Clarabel to 1e-10; the policy's
+    planned first force (``pol.F_plan``, before the projection onto the measured band) is
+    compared with it. Any back end qualifies (the check does not look inside it); where
+    the policy lacks these pieces (another version of suspopt), :attr:`available` is
+    False and the column prints n/a.
     """
 
     def __init__(self, pol, max_checks: int):
@@ -305,58 +308,61 @@ class ExactCheck:
 
         self.errors: list[float] = []
         self.max_checks = max_checks
-        self.available = all(hasattr(pol, a) for a in ("qp", "backend")) and all(
-            hasattr(pol.qp, a) for a in ("P", "A", "forces", "nd")
+        self.pol = pol
+        self.available = all(hasattr(pol, a) for a in ("qp", "F_plan", "ix", "iw")) and all(
+            hasattr(pol.qp, a) for a in ("P", "A", "vectors", "forces", "nd", "N", "nx")
         )
+        self.available = self.available and getattr(pol, "f_lag", np.zeros(0)).size == 0
         if not self.available:
             return
         self.clarabel, self.sp, self.qp = clarabel, sp, pol.qp
         self.P = sp.triu(sp.csc_matrix(pol.qp.P)).tocsc()
         self.A = sp.csc_matrix(pol.qp.A)
-        self.last = None
-        backend = pol.backend
-        inner = backend.solve
-
-        def solve(q, lb, ub, z_warm):
-            out = inner(q, lb, ub, z_warm)
-            try:
-                self.last = (np.array(q), np.array(lb), np.array(ub), out[0], out[1])
-            except (TypeError, IndexError):  # a back end of another shape
-                self.available = False
-            return out
-
-        backend.solve = solve
+        self.F_before = None
         s = clarabel.DefaultSettings()
         s.verbose = False
         s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = 1e-10
         s.tol_ktratio = 1e-10
         self.settings = s
 
-    def __call__(self):
-        """Check the step just taken (up to ``max_checks`` steps)."""
-        if not self.available or self.last is None or len(self.errors) >= self.max_checks:
+    def before(self):
+        """Keep the plan the next step starts from (its nominal forces)."""
+        if self.available:
+            F = self.pol.F_plan
+            self.F_before = None if F is None else np.array(F)
+
+    def __call__(self, x, w):
+        """Check the step just taken from state ``x`` and road ``w`` (up to max_checks)."""
+        pol, qp = self.pol, self.qp if self.available else None
+        if qp is None or len(self.errors) >= self.max_checks:
+            self.before()
             return
-        q, lb, ub, z, ok = self.last
-        self.last = None
-        if not ok or z is None:
+        if pol.last_fallback or pol.F_plan is None:
+            self.before()
             return
+        nd, N = qp.nd, qp.N
+        F_prev = self.F_before
+        F_nom = np.zeros(N * nd) if F_prev is None else np.concatenate([F_prev[nd:], F_prev[-nd:]])
+        theta = np.concatenate([x[pol.ix], w[pol.iw, : N + 1].T.ravel()])
+        q, lb, ub = qp.vectors(theta, F_nom)
         try:
-            self.errors.append(self._error(q, lb, ub, z))
+            self.errors.append(self._error(q, lb, ub, np.asarray(pol.F_plan)[:nd]))
         except (AttributeError, TypeError, ValueError):  # QP data of another shape
             self.available = False
             self.errors.clear()
+        self.before()
 
-    def _error(self, q, lb, ub, z) -> float:
+    def _error(self, q, lb, ub, F0) -> float:
         """|first force - exact first force| [N], worst damper."""
-        up, lo = np.isfinite(ub), np.isfinite(lb)
+        big = 1e29  # the QP's infinity (±1e30)
+        up, lo = ub < big, lb > -big
         A = self.sp.vstack([self.A[up], -self.A[lo]]).tocsc()
         b = np.concatenate([ub[up], -lb[lo]])
         cones = [self.clarabel.NonnegativeConeT(len(b))]
         sol = self.clarabel.DefaultSolver(self.P, q, A, b, cones, self.settings).solve()
         z_star = np.array(sol.x)
         nd = self.qp.nd
-        d = np.abs(self.qp.forces(z)[:nd] - self.qp.forces(z_star)[:nd])
-        return float(np.max(d))
+        return float(np.max(np.abs(F0 - self.qp.forces(z_star)[:nd])))
 
     @property
     def worst(self) -> float | None:
