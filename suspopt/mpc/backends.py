@@ -73,7 +73,14 @@ import numpy as np
 
 from .qp import V_GRID, CondensedQP
 
-__all__ = ["QP_BACKENDS", "CvxpyBackend", "DaqpBackend", "OSQPBackend", "daqp_library"]
+__all__ = [
+    "QP_BACKENDS",
+    "CvxpyBackend",
+    "DaqpBackend",
+    "OSQPBackend",
+    "SparseOSQPBackend",
+    "daqp_library",
+]
 
 #: The back ends of :class:`~suspopt.mpc.SemiActiveMPC`, the default first.
 QP_BACKENDS = ("daqp", "osqp", "cvxpy")
@@ -654,19 +661,91 @@ class OSQPBackend(_Backend):
             if z_warm is not None:
                 core.warm_start(z_warm, None)
             core.solve()
-            info = core.info
+            self.last_info = info = core.info
             z = np.array(core.solution.x)
+            self.last_y = core.solution.y
             return z, info.status_val in self.ok, str(info.status), float(info.solve_time)
         self.solver.update(q=q, l=lb, u=ub)  # the public API
         if z_warm is not None:
             self.solver.warm_start(x=z_warm)
         res = self.solver.solve(raise_error=False)
+        self.last_info = res.info
+        self.last_y = res.y
         return (
             np.array(res.x),
             res.info.status_val in self.ok,
             str(res.info.status),
             float(res.info.solve_time),
         )
+
+
+class SparseOSQPBackend(OSQPBackend):
+    """OSQP on the stage-wise QP (:class:`~suspopt.mpc.sparse.SparseQP`), polished.
+
+    As :class:`OSQPBackend` (matrices factorised once, per step q, l, u and the shifted
+    warm start) with solution polishing on. OSQP's polish solves the KKT system of the
+    active set it guesses from ADMM's iterate and reports success when the result's
+    residuals are small, which a wrong guess can pass; so a polished step counts as the
+    QP's exact optimum (``polished``, ``last_exact``) only when its certificate holds:
+    every row within its bounds and every multiplier of the sign of the bound it holds
+    (with the KKT system's stationarity, the optimality conditions). ``steps`` counts
+    all solved steps; the others return ADMM's answer at its tolerance.
+
+    Parameters
+    ----------
+    qp : SparseQP
+        The QP.
+    settings : dict
+        OSQP settings (:meth:`suspopt.mpc.MPCConfig.osqp_settings`); ``polishing`` is
+        switched on.
+    """
+
+    #: Tolerance of the certificate, in the scaled units of the QP's rows (about 1e-6 N).
+    KKT_TOL = 1e-9
+
+    def __init__(self, qp, settings: dict) -> None:
+        self.polished = self.steps = 0
+        self.last_exact = False
+        super().__init__(qp, {**settings, "polishing": True})
+
+    def _certified(self, z, lb, ub) -> bool:
+        """Whether ``z`` with OSQP's multipliers meets the QP's optimality conditions."""
+        y = np.asarray(self.last_y)
+        Az = self.qp.A @ z
+        tol = self.KKT_TOL * (1.0 + np.abs(Az))
+        if np.any(Az < lb - tol) or np.any(Az > ub + tol):
+            return False
+        ytol = self.KKT_TOL * max(1.0, float(np.abs(y).max(initial=0.0)))
+        lower, upper = y < -ytol, y > ytol  # multipliers of active lower / upper bounds
+        return bool(
+            np.all(np.abs(Az[lower] - lb[lower]) <= tol[lower])
+            and np.all(np.abs(Az[upper] - ub[upper]) <= tol[upper])
+        )
+
+    def solve(self, q, lb, ub, z_warm):
+        """The QP with vectors ``q, lb, ub`` by OSQP, polished (see :meth:`OSQPBackend.solve`).
+
+        Parameters
+        ----------
+        q : ndarray
+            Linear cost of the scaled QP.
+        lb, ub : ndarray
+            Bounds of the rows of ``A`` (±1e30: none).
+        z_warm : ndarray or None
+            Warm start (the previous solution shifted), or None.
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)`` as for :meth:`step`.
+        """
+        out = super().solve(q, lb, ub, z_warm)
+        self.steps += 1
+        self.last_exact = bool(
+            out[1] and self.last_info.status_polish == 1 and self._certified(out[0], lb, ub)
+        )
+        self.polished += int(self.last_exact)
+        return out
 
 
 class CvxpyBackend(_Backend):

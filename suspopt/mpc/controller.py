@@ -32,18 +32,58 @@ from .._validation import nonnegative, one_of
 from ..control.plant import Plant
 from ..errors import SolverError
 from ..models.core import Model
-from .backends import DAQP_STATUS, QP_BACKENDS, CvxpyBackend, DaqpBackend, OSQPBackend
+from .backends import (
+    DAQP_STATUS,
+    QP_BACKENDS,
+    CvxpyBackend,
+    DaqpBackend,
+    OSQPBackend,
+    SparseOSQPBackend,
+)
 from .predictive import HorizonSettings, PredictiveController, PredictivePolicy
 from .qp import CondensedQP
+from .sparse import SparseQP
 
-__all__ = ["MPCConfig", "MPCPlan", "SemiActiveMPC"]
+__all__ = [
+    "SPARSE_ABOVE",
+    "SPARSE_OSQP",
+    "MPCConfig",
+    "MPCPlan",
+    "SemiActiveMPC",
+    "sparse_preferred",
+]
 
 #: The QP back ends (the default first); the same tuple as ``QP_BACKENDS``.
 BACKENDS = QP_BACKENDS
 BANDS = ("box", "affine")
-#: QP formulations: "auto" chooses; the condensed dense QP is the one implemented, so
-#: "auto" is "condensed" at every horizon (a sparse, stage-wise form is not built yet).
-FORMULATIONS = ("auto", "condensed")
+#: QP formulations: "auto" chooses by :func:`sparse_preferred`.
+FORMULATIONS = ("auto", "condensed", "sparse")
+#: ``formulation="auto"`` takes the sparse form when the condensed QP would have more
+#: decision variables (forces and slacks, N (2 nd + nt) with the affine band, else
+#: N (nd + nt)) than this: the measured crossover (:mod:`suspopt.mpc.backends`).
+SPARSE_ABOVE = 480
+
+
+def sparse_preferred(n_condensed: int) -> bool:
+    """Whether ``formulation="auto"`` takes the sparse form for a condensed QP this size.
+
+    Parameters
+    ----------
+    n_condensed : int
+        Number of decision variables of the condensed QP (forces and slacks).
+
+    Returns
+    -------
+    bool
+        ``n_condensed > SPARSE_ABOVE``.
+
+    Examples
+    --------
+    >>> sparse_preferred(20 * (4 + 4)), sparse_preferred(80 * (4 + 4))
+    (False, True)
+    """
+    return int(n_condensed) > SPARSE_ABOVE
+
 
 #: OSQP settings the MPC passes through ``solver_options`` (OSQP 1.x names), with the
 #: MPC's defaults: tolerances suited to forces of O(1 kN), warm start on, a bounded
@@ -54,6 +94,8 @@ OSQP_DEFAULTS = {
     "max_iter": 400,
     "check_termination": 5,
     "polishing": False,
+    "delta": 1e-6,  # polishing's regularisation (OSQP's default)
+    "polish_refine_iter": 3,  # polishing's refinement steps (OSQP's default)
     "adaptive_rho": True,
     "warm_starting": True,
     "scaling": 10,
@@ -63,6 +105,14 @@ OSQP_DEFAULTS = {
     "verbose": False,
     "time_limit": 0.0,
 }
+
+#: What the sparse form changes in :data:`OSQP_DEFAULTS`: solution polishing on, more
+#: iterations (ADMM on the stage-wise QP needs hundreds where the travel limit binds;
+#: with 400 such steps failed) and more refinement of the polished KKT solve (with 3,
+#: the travel rows' large multipliers left the polished point 1e-6 off its bounds and
+#: the first force up to 0.03 N off the optimum; with 30 it meets the certificate of
+#: :class:`~suspopt.mpc.backends.SparseOSQPBackend`).
+SPARSE_OSQP = {"polishing": True, "max_iter": 4000, "polish_refine_iter": 30}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -101,11 +151,15 @@ class MPCConfig(HorizonSettings):
         QP back end (default ``"daqp"``: exact, the fastest measured; see
         :mod:`suspopt.mpc.backends`). daqp needs a positive definite Hessian:
         ``travel_weight > 0`` and, with ``band="affine"``, ``band_weight > 0``.
-    formulation : {"auto", "condensed"}
+    formulation : {"auto", "condensed", "sparse"}
         The QP's form (default ``"auto"``): ``"condensed"`` eliminates the states (the
-        forces and slacks are the variables, the dense Hessian factorised once);
-        ``"auto"`` chooses the form by the horizon and the sizes, and with the condensed
-        form the only one implemented it is ``"condensed"`` at every horizon.
+        forces and slacks are the variables, the dense Hessian factorised once, solved
+        by ``backend``); ``"sparse"`` keeps the predicted states as variables with the
+        prediction as equality rows (:mod:`suspopt.mpc.sparse`: the same QP, block
+        banded, its step time linear in the horizon), solved by OSQP with solution
+        polishing whatever ``backend`` says; ``"auto"`` takes the sparse form when the
+        condensed QP would have more than :data:`SPARSE_ABOVE` decision variables
+        (:func:`sparse_preferred`, the measured crossover), else the condensed one.
     passive_c : float, optional
         Coefficient of the last-resort fallback [N s/m] (default (c_min + c_max) / 2 of
         each damper); binding raises ``ValueError`` if it lies outside a coefficient
@@ -158,6 +212,16 @@ class MPCConfig(HorizonSettings):
                 f"{w}: unknown solver option {', '.join(map(repr, unknown))}; available: "
                 f"{', '.join(OSQP_DEFAULTS)}."
             )
+
+    def sparse_osqp_settings(self) -> dict:
+        """OSQP's settings on the sparse form.
+
+        :data:`SPARSE_OSQP` over :data:`OSQP_DEFAULTS`, overridden by ``solver_options``.
+        """
+        s = {**OSQP_DEFAULTS, **SPARSE_OSQP, **self.solver_options}
+        if not s["time_limit"]:
+            s.pop("time_limit")
+        return s
 
     def osqp_settings(self) -> dict:
         """The OSQP settings used: :data:`OSQP_DEFAULTS` overridden by ``solver_options``."""
@@ -236,15 +300,28 @@ class SemiActiveMPC(PredictiveController):
 
     @property
     def label(self) -> str:
-        """``MPC (daqp, N=20, preview)``."""
+        """``MPC (daqp, N=20, preview)``; the sparse form: ``MPC (sparse/osqp, N=80, ...)``."""
         c = self.config
-        return f"MPC ({c.backend}, N={c.horizon}{', preview' if c.preview else ''})"
+        solver = "sparse/osqp" if self.formulation == "sparse" else c.backend
+        return f"MPC ({solver}, N={c.horizon}{', preview' if c.preview else ''})"
 
     @cached_property
-    def qp(self) -> CondensedQP:
-        """The condensed QP (built once)."""
+    def formulation(self) -> str:
+        """The QP's form used: ``"condensed"`` or ``"sparse"`` (``"auto"`` resolved)."""
         c = self.config
-        return CondensedQP.build(
+        if c.formulation != "auto":
+            return c.formulation
+        nd = self.plant.n_channels
+        nt = sum(1 for n in self.plant.model.output_names if n.partition("[")[0] == "susp_defl")
+        n_c = c.horizon * (nd * (2 if c.band == "affine" else 1) + nt)
+        return "sparse" if sparse_preferred(n_c) else "condensed"
+
+    @cached_property
+    def qp(self) -> CondensedQP | SparseQP:
+        """The QP (built once): :class:`CondensedQP` or, sparse, :class:`SparseQP`."""
+        c = self.config
+        form = SparseQP if self.formulation == "sparse" else CondensedQP
+        return form.build(
             self.plant,
             dt=c.dt,
             horizon=c.horizon,
@@ -313,7 +390,10 @@ class _MPCPolicy(PredictivePolicy):
             0.5 * (self.c_min + self.c_max) if c_pas is None else np.full(plant.n_channels, c_pas)
         )
         backend = {"daqp": DaqpBackend, "osqp": OSQPBackend, "cvxpy": CvxpyBackend}[cfg.backend]
-        self.backend = backend(qp, cfg.osqp_settings())
+        if isinstance(qp, SparseQP):
+            self.backend = SparseOSQPBackend(qp, cfg.sparse_osqp_settings())
+        else:
+            self.backend = backend(qp, cfg.osqp_settings())
         # the whole step compiled (daqp): where no valve lag is predicted (the lagged force
         # is a model output) and the road ahead is previewed
         fast = None
@@ -428,8 +508,7 @@ class _MPCPolicy(PredictivePolicy):
         F, theta = self._solve_forces(x_full, W)
         if F is None:
             return None
-        X = qp.Xn @ np.concatenate([theta, F])
-        v = qp.G[N * nd : 2 * N * nd] @ theta + qp.Vu @ F
+        X, v = qp.prediction(theta, self.z_prev)
         plan = MPCPlan(
             F.reshape(N, nd).T.copy(),
             X.reshape(N, -1).T.copy(),

@@ -41,7 +41,7 @@ from ..control.laws import lqr_design
 from ..control.plant import Plant
 from ..linear.statespace import discretize
 
-__all__ = ["CondensedQP"]
+__all__ = ["CondensedQP", "StageModel", "stage_model"]
 
 INF = np.inf
 #: OSQP's infinity: bounds beyond it are treated as absent.
@@ -79,6 +79,139 @@ def _band_tables(plant: Plant, ss) -> tuple[np.ndarray, np.ndarray]:
         hard = Y[m.output_names.index(ch.hard)]
         lo[j], hi[j] = np.minimum(soft, hard), np.maximum(soft, hard)
     return lo, hi
+
+
+@dataclass(frozen=True, eq=False)
+class StageModel:
+    """One stage of the MPC's prediction and cost, shared by the condensed and sparse QPs.
+
+    ``x_{k+1} = Phi x_k + Gam F_k + G0 w_k + G1 (w_{k+1} - w_k)``; weighted outputs
+    ``Cz x + Dz F + Dzw w`` (weights ``Wv[wz]``); relative velocities ``Cv x + Dvw w``;
+    travel ``Ct x + Dtw w``; terminal cost ``(x_N - Sr w_N)ᵀ Pn (x_N - Sr w_N)`` (``Pn``
+    None without one); each damper's band tabulated on :data:`V_GRID` (``tab_lo``,
+    ``tab_hi``), which dampers are measured curves (``curved``) and the force unit
+    ``F_scale`` [N] (the mean hard-setting force at 0.25 m/s). Build with
+    :func:`stage_model`.
+    """
+
+    nd: int
+    nx: int
+    nw: int
+    nt: int
+    Phi: np.ndarray
+    Gam: np.ndarray
+    G0: np.ndarray
+    G1: np.ndarray
+    Wv: np.ndarray
+    wz: np.ndarray
+    Cz: np.ndarray
+    Dz: np.ndarray
+    Dzw: np.ndarray
+    iv: list
+    Cv: np.ndarray
+    Dvw: np.ndarray
+    Ct: np.ndarray
+    Dtw: np.ndarray
+    Pn: np.ndarray | None
+    Sr: np.ndarray | None
+    tab_lo: np.ndarray
+    tab_hi: np.ndarray
+    curved: np.ndarray
+    F_scale: float
+
+
+def stage_model(
+    plant: Plant, *, dt: float, weights: Weights, terminal: bool, lag: bool, band: str = "box"
+) -> StageModel:
+    """The stage matrices of the MPC's QP for ``plant`` (see :class:`StageModel`).
+
+    Parameters
+    ----------
+    plant : Plant
+        The vehicle.
+    dt : float
+        Step of the prediction [s] (exact discretisation, forces held, road linear).
+    weights : Weights
+        Stage cost of outputs and forces.
+    terminal : bool
+        Whether to compute the LQR cost-to-go ``Pn``.
+    lag : bool
+        Predict with :meth:`Plant.lagged_force_model`.
+    band : {"box", "affine"}
+        How the band enters the QP; the dampers must suit it.
+
+    Returns
+    -------
+    StageModel
+
+    Raises
+    ------
+    ValueError
+        A damper of a kind the QP cannot take (an MR damper; measured curves with
+        ``band="affine"``).
+    """
+    m = plant.model
+    if band == "box":  # the band tabulated against the velocity
+        other = [c for c in plant.channels if not c.band_depends_on_velocity_only(m.p)]
+        need = "a band that depends on the relative velocity only"
+    else:  # the four sign-aware rows of a coefficient band
+        other = [c for c in plant.channels if not c.coefficient_band]
+        need = "a coefficient band, -c v for c in [c_min, c_max]"
+    if other:
+        raise ValueError(
+            f"SemiActiveMPC: the QP form with band={band!r} takes dampers with {need}; "
+            f"the {other[0].command!r}-commanded damper {other[0].input!r} has not (an MR "
+            "damper's band depends on its internal state). Use suspopt.mpc.NonlinearMPC, "
+            "which plans any damper's own command."
+        )
+    ss = plant.lagged_force_model() if lag else plant.force_model()
+    nd = ss.n_control
+    nx = ss.A.shape[0]
+    nw = ss.B.shape[1] - nd
+    Phi, Gam, G0, G1 = discretize(ss.A, ss.B[:, :nd], ss.B[:, nd:], dt)
+    names = ss.output_names
+    Wv = weights.vector(names, where="SemiActiveMPC")
+    wz = np.flatnonzero(Wv > 0)
+    iv = [names.index(c.velocity) for c in plant.channels]
+    it = [i for i, n in enumerate(names) if n.partition("[")[0] == "susp_defl"]
+    Pn = Sr = None
+    if terminal:
+        _, Pn = lqr_design(plant, weights, dt, model=ss)
+        S = plant.road_static_gain(ss)
+        izr = [i for i, _ in plant.road_pairs()]
+        Ezr = np.zeros((len(izr), nw))
+        Ezr[np.arange(len(izr)), izr] = 1.0
+        Sr = S @ Ezr
+    tab_lo, tab_hi = _band_tables(plant, ss)
+    curved = np.array([not c.coefficient_band for c in plant.channels])
+    hard_at = np.array([np.interp(0.25, V_GRID, -lo) for lo in tab_lo])
+    F_scale = float(np.mean(np.where(curved, hard_at, plant.c_max * 0.25)))
+    return StageModel(
+        nd,
+        nx,
+        nw,
+        len(it),
+        Phi,
+        Gam,
+        G0,
+        G1,
+        Wv,
+        wz,
+        ss.C[wz],
+        ss.D[wz, :nd],
+        ss.D[wz, nd:],
+        iv,
+        ss.C[iv],
+        ss.D[iv, nd:],
+        ss.C[it],
+        ss.D[it, nd:],
+        Pn,
+        Sr,
+        tab_lo,
+        tab_hi,
+        curved,
+        F_scale,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -242,35 +375,15 @@ class CondensedQP:
             ``band="affine"``), or a stacked prediction that would not fit in the
             memory budget (:func:`suspopt.memory_limit`).
         """
-        m = plant.model
-        if band == "box":  # the band tabulated against the velocity
-            other = [c for c in plant.channels if not c.band_depends_on_velocity_only(m.p)]
-            need = "a band that depends on the relative velocity only"
-        else:  # the four sign-aware rows of a coefficient band
-            other = [c for c in plant.channels if not c.coefficient_band]
-            need = "a coefficient band, -c v for c in [c_min, c_max]"
-        if other:
-            raise ValueError(
-                f"SemiActiveMPC: the QP form with band={band!r} takes dampers with {need}; "
-                f"the {other[0].command!r}-commanded damper {other[0].input!r} has not (an MR "
-                "damper's band depends on its internal state). Use suspopt.mpc.NonlinearMPC, "
-                "which plans any damper's own command."
-            )
-        ss = plant.lagged_force_model() if lag else plant.force_model()
-        nd = ss.n_control
-        nx = ss.A.shape[0]
-        nw = ss.B.shape[1] - nd
+        st = stage_model(plant, dt=dt, weights=weights, terminal=terminal, lag=lag, band=band)
+        nd, nx, nw, nt = st.nd, st.nx, st.nw, st.nt
         N = int(horizon)
-        Phi, Gam, G0, G1 = discretize(ss.A, ss.B[:, :nd], ss.B[:, nd:], dt)
-        names = ss.output_names
-        Wv = weights.vector(names, where="SemiActiveMPC")
-        wz = np.flatnonzero(Wv > 0)
-        Cz, Dz, Dzw = ss.C[wz], ss.D[wz, :nd], ss.D[wz, nd:]
-        iv = [names.index(c.velocity) for c in plant.channels]
-        Cv, Dvw = ss.C[iv], ss.D[iv, nd:]
-        it = [i for i, n in enumerate(names) if n.partition("[")[0] == "susp_defl"]
-        nt = len(it)
-        Ct, Dtw = ss.C[it], ss.D[it, nd:]
+        Phi, Gam, G0, G1 = st.Phi, st.Gam, st.G0, st.G1
+        Wv, wz = st.Wv, st.wz
+        Cz, Dz, Dzw = st.Cz, st.Dz, st.Dzw
+        Cv, Dvw = st.Cv, st.Dvw
+        Ct, Dtw = st.Ct, st.Dtw
+        iv = st.iv
         # stacked prediction: Xall = [x_0 .. x_N] = T @ [x0; w_0..w_N; F_0..F_{N-1}]
         ntheta = nx + (N + 1) * nw
         ncol = ntheta + N * nd
@@ -313,12 +426,8 @@ class CondensedQP:
         H = 2.0 * (Zf.T @ (wts[:, None] * Zf) + weights.force * np.eye(N * nd))
         Qf = 2.0 * Zf.T @ (wts[:, None] * Zt)
         if terminal:
-            _, Pn = lqr_design(plant, weights, dt, model=ss)
-            S = plant.road_static_gain(ss)
-            izr = [i for i, _ in plant.road_pairs()]
-            Ezr = np.zeros((len(izr), nw))
-            Ezr[np.arange(len(izr)), izr] = 1.0
-            Xt = xk(N) - S @ Ezr @ sel_w(N)
+            Pn = st.Pn
+            Xt = xk(N) - st.Sr @ sel_w(N)
             Xtt, Xtf = Xt[:, :ntheta], Xt[:, ntheta:]
             H += 2.0 * Xtf.T @ Pn @ Xtf
             Qf += 2.0 * Xtf.T @ Pn @ Xtt
@@ -326,11 +435,7 @@ class CondensedQP:
         nf = N * nd
         ne = nf if band == "affine" else 0
         ns = N * nt
-        tab_lo, tab_hi = _band_tables(plant, ss)
-        curved = np.array([not c.coefficient_band for c in plant.channels])
-        hard_at = np.array([np.interp(0.25, V_GRID, -lo) for lo in tab_lo])
-        # the force of the hard setting at 0.25 m/s
-        F_scale = float(np.mean(np.where(curved, hard_at, plant.c_max * 0.25)))
+        tab_lo, tab_hi, curved, F_scale = st.tab_lo, st.tab_hi, st.curved, st.F_scale
         S_scale = 0.01  # m
         z_scale = np.concatenate([np.full(nf + ne, F_scale), np.full(ns, S_scale)])
         # cost in physical units, then scaled: slacks with linear and quadratic penalties
@@ -493,6 +598,24 @@ class CondensedQP:
         """
         nf = self.N * self.nd
         return z[:nf] * self.F_scale
+
+    def prediction(self, theta: np.ndarray, z: np.ndarray):
+        """Predicted states x_1 ... x_N stacked (N nx,) and velocities at 0 ... N-1 (N nd,).
+
+        Parameters
+        ----------
+        theta : ndarray
+            ``[x0; w_0 .. w_N]`` of the solve.
+        z : ndarray
+            Its (scaled) solution.
+
+        Returns
+        -------
+        X, v : ndarray
+        """
+        nf = self.N * self.nd
+        F = self.forces(z)
+        return self.Xn @ np.concatenate([theta, F]), self.G[nf : 2 * nf] @ theta + self.Vu @ F
 
     def shift(self, z: np.ndarray) -> np.ndarray:
         """A solution shifted by one stage (the last stage repeated): a warm start.

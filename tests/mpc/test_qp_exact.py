@@ -239,10 +239,10 @@ def test_without_the_compiled_step_the_daqp_package_gives_the_same_plan(monkeypa
     np.testing.assert_allclose(compiled.forces[0], F_ref, rtol=0, atol=REL * scale)
 
 
-@pytest.mark.parametrize("formulation", ["auto", "condensed"])
-def test_formulation_auto_is_the_condensed_qp(formulation):
+@pytest.mark.parametrize("formulation", ["auto", "condensed", "sparse"])
+def test_formulation_names(formulation):
     assert MPCConfig(formulation=formulation).formulation == formulation
     with pytest.raises(
-        ValueError, match="unknown formulation 'banded'; available: auto, condensed"
+        ValueError, match="unknown formulation 'banded'; available: auto, condensed, sparse"
     ):
         MPCConfig(formulation="banded")
