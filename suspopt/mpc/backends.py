@@ -46,21 +46,45 @@ daqp is 9x (quarter car) and 7x (full car, four dampers) faster than OSQP per wh
 step, and exact; OSQP's first force was up to 0.7 N (quarter car) and 6.9 N (full car)
 off the optimum over these steps (issue 15 measured up to 1.5 N and 193 N).
 
-Horizon scan, full car, 200 steps each, median of the whole step [ms]::
+``"sparse"`` formulation (:class:`SparseOSQPBackend`, any ``backend``)
+    OSQP on the stage-wise QP of :mod:`suspopt.mpc.sparse` (the states kept as
+    variables, every matrix block banded, so each ADMM iteration and the vectors cost
+    O(N)), factorised once, per step q, l, u and the shifted warm start, polishing on
+    (:data:`~suspopt.mpc.controller.SPARSE_OSQP`); a polished step is reported exact
+    only when its optimality certificate holds (rows within their bounds, multipliers
+    of the right sign), else ADMM's answer at its tolerance (1e-3) is used.
 
-    N        10      20      40      80     log-log slope
-    daqp     0.038   0.22    3.9     69     3.7
-    osqp     0.36    1.31    10.6    117    2.8
+Horizon scan, full car, 200 closed-loop steps each (ISO C, 20 m/s, dt = 5 ms), median
+of the whole step [ms], all rows interleaved in one process (a loaded two-core
+machine); "certified" is the share of the sparse form's steps whose polished answer met
+the certificate (the exact optimum)::
+
+    N                         10      20      40      80     log-log slope
+    condensed (daqp)          0.093   0.34    2.9     35     2.9
+    sparse (OSQP, polished)   2.4     4.2     10.0    30     1.2
+      certified               18 %    7 %     3 %     9 %
+    auto                      0.14    0.38    2.9     29     2.6
 
 The condensed dense QP grows faster than linearly in N (an active-set iteration costs
-O(N²) and the number of active-set changes per step grows with N); past N = 20 or so
-the full car misses a 5 ms sample. A sparse, stage-wise form was tried with CasADi's
-``hpipm`` conic (a Riccati interior point; the same QP, its forces agreed with daqp's
-to 1e-9 relative): it did not reach residuals below 1e-8 in 200 iterations, at 1e-7 it
-stopped 1e-5 (relative) off the optimum, and a step took about 8 ms at N = 10 on the
-full car through CasADi's interface (and the conic wrapped in an MX Function crashed
-CasADi 3.8.2), so it is not offered: ``MPCConfig(formulation="auto")`` is the condensed
-form at every horizon.
+O(N²) and the number of active-set changes per step grows with N). The sparse form grows
+about linearly (slope 1.1-1.2 in three runs) but starts 25x above the condensed one at
+N = 10: ADMM needs 30-200 iterations a step on the stage-wise QP (hundreds where the
+travel limit binds), against daqp's few active-set changes on 40 variables. The two
+cross between N = 40 and N = 80 (N = 60: 18.5 ms condensed, 16.8 ms sparse in another
+run), so ``formulation="auto"`` takes the sparse form above 480 condensed decision
+variables (:data:`~suspopt.mpc.controller.SPARSE_ABOVE`; N > 60 on the full car with
+four dampers and four travel rows, N > 240 on the quarter car). "auto" is the faster
+form at every horizon measured, but its slope from N = 10 to 80 is 2.6, not 1: no
+sparse solver measured here is within 10x of daqp at short horizons. Measured on the
+same closed-loop QPs and not offered: piqp 0.7 (a sparse proximal interior point, 11-14
+iterations a step): 2.1, 4.1, 14.7, 25.9 ms at N = 10 ... 80, first force within 1e-7
+to 3e-5 relative of the optimum at eps 1e-8; Clarabel (interior point, set up each
+step): 15, 25, 57, 172 ms; OSQP with tighter tolerances (1e-5, 1e-4): more steps
+certified (about 40 % at 1e-5) but ADMM's iterations grow with N (slope 1.8-1.9). An
+earlier sparse form with CasADi's ``hpipm`` conic (a Riccati interior point) did not
+reach residuals below 1e-8 in 200 iterations, at 1e-7 it stopped 1e-5 (relative) off
+the optimum, a step took about 8 ms at N = 10 on the full car through CasADi's
+interface, and the conic wrapped in an MX Function crashed CasADi 3.8.2.
 """
 
 from __future__ import annotations

@@ -11,6 +11,13 @@ Back ends (:mod:`suspopt.mpc.backends`, where their measured times are tabulated
 ``"osqp"`` (ADMM to 1e-3, vectors updated, warm-started) and ``"cvxpy"`` (the same QP
 with cvxpy Parameters).
 
+Formulations: the condensed QP (:mod:`suspopt.mpc.qp`, the states eliminated, solved by
+the back end) or the same QP in sparse, stage-wise form (:mod:`suspopt.mpc.sparse`, the
+states kept, solved by OSQP with certified polishing, its step time about linear in the
+horizon); ``formulation="auto"`` takes the sparse form when the condensed QP would have
+more than :data:`SPARSE_ABOVE` decision variables (the crossover measured on the full car,
+in :mod:`suspopt.mpc.backends`).
+
 Fallback (the loop shared with the nonlinear MPC,
 :class:`~suspopt.mpc.predictive.PredictivePolicy`): when the solver does not report
 success, the policy applies the previous plan shifted by one step (while it lasts), else
