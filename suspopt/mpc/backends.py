@@ -79,8 +79,9 @@ sparse solver measured here is within 10x of daqp at short horizons. Measured on
 same closed-loop QPs and not offered: piqp 0.7 (a sparse proximal interior point, 11-14
 iterations a step): 2.1, 4.1, 14.7, 25.9 ms at N = 10 ... 80, first force within 1e-7
 to 3e-5 relative of the optimum at eps 1e-8; Clarabel (interior point, set up each
-step): 15, 25, 57, 172 ms; OSQP with tighter tolerances (1e-5, 1e-4): more steps
-certified (about 40 % at 1e-5) but ADMM's iterations grow with N (slope 1.8-1.9). An
+step): 15, 25, 57, 172 ms; OSQP with tighter tolerances (1e-5,
+1e-4): polishing succeeded on more steps (about half at 1e-5, with OSQP's own test
+before the certificate) but ADMM's iterations grow with N (slope 1.8-1.9). An
 earlier sparse form with CasADi's ``hpipm`` conic (a Riccati interior point) did not
 reach residuals below 1e-8 in 200 iterations, at 1e-7 it stopped 1e-5 (relative) off
 the optimum, a step took about 8 ms at N = 10 on the full car through CasADi's
