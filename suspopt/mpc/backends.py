@@ -69,7 +69,10 @@ The condensed dense QP grows faster than linearly in N (an active-set iteration 
 O(N²) and the number of active-set changes per step grows with N). The sparse form grows
 about linearly (slope 1.1-1.2 in three runs) but starts 25x above the condensed one at
 N = 10: ADMM needs 30-200 iterations a step on the stage-wise QP (hundreds where the
-travel limit binds), against daqp's few active-set changes on 40 variables. The two
+travel limit binds), against daqp's few active-set changes on 40 variables; ADMM's median iteration count
+still grows from 25 (N = 10) to 95 (N = 80), and the polish (a fresh factorisation of the
+guessed active set's KKT system, 30 refinement steps) takes 0.9 of 1.5 ms of OSQP's time
+at N = 10 and 16 of 46 ms at N = 80. The two
 cross between N = 40 and N = 80 (N = 60: 18.5 ms condensed, 16.8 ms sparse in another
 run), so ``formulation="auto"`` takes the sparse form above 480 condensed decision
 variables (:data:`~suspopt.mpc.controller.SPARSE_ABOVE`; N > 60 on the full car with
@@ -762,15 +765,16 @@ class SparseOSQPBackend(OSQPBackend):
         Returns
         -------
         tuple
-            ``(z, ok, status, seconds)`` as for :meth:`step`.
+            ``(z, ok, status, seconds)`` as for :meth:`step`; ``seconds`` includes
+            the polish.
         """
-        out = super().solve(q, lb, ub, z_warm)
+        z, ok, status, seconds = super().solve(q, lb, ub, z_warm)
+        info = self.last_info
         self.steps += 1
-        self.last_exact = bool(
-            out[1] and self.last_info.status_polish == 1 and self._certified(out[0], lb, ub)
-        )
+        self.last_exact = bool(ok and info.status_polish == 1 and self._certified(z, lb, ub))
         self.polished += int(self.last_exact)
-        return out
+        # the solver's time includes the polish (OSQP reports it apart)
+        return z, ok, status, seconds + float(getattr(info, "polish_time", 0.0) or 0.0)
 
 
 class CvxpyBackend(_Backend):
