@@ -88,7 +88,7 @@ class StageModel:
     ``x_{k+1} = Phi x_k + Gam F_k + G0 w_k + G1 (w_{k+1} - w_k)``; weighted outputs
     ``Cz x + Dz F + Dzw w`` (weights ``Wv[wz]``); relative velocities ``Cv x + Dvw w``;
     travel ``Ct x + Dtw w``; terminal cost ``(x_N - Sr w_N)ᵀ Pn (x_N - Sr w_N)`` (``Pn``
-    None without one); each damper's band tabulated on :data:`V_GRID` (``tab_lo``,
+    None without one); each damper's band tabulated on ``V_GRID`` (``tab_lo``,
     ``tab_hi``), which dampers are measured curves (``curved``) and the force unit
     ``F_scale`` [N] (the mean hard-setting force at 0.25 m/s). Build with
     :func:`stage_model`.

@@ -35,7 +35,7 @@ __all__ = ["SparseQP"]
 
 @dataclass(frozen=True, eq=False)
 class SparseQP:
-    """The MPC's QP in stage-wise form (see the module docstring); build with :meth:`build`.
+    """The MPC's QP in stage-wise form (see the module docstring); build with ``SparseQP.build``.
 
     Scaled as the condensed QP: forces and band slacks in units of ``F_scale``, travel
     slacks in units of ``S_scale``, the states in SI units.
