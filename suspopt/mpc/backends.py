@@ -67,28 +67,28 @@ the certificate (the exact optimum)::
 
 The condensed dense QP grows faster than linearly in N (an active-set iteration costs
 O(N²) and the number of active-set changes per step grows with N). The sparse form grows
-about linearly (slope 1.1-1.2 in three runs) but starts 25x above the condensed one at
-N = 10: ADMM needs 30-200 iterations a step on the stage-wise QP (hundreds where the
-travel limit binds), against daqp's few active-set changes on 40 variables; ADMM's median iteration count
-still grows from 25 (N = 10) to 95 (N = 80), and the polish (a fresh factorisation of the
-guessed active set's KKT system, 30 refinement steps) takes 0.9 of 1.5 ms of OSQP's time
-at N = 10 and 16 of 46 ms at N = 80. The two
-cross between N = 40 and N = 80 (N = 60: 18.5 ms condensed, 16.8 ms sparse in another
-run), so ``formulation="auto"`` takes the sparse form above 480 condensed decision
-variables (:data:`~suspopt.mpc.controller.SPARSE_ABOVE`; N > 60 on the full car with
-four dampers and four travel rows, N > 240 on the quarter car). "auto" is the faster
-form at every horizon measured, but its slope from N = 10 to 80 is 2.6, not 1: no
-sparse solver measured here is within 10x of daqp at short horizons. Measured on the
-same closed-loop QPs and not offered: piqp 0.7 (a sparse proximal interior point, 11-14
-iterations a step): 2.1, 4.1, 14.7, 25.9 ms at N = 10 ... 80, first force within 1e-7
-to 3e-5 relative of the optimum at eps 1e-8; Clarabel (interior point, set up each
-step): 15, 25, 57, 172 ms; OSQP with tighter tolerances (1e-5,
-1e-4): polishing succeeded on more steps (about half at 1e-5, with OSQP's own test
-before the certificate) but ADMM's iterations grow with N (slope 1.8-1.9). An
-earlier sparse form with CasADi's ``hpipm`` conic (a Riccati interior point) did not
-reach residuals below 1e-8 in 200 iterations, at 1e-7 it stopped 1e-5 (relative) off
-the optimum, a step took about 8 ms at N = 10 on the full car through CasADi's
-interface, and the conic wrapped in an MX Function crashed CasADi 3.8.2.
+about linearly (slope 1.1-1.2 in three runs) but starts 25x above the condensed one at N
+= 10: ADMM needs 30-200 iterations a step on the stage-wise QP (hundreds where the
+travel limit binds), against daqp's few active-set changes on 40 variables; ADMM's
+median iteration count still grows from 25 (N = 10) to 95 (N = 80), and the polish (a
+fresh factorisation of the guessed active set's KKT system, 30 refinement steps) takes
+0.9 of 1.5 ms of OSQP's time at N = 10 and 16 of 46 ms at N = 80. The two cross between
+N = 40 and N = 80 (N = 60: 18.5 ms condensed, 16.8 ms sparse in another run), so
+``formulation="auto"`` takes the sparse form above 480 condensed decision variables
+(:data:`~suspopt.mpc.controller.SPARSE_ABOVE`; N > 60 on the full car with four dampers
+and four travel rows, N > 240 on the quarter car). "auto" is the faster form at every
+horizon measured, but its slope from N = 10 to 80 is 2.6, not 1: no sparse solver
+measured here is within 10x of daqp at short horizons. Measured on the same closed-loop
+QPs and not offered: piqp 0.7 (a sparse proximal interior point, 11-14 iterations a
+step): 2.1, 4.1, 14.7, 25.9 ms at N = 10 ... 80, first force within 1e-7 to 3e-5
+relative of the optimum at eps 1e-8; Clarabel (interior point, set up each step): 15,
+25, 57, 172 ms; OSQP with tighter tolerances (1e-5, 1e-4): polishing succeeded on more
+steps (about half at 1e-5, with OSQP's own test before the certificate) but ADMM's
+iterations grow with N (slope 1.8-1.9). An earlier sparse form with CasADi's ``hpipm``
+conic (a Riccati interior point) did not reach residuals below 1e-8 in 200 iterations,
+at 1e-7 it stopped 1e-5 (relative) off the optimum, a step took about 8 ms at N = 10 on
+the full car through CasADi's interface, and the conic wrapped in an MX Function crashed
+CasADi 3.8.2.
 """
 
 from __future__ import annotations
