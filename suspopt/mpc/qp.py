@@ -92,6 +92,35 @@ class StageModel:
     ``tab_hi``), which dampers are measured curves (``curved``) and the force unit
     ``F_scale`` [N] (the mean hard-setting force at 0.25 m/s). Build with
     :func:`stage_model`.
+
+    Attributes
+    ----------
+    nd, nx, nw, nt : int
+        Dampers (force inputs), prediction states, road inputs, travel outputs.
+    Phi, Gam, G0, G1 : ndarray
+        The exact discretisation at the MPC's step.
+    Wv : ndarray
+        Weight of every output of the force model.
+    wz : ndarray
+        Positions of the weighted outputs (``Wv > 0``).
+    Cz, Dz, Dzw : ndarray
+        The weighted outputs' maps from the state, the forces and the road.
+    iv : list
+        Positions of the dampers' relative velocities among the outputs.
+    Cv, Dvw : ndarray
+        The relative velocities' maps from the state and the road.
+    Ct, Dtw : ndarray
+        The travel outputs' maps from the state and the road.
+    Pn : ndarray or None
+        The LQR cost-to-go (None without a terminal cost).
+    Sr : ndarray or None
+        The static state of the road at the last sample, per road input.
+    tab_lo, tab_hi : ndarray
+        (n_channels, n_grid): each damper's band on the velocity grid [N].
+    curved : ndarray of bool
+        Which dampers are measured curves.
+    F_scale : float
+        Force unit of the scaled QP [N].
     """
 
     nd: int

@@ -65,8 +65,13 @@ class SparseQP:
         Relative velocities at stages 0 ... N-1, ``Vx @ [x_1..x_N] + Vth @ theta``.
     Tth : scipy.sparse.csr_matrix
         The road's part of the travel at stages 1 ... N, ``Tth @ theta`` [m].
-    c_min, c_max, travel_max, F_scale, S_scale, n_band_rows, l_bounds, u_bounds,
-    curve_rows, curve_lo, curve_hi
+    c_min, c_max, l_bounds, u_bounds : ndarray
+        As :class:`~suspopt.mpc.qp.CondensedQP`.
+    travel_max, F_scale, S_scale : float
+        As :class:`~suspopt.mpc.qp.CondensedQP`.
+    n_band_rows : int
+        As :class:`~suspopt.mpc.qp.CondensedQP`.
+    curve_rows, curve_lo, curve_hi : ndarray
         As :class:`~suspopt.mpc.qp.CondensedQP`.
     """
 
