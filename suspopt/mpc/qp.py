@@ -178,6 +178,17 @@ def stage_model(
     ValueError
         A damper of a kind the QP cannot take (an MR damper; measured curves with
         ``band="affine"``).
+
+    Examples
+    --------
+    >>> from suspopt.control import Plant, Weights
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> st = stage_model(Plant(car), dt=0.005, weights=Weights(), terminal=True, lag=False)
+    >>> st.nd, st.nx, st.Phi.shape, st.Gam.shape
+    (1, 4, (4, 4), (4, 1))
     """
     m = plant.model
     if band == "box":  # the band tabulated against the velocity

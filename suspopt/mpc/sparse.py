@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .._resources import check_memory
 from ..control.cost import Weights
 from ..control.plant import Plant
 from .qp import BIG, V_GRID, stage_model
@@ -168,6 +169,12 @@ class SparseQP:
         st = stage_model(plant, dt=dt, weights=weights, terminal=terminal, lag=lag, band=band)
         nd, nx, nw, nt = st.nd, st.nx, st.nw, st.nt
         N = int(horizon)
+        per_stage = 3 * nx * nx + 4 * nx * nd + 4 * nx * nw + 2 * nt * nx + 8 * nd
+        check_memory(
+            "SemiActiveMPC",
+            100.0 * N * per_stage,  # the stage blocks' nonzeros while the matrices are built
+            f"horizon = {N} (the sparse QP: {N * (nx + 2 * nd + nt)} variables)",
+        )
         nf = N * nd
         ne = nf if band == "affine" else 0
         ns = N * nt
@@ -413,7 +420,18 @@ class SparseQP:
         return q, lo, up
 
     def forces(self, z: np.ndarray) -> np.ndarray:
-        """The forces F_0 ... F_{N-1} [N] of a (scaled) solution, (N nd,)."""
+        """The forces F_0 ... F_{N-1} [N] of a (scaled) solution, stage-major.
+
+        Parameters
+        ----------
+        z : ndarray
+            A solution of the scaled QP, (n_z,).
+
+        Returns
+        -------
+        ndarray
+            (N nd,) [N].
+        """
         return z[: self.N * self.nd] * self.F_scale
 
     def prediction(self, theta: np.ndarray, z: np.ndarray):
