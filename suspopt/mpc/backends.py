@@ -46,21 +46,54 @@ daqp is 9x (quarter car) and 7x (full car, four dampers) faster than OSQP per wh
 step, and exact; OSQP's first force was up to 0.7 N (quarter car) and 6.9 N (full car)
 off the optimum over these steps (issue 15 measured up to 1.5 N and 193 N).
 
-Horizon scan, full car, 200 steps each, median of the whole step [ms]::
+``"sparse"`` formulation (:class:`SparseOSQPBackend`, any ``backend``)
+    OSQP on the stage-wise QP of :mod:`suspopt.mpc.sparse` (the states kept as
+    variables, every matrix block banded, so each ADMM iteration and the vectors cost
+    O(N)), factorised once, per step q, l, u and the shifted warm start, polishing on
+    (:data:`~suspopt.mpc.controller.SPARSE_OSQP`); a polished step is reported exact
+    only when its optimality certificate holds (rows within their bounds, multipliers
+    of the right sign), else ADMM's answer at its tolerance (1e-3) is used.
 
-    N        10      20      40      80     log-log slope
-    daqp     0.038   0.22    3.9     69     3.7
-    osqp     0.36    1.31    10.6    117    2.8
+Horizon scan, full car, 200 closed-loop steps each (ISO C, 20 m/s, dt = 5 ms), median
+of the whole step [ms], all rows interleaved in one process (a loaded two-core
+machine); "certified" is the share of the sparse form's steps whose polished answer met
+the certificate (the exact optimum)::
+
+    N                         10      20      40      80     log-log slope
+    condensed (daqp)          0.093   0.34    2.9     35     2.9
+    sparse (OSQP, polished)   2.4     4.2     10.0    30     1.2
+      certified               18 %    7 %     3 %     9 %
+    auto                      0.14    0.38    2.9     29     2.6
 
 The condensed dense QP grows faster than linearly in N (an active-set iteration costs
-O(N²) and the number of active-set changes per step grows with N); past N = 20 or so
-the full car misses a 5 ms sample. A sparse, stage-wise form was tried with CasADi's
-``hpipm`` conic (a Riccati interior point; the same QP, its forces agreed with daqp's
-to 1e-9 relative): it did not reach residuals below 1e-8 in 200 iterations, at 1e-7 it
-stopped 1e-5 (relative) off the optimum, and a step took about 8 ms at N = 10 on the
-full car through CasADi's interface (and the conic wrapped in an MX Function crashed
-CasADi 3.8.2), so it is not offered: ``MPCConfig(formulation="auto")`` is the condensed
-form at every horizon.
+O(N²) and the number of active-set changes per step grows with N). The sparse form grows
+about linearly (slope 1.1-1.2 in three runs) but starts 25x above the condensed one at N
+= 10: ADMM needs 30-200 iterations a step on the stage-wise QP (hundreds where the
+travel limit binds), against daqp's few active-set changes on 40 variables; ADMM's
+median iteration count still grows from 25 (N = 10) to 95 (N = 80), and the polish (a
+fresh factorisation of the guessed active set's KKT system, 30 refinement steps) takes
+0.9 of 1.5 ms of OSQP's time at N = 10 and 16 of 46 ms at N = 80. The two cross between
+N = 40 and N = 80 (N = 60: 18.5 ms condensed, 16.8 ms sparse in another run). Since
+the sparse form's answer is certified exact on only 3-18 % of the steps (the rest is
+ADMM's answer at 1e-3), ``formulation="auto"`` keeps the exact condensed daqp QP at every
+horizon (the "auto" row above took the sparse form above 480 condensed variables, N > 60
+on the full car, for a 1.2x gain at N = 80 where neither meets a 5 ms sample); with
+``backend="osqp"``, whose condensed step is ADMM at 1e-3 too and grows like N^2.8 (1.31,
+10.6, 117 ms at N = 20, 40, 80 above), "auto" takes the sparse form above those 480
+variables (:data:`~suspopt.mpc.controller.SPARSE_ABOVE`; N > 60 on the full car with
+four dampers and four travel rows, N > 240 on the quarter car). No sparse solver
+measured here is within 10x of daqp at short horizons, so the default's slope from N =
+10 to 80 stays near 3. Measured on the same closed-loop
+QPs and not offered: piqp 0.7 (a sparse proximal interior point, 11-14 iterations a
+step): 2.1, 4.1, 14.7, 25.9 ms at N = 10 ... 80, first force within 1e-7 to 3e-5
+relative of the optimum at eps 1e-8; Clarabel (interior point, set up each step): 15,
+25, 57, 172 ms; OSQP with tighter tolerances (1e-5, 1e-4): polishing succeeded on more
+steps (about half at 1e-5, with OSQP's own test before the certificate) but ADMM's
+iterations grow with N (slope 1.8-1.9). An earlier sparse form with CasADi's ``hpipm``
+conic (a Riccati interior point) did not reach residuals below 1e-8 in 200 iterations,
+at 1e-7 it stopped 1e-5 (relative) off the optimum, a step took about 8 ms at N = 10 on
+the full car through CasADi's interface, and the conic wrapped in an MX Function crashed
+CasADi 3.8.2.
 """
 
 from __future__ import annotations
@@ -73,7 +106,14 @@ import numpy as np
 
 from .qp import V_GRID, CondensedQP
 
-__all__ = ["QP_BACKENDS", "CvxpyBackend", "DaqpBackend", "OSQPBackend", "daqp_library"]
+__all__ = [
+    "QP_BACKENDS",
+    "CvxpyBackend",
+    "DaqpBackend",
+    "OSQPBackend",
+    "SparseOSQPBackend",
+    "daqp_library",
+]
 
 #: The back ends of :class:`~suspopt.mpc.SemiActiveMPC`, the default first.
 QP_BACKENDS = ("daqp", "osqp", "cvxpy")
@@ -282,19 +322,92 @@ class OSQPBackend(_Backend):
             if z_warm is not None:
                 core.warm_start(z_warm, None)
             core.solve()
-            info = core.info
+            self.last_info = info = core.info
             z = np.array(core.solution.x)
+            self.last_y = core.solution.y
             return z, info.status_val in self.ok, str(info.status), float(info.solve_time)
         self.solver.update(q=q, l=lb, u=ub)  # the public API
         if z_warm is not None:
             self.solver.warm_start(x=z_warm)
         res = self.solver.solve(raise_error=False)
+        self.last_info = res.info
+        self.last_y = res.y
         return (
             np.array(res.x),
             res.info.status_val in self.ok,
             str(res.info.status),
             float(res.info.solve_time),
         )
+
+
+class SparseOSQPBackend(OSQPBackend):
+    """OSQP on the stage-wise QP (:class:`~suspopt.mpc.sparse.SparseQP`), polished.
+
+    As :class:`OSQPBackend` (matrices factorised once, per step q, l, u and the shifted
+    warm start) with solution polishing on. OSQP's polish solves the KKT system of the
+    active set it guesses from ADMM's iterate and reports success when the result's
+    residuals are small, which a wrong guess can pass; so a polished step counts as the
+    QP's exact optimum (``polished``, ``last_exact``) only when its certificate holds:
+    every row within its bounds and every multiplier of the sign of the bound it holds
+    (with the KKT system's stationarity, the optimality conditions). ``steps`` counts
+    all solved steps; the others return ADMM's answer at its tolerance.
+
+    Parameters
+    ----------
+    qp : SparseQP
+        The QP.
+    settings : dict
+        OSQP settings (:meth:`suspopt.mpc.MPCConfig.osqp_settings`); ``polishing`` is
+        switched on.
+    """
+
+    #: Tolerance of the certificate, in the scaled units of the QP's rows (about 1e-6 N).
+    KKT_TOL = 1e-9
+
+    def __init__(self, qp, settings: dict) -> None:
+        self.polished = self.steps = 0
+        self.last_exact = False
+        super().__init__(qp, {**settings, "polishing": True})
+
+    def _certified(self, z, lb, ub) -> bool:
+        """Whether ``z`` with OSQP's multipliers meets the QP's optimality conditions."""
+        y = np.asarray(self.last_y)
+        Az = self.qp.A @ z
+        tol = self.KKT_TOL * (1.0 + np.abs(Az))
+        if np.any(Az < lb - tol) or np.any(Az > ub + tol):
+            return False
+        ytol = self.KKT_TOL * max(1.0, float(np.abs(y).max(initial=0.0)))
+        lower, upper = y < -ytol, y > ytol  # multipliers of active lower / upper bounds
+        return bool(
+            np.all(np.abs(Az[lower] - lb[lower]) <= tol[lower])
+            and np.all(np.abs(Az[upper] - ub[upper]) <= tol[upper])
+        )
+
+    def solve(self, q, lb, ub, z_warm):
+        """The QP with vectors ``q, lb, ub`` by OSQP, polished (see :meth:`OSQPBackend.solve`).
+
+        Parameters
+        ----------
+        q : ndarray
+            Linear cost of the scaled QP.
+        lb, ub : ndarray
+            Bounds of the rows of ``A`` (±1e30: none).
+        z_warm : ndarray or None
+            Warm start (the previous solution shifted), or None.
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)`` as for :meth:`step`; ``seconds`` includes
+            the polish.
+        """
+        z, ok, status, seconds = super().solve(q, lb, ub, z_warm)
+        info = self.last_info
+        self.steps += 1
+        self.last_exact = bool(ok and info.status_polish == 1 and self._certified(z, lb, ub))
+        self.polished += int(self.last_exact)
+        # the solver's time includes the polish (OSQP reports it apart)
+        return z, ok, status, seconds + float(getattr(info, "polish_time", 0.0) or 0.0)
 
 
 class CvxpyBackend(_Backend):
