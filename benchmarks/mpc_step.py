@@ -39,123 +39,76 @@ Benchmarks are not tests.
 Run: ``python benchmarks/mpc_step.py`` (``--quick``: about a minute, fewer steps);
 ``pip install -e '.[bench]'`` for do-mpc, acados as in ``benchmarks/_acados_anchor.py``.
 
-Measured on main as of this commit, where the default QP back end and the NMPC's QP
-solver are still OSQP (so "default" and "osqp" are the same method, and their ratio shows
-the timing noise), on 2 cores shared with four other jobs: a loaded machine, absolute
-times 1.5-2.5x above an idle one. ``--quick`` (200 QP, 100 horizon-scan, 60 NMPC steps,
-about 70 s):
-
-    QP MPC, quarter car, 200 steps; |dF0|: first force - exact QP optimum
-      method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
-      MPC (osqp, N=20, preview) [default]           0.175    5.506   1.00  1.09 (100 steps)
-      MPC (osqp, N=20, preview) [osqp]              0.170    4.468   0.97  1.09 (100 steps)
-      [daqp] not available (MPCConfig: unknown backend 'daqp'; available: osqp, cvxpy.)
-    QP MPC, full car, 200 steps; |dF0|: first force - exact QP optimum
-      method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
-      MPC (osqp, N=20, preview) [default]           2.073    9.740   1.00  20.8 (100 steps)
-      MPC (osqp, N=20, preview) [osqp]              2.045   10.405   0.99  20.8 (100 steps)
-      [daqp] not available (MPCConfig: unknown backend 'daqp'; available: osqp, cvxpy.)
-    QP MPC, half truck, 200 steps; |dF0|: first force - exact QP optimum
-      method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
-      MPC (osqp, N=20, preview) [default]           0.763    5.940   1.00  3.33e+03 (100 steps)
-      MPC (osqp, N=20, preview) [osqp]              0.763    5.349   1.00  3.33e+03 (100 steps)
-      [daqp] not available (MPCConfig: unknown backend 'daqp'; available: osqp, cvxpy.)
-    QP MPC horizon scan, full car, 100 steps: the default config and each formulation
-      method                                     med [ms] p99 [ms]  /dflt
-      MPC (osqp, N=10, preview) [default]           0.679   10.452   0.29
-      MPC (osqp, N=20, preview) [default]           2.357   17.130   1.00
-      MPC (osqp, N=40, preview) [default]          13.311   27.981   5.65
-      MPC (osqp, N=80, preview) [default]          99.955  134.080  42.41
-      [condensed] not available (MPCConfig.__init__() got an unexpected keyword argument 'form...)
-      [sparse] not available (MPCConfig.__init__() got an unexpected keyword argument 'form...)
-      [default] log-log slope of the median step time against N: 2.41
-    NMPC (RTI), quarter car, valve lag 10 ms, 60 steps; cost: 0.5 s closed loop
-      method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
-      NMPC (rti/osqp, N=20, preview) [default]      2.034   17.543   1.00   0.6223 1.0000   0
-      NMPC (rti/osqp, N=20, preview) [osqp]         2.229   19.312   1.10   0.6223 1.0000   0
-      acados RTI/HPIPM, N=20 [acados]               2.258    7.626   1.11   0.6222 0.9998   0
-          its own C time (time_tot)                 0.384    4.624   0.19
-      acados RTI/HPIPM, N=20 [acados, no shift]     0.883    5.371   0.43   0.6335 1.0181   0
-          its own C time (time_tot)                 0.367    4.582   0.18
-      [acados] code generation and gcc build: 4.2 s
-      [acados, no shift] code generation and gcc build: 5.0 s
-      [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
-      [acados, no shift]: acados's own warm start (the last solution)
-    NMPC (RTI), full car, valve lag 10 ms, 60 steps; cost: 0.5 s closed loop
-      method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
-      NMPC (rti/osqp, N=20, preview) [default]     59.932  206.263   1.00   0.7536 1.0000   0
-      NMPC (rti/osqp, N=20, preview) [osqp]        56.389  227.423   0.94   0.7536 1.0000   0
-      acados RTI/HPIPM, N=20 [acados]               4.671   10.773   0.08   0.7499 0.9951   0
-          its own C time (time_tot)                 2.055    7.729   0.03
-      acados RTI/HPIPM, N=20 [acados, no shift]     3.065    8.733   0.05   0.7653 1.0155   0
-          its own C time (time_tot)                 2.280    7.756   0.04
-      [acados] code generation and gcc build: 10.6 s
-      [acados, no shift] code generation and gcc build: 8.4 s
-      [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
-      [acados, no shift]: acados's own warm start (the last solution)
-    NMPC (RTI), half truck, valve lag 10 ms, 60 steps; cost: 0.5 s closed loop
-      method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
-      NMPC (rti/osqp, N=20, preview) [default]     36.702  144.685   1.00   1.0654 1.0000   0
-      NMPC (rti/osqp, N=20, preview) [osqp]        41.356  142.073   1.13   1.0654 1.0000   0
-    do-mpc, quarter car QP problem (30 steps)
-      method                                     med [ms] p99 [ms]  /dflt
-      MPC (osqp, N=20, preview) [default]           0.230    1.582   1.00
-      do-mpc (IPOPT, collocation)                  44.267   74.479 192.53
-
-Full run (2000 steps each, 25 min; by the script before the daqp and formulation rows,
-which print "not available" on this main, shown in the present layout):
+Measured with the daqp QP back end, the condensed RTI and the sparse form in main, a full
+run (2000 steps each, about 15 min; acados installed beside the environment as in
+``benchmarks/README.md``) on a 2-core machine whose other core ran the test suite for
+part of the run (load average about 2: absolute times above an idle machine's, ratios
+measured side by side):
 
     QP MPC, quarter car, 2000 steps; |dF0|: first force - exact QP optimum
       method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
-      MPC (osqp, N=20, preview) [default]           0.210    4.413   1.00  1.16 (500 steps)
-      MPC (osqp, N=20, preview) [osqp]              0.208    4.399   0.99  1.16 (500 steps)
+      MPC (daqp, N=20, preview) [default]           0.023    0.126   1.00  9.3e-05 (500 steps)
+      MPC (daqp, N=20, preview) [daqp]              0.022    0.109   0.93  9.3e-05 (500 steps)
+      MPC (osqp, N=20, preview) [osqp]              0.170    4.330   7.24  1.16 (500 steps)
     QP MPC, full car, 2000 steps; |dF0|: first force - exact QP optimum
       method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
-      MPC (osqp, N=20, preview) [default]           6.100   29.241   1.00  117 (500 steps)
-      MPC (osqp, N=20, preview) [osqp]              5.768   26.450   0.95  117 (500 steps)
+      MPC (daqp, N=20, preview) [default]           0.341    1.087   1.00  0.005 (500 steps)
+      MPC (daqp, N=20, preview) [daqp]              0.333    4.413   0.97  0.005 (500 steps)
+      MPC (osqp, N=20, preview) [osqp]              1.976    8.065   5.79  150 (500 steps)
     QP MPC, half truck, 2000 steps; |dF0|: first force - exact QP optimum
       method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
-      MPC (osqp, N=20, preview) [default]           0.904    6.809   1.00  1.78e+03 (500 steps)
-      MPC (osqp, N=20, preview) [osqp]              0.923    6.840   1.02  1.78e+03 (500 steps)
-    QP MPC horizon scan, full car, 2000 steps: the default config
+      MPC (daqp, N=20, preview) [default]           0.115    0.516   1.00  0.0765 (500 steps)
+      MPC (daqp, N=20, preview) [daqp]              0.110    0.497   0.96  0.0765 (500 steps)
+      MPC (osqp, N=20, preview) [osqp]              0.582    2.398   5.06  2.01e+03 (500 steps)
+    QP MPC horizon scan, full car, 2000 steps: the default config and each formulation
       method                                     med [ms] p99 [ms]  /dflt
-      MPC (osqp, N=10, preview)                     0.740   12.985   0.30
-      MPC (osqp, N=20, preview)                     2.426   14.986   1.00
-      MPC (osqp, N=40, preview)                    15.244   36.271   6.28
-      MPC (osqp, N=80, preview)                    98.902  175.207  40.77
-      [default] log-log slope of the median step time against N: 2.38
+      MPC (daqp, N=10, preview) [default]           0.146    0.249   0.40
+      MPC (daqp, N=10, preview) [condensed]         0.095    0.194   0.26
+      MPC (sparse/osqp, N=10, preview) [sparse]     2.443    7.347   6.67
+      MPC (daqp, N=20, preview) [default]           0.366    0.720   1.00
+      MPC (daqp, N=20, preview) [condensed]         0.334    0.686   0.91
+      MPC (sparse/osqp, N=20, preview) [sparse]     4.399   12.906  12.01
+      MPC (daqp, N=40, preview) [default]           3.158    9.471   8.62
+      MPC (daqp, N=40, preview) [condensed]         3.163    9.566   8.63
+      MPC (sparse/osqp, N=40, preview) [sparse]    10.318   38.500  28.16
+      MPC (daqp, N=80, preview) [default]          40.682   95.563 111.05
+      MPC (daqp, N=80, preview) [condensed]        41.087   96.928 112.15
+      MPC (sparse/osqp, N=80, preview) [sparse]    27.834   91.181  75.98
+      [default] log-log slope of the median step time against N: 2.75
+      [condensed] log-log slope of the median step time against N: 2.95
+      [sparse] log-log slope of the median step time against N: 1.18
     NMPC (RTI), quarter car, valve lag 10 ms, 2000 steps; cost: 10 s closed loop
       method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
-      NMPC (rti/osqp, N=20, preview) [default]      2.626   10.899   1.00   1.4980 1.0000   0
-      NMPC (rti/osqp, N=20, preview) [osqp]         2.410   10.772   0.92   1.4980 1.0000   0
-      acados RTI/HPIPM, N=20 [acados]               2.730    8.082   1.04   1.4982 1.0001   0
-          its own C time (time_tot)                 0.441    4.712   0.17
-      acados RTI/HPIPM, N=20 [acados, no shift]     0.965    5.655   0.37   1.5775 1.0531   0
-          its own C time (time_tot)                 0.406    4.687   0.15
-      [acados] code generation and gcc build: 5.0 s
-      [acados, no shift] code generation and gcc build: 5.0 s
+      NMPC (rti/daqp, N=20, preview) [default]      0.795    5.509   1.00   1.4980 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]         2.832   12.338   3.56   1.4980 1.0000   0
+      acados RTI/HPIPM, N=20 [acados]               2.668    8.051   3.36   1.4982 1.0001   0
+          its own C time (time_tot)                 0.534    4.848   0.67
+      acados RTI/HPIPM, N=20 [acados, no shift]     1.079    5.896   1.36   1.5775 1.0531   0
+          its own C time (time_tot)                 0.479    4.751   0.60
+      [acados] code generation and gcc build: 3.6 s
+      [acados, no shift] code generation and gcc build: 3.2 s
       [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
       [acados, no shift]: acados's own warm start (the last solution)
     NMPC (RTI), full car, valve lag 10 ms, 2000 steps; cost: 10 s closed loop
       method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
-      NMPC (rti/osqp, N=20, preview) [default]     44.261  236.264   1.00   1.1342 1.0000   0
-      NMPC (rti/osqp, N=20, preview) [osqp]        44.097  233.722   1.00   1.1342 1.0000   0
-      acados RTI/HPIPM, N=20 [acados]               4.709   14.571   0.11   1.1338 0.9996   0
-          its own C time (time_tot)                 2.208   10.031   0.05
-      acados RTI/HPIPM, N=20 [acados, no shift]     3.226   12.175   0.07   1.1942 1.0529   0
-          its own C time (time_tot)                 2.543   10.411   0.06
-      [acados] code generation and gcc build: 7.2 s
-      [acados, no shift] code generation and gcc build: 4.8 s
+      NMPC (rti/daqp, N=20, preview) [default]      2.656    7.862   1.00   1.1336 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]        33.585  186.904  12.64   1.1342 1.0005   0
+      acados RTI/HPIPM, N=20 [acados]               3.962   12.774   1.49   1.1338 1.0001   0
+          its own C time (time_tot)                 2.176    7.355   0.82
+      acados RTI/HPIPM, N=20 [acados, no shift]     2.949    8.772   1.11   1.1942 1.0534   0
+          its own C time (time_tot)                 2.399    7.694   0.90
+      [acados] code generation and gcc build: 6.9 s
+      [acados, no shift] code generation and gcc build: 6.2 s
       [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
       [acados, no shift]: acados's own warm start (the last solution)
     NMPC (RTI), half truck, valve lag 10 ms, 2000 steps; cost: 10 s closed loop
       method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
-      NMPC (rti/osqp, N=20, preview) [default]     21.170  140.559   1.00   2.5805 1.0000   0
-      NMPC (rti/osqp, N=20, preview) [osqp]        21.450  140.650   1.01   2.5805 1.0000   0
+      NMPC (rti/daqp, N=20, preview) [default]      2.290    3.292   1.00   2.5769 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]        19.185  129.953   8.38   2.5805 1.0014   0
     do-mpc, quarter car QP problem (200 steps)
       method                                     med [ms] p99 [ms]  /dflt
-      MPC (osqp, N=20, preview) [default]           0.115    4.343   1.00
-      do-mpc (IPOPT, collocation)                  58.883   88.121 513.03
+      MPC (daqp, N=20, preview) [default]           0.024    0.059   1.00
+      do-mpc (IPOPT, collocation)                  37.220   45.094 1523.84
 """
 
 from __future__ import annotations
