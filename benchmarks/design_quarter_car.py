@@ -213,7 +213,7 @@ def main() -> int:
         print(
             f"{'':42s} {len(res.starts)} starts, {len(solved)} solved (the rest skipped: the "
             f"same optimum), SLSQP iterations {its}; SLSQP-FD one start, {nfev} rms "
-            f"evaluations; import suspopt {imp:.2f} s (not in cold)"
+            f"evaluations; imports (suspopt, its design layer, scipy) {imp:.2f} s (not in cold)"
         )
         if args.symbolic:
             cfg = design.DesignConfig(n_starts=1, derivatives="symbolic")
