@@ -64,9 +64,10 @@ static void so_daqp_init(SoDaqp *d, int n, int ld, const double *H, const double
   int m = n + mg;
   d->qp.n = n; d->qp.m = m; d->qp.ms = n;
   d->qp.H = (double *) malloc((long) n * n * sizeof(double));
+  d->qp.A = (double *) malloc(((long) mg * n + 1) * sizeof(double));
+  if (!d->qp.H || !d->qp.A || !d->gen_rows) return; /* d->ok stays -100: not set up */
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) d->qp.H[(long) i * n + j] = H[(long) i * ld + j];
-  d->qp.A = (double *) malloc(((long) mg * n + 1) * sizeof(double));
   for (int r = 0; r < mg; ++r) for (int j = 0; j < n; ++j)
     d->qp.A[(long) r * n + j] = A[(long) gen_rows[r] * ld + j];
   d->qp.f = (double *) calloc(n, sizeof(double));
