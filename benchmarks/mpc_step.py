@@ -128,6 +128,7 @@ from suspopt.models import full_car, half_truck, quarter_car
 from suspopt.models.presets import TRACTOR_SEMITRAILER
 from suspopt.models.semiactive import SemiActive, band
 from suspopt.mpc import MPCConfig, NMPCConfig, NonlinearMPC, SemiActiveMPC
+from suspopt.mpc.qp import nominal_forces
 from suspopt.road import iso8608, two_tracks
 
 SPEED = 20.0
@@ -295,7 +296,7 @@ class ExactCheck:
             return
         nd, N = qp.nd, qp.N
         F_prev = self.F_before
-        F_nom = np.zeros(N * nd) if F_prev is None else np.concatenate([F_prev[nd:], F_prev[-nd:]])
+        F_nom = nominal_forces(F_prev, N, nd)
         theta = np.concatenate([x[pol.ix], w[pol.iw, : N + 1].T.ravel()])
         q, lb, ub = qp.vectors(theta, F_nom)
         try:

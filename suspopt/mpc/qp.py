@@ -41,7 +41,7 @@ from ..control.laws import lqr_design
 from ..control.plant import Plant
 from ..linear.statespace import discretize
 
-__all__ = ["CondensedQP", "StageModel", "stage_model"]
+__all__ = ["CondensedQP", "StageModel", "nominal_forces", "stage_model"]
 
 INF = np.inf
 #: OSQP's infinity: bounds beyond it are treated as absent.
@@ -252,6 +252,34 @@ def stage_model(
         curved,
         F_scale,
     )
+
+
+def nominal_forces(F_plan: np.ndarray | None, N: int, nd: int) -> np.ndarray:
+    """The nominal forces of the next step: the previous plan shifted one stage.
+
+    The last stage is repeated; without a plan (the first step, or after a reset) the
+    nominal is zero. The MPC policy applies the same rule in place on its buffers.
+
+    Parameters
+    ----------
+    F_plan : ndarray or None
+        The previous plan F_0 ... F_{N-1} [N], stage-major, (N nd,).
+    N, nd : int
+        Horizon and number of dampers.
+
+    Returns
+    -------
+    ndarray
+        (N nd,) [N].
+
+    Examples
+    --------
+    >>> nominal_forces(np.array([1.0, 2.0, 3.0]), 3, 1).tolist()
+    [2.0, 3.0, 3.0]
+    """
+    if F_plan is None:
+        return np.zeros(N * nd)
+    return np.concatenate([F_plan[nd:], F_plan[-nd:]])
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,6 +21,7 @@ from suspopt.models.presets import MIDSIZE_CAR
 from suspopt.models.semiactive import SemiActive, SemiActiveCurves
 from suspopt.mpc import QP_BACKENDS, MPCConfig, SemiActiveMPC
 from suspopt.mpc.backends import DaqpBackend
+from suspopt.mpc.qp import nominal_forces
 from suspopt.road import iso8608, two_tracks
 
 SA = SemiActive(c_min=300.0, c_max=4000.0)
@@ -84,10 +85,7 @@ class _Recorder:
         pol, qp = self.pol, self.pol.qp
         theta = pol._theta(pol._x_pred(x, w[:, 0]), w)
         nd = qp.nd
-        F_plan = pol.F_plan
-        F_nom = (
-            np.zeros(qp.N * nd) if F_plan is None else np.concatenate([F_plan[nd:], F_plan[-nd:]])
-        )
+        F_nom = nominal_forces(pol.F_plan, qp.N, nd)
         cmd = pol(t, y, x, w)
         self.steps.append((qp.vectors(theta, F_nom), pol.F_plan[:nd].copy(), cmd.copy(), y.copy()))
         self.fallbacks = pol.fallbacks

@@ -14,11 +14,11 @@ from hypothesis import strategies as st
 from suspopt.control import Plant, evaluate
 from suspopt.mpc import MPCConfig, SemiActiveMPC
 from suspopt.mpc.controller import SPARSE_ABOVE, sparse_preferred
-from suspopt.mpc.qp import CondensedQP
+from suspopt.mpc.qp import CondensedQP, nominal_forces
 from suspopt.mpc.sparse import SparseQP
 from suspopt.road import iso8608, two_tracks
 
-from .test_qp_exact import CURVE_CAR, FULL, QUARTER, REL, reference
+from .test_qp_exact import CURVE_CAR, FULL, QUARTER, REL, _Wrap, reference
 
 #: Absolute floor of the polished comparison [N]: OSQP's polish regularises the KKT system
 #: by delta = 1e-6 in the scaled units (forces in about 1 kN), so a force of zero at a
@@ -99,28 +99,13 @@ class _Recorder:
     def __call__(self, t, y, x, w):
         pol, nd = self.pol, self.cq.nd
         theta = pol._theta(pol._x_pred(x, w[:, 0]), w)
-        F_plan = pol.F_plan
-        F_nom = (
-            np.zeros(self.cq.N * nd)
-            if F_plan is None
-            else np.concatenate([F_plan[nd:], F_plan[-nd:]])
-        )
+        F_nom = nominal_forces(pol.F_plan, self.cq.N, nd)
         before = pol.backend.polished
         cmd = pol(t, y, x, w)
         polished = pol.backend.polished > before
         self.steps.append((self.cq.vectors(theta, F_nom), pol.F_plan[:nd].copy(), polished))
         self.fallbacks = pol.fallbacks
         return cmd
-
-
-class _Wrap:
-    label = "recorded"
-
-    def __init__(self, pol):
-        self.pol = pol
-
-    def bind(self, plant):
-        return self.pol
 
 
 CASES = {
