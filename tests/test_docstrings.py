@@ -3,8 +3,9 @@
 The walk covers every name in the ``__all__`` of every public module of the package (the
 package, its sub-packages and their modules whose names do not start with an underscore):
 functions, classes (the class docstring's ``Parameters`` against the constructor's
-signature; a dataclass's fields may be documented as ``Parameters`` or ``Attributes``), and
-the public methods and properties of those classes.
+signature; a dataclass's fields may be documented as ``Parameters`` or ``Attributes``, a
+field inherited from a dataclass of the package in the docstring of the base that declares
+it), and the public methods and properties of those classes.
 
 A parameter is documented when its name appears in ``Parameters`` or ``Other Parameters``
 (``*args`` / ``**kwargs`` are only checked when documented, then as such; a parameter whose
@@ -182,24 +183,40 @@ def test_docstring_documents_the_signature(qualname, obj, kind):
     attributes = _names(doc["Attributes"])
     fields = dataclasses.fields(obj) if dataclasses.is_dataclass(obj) else ()
     field_names = {f.name for f in fields}
-    # A dataclass's constructor parameters are its fields: documented as either section.
+    inherited = [f.name for f in fields if _documented_by_base(obj, f.name)]
+    # A dataclass's constructor parameters are its fields: documented as either section
+    # (an inherited one where its base declares it).
     _check_parameters(
         qualname,
         _constructor_signature(obj),
         documented,
-        extra=[name for name in attributes if name in field_names],
+        extra=[name for name in attributes if name in field_names] + inherited,
     )
     for f in fields:
         if not f.name.startswith("_"):
-            assert f.name in documented or f.name in attributes, (
+            assert f.name in documented or f.name in attributes or f.name in inherited, (
                 f"{qualname}: field {f.name!r} is documented neither in Parameters "
-                "nor in Attributes"
+                "nor in Attributes (nor by the base of the package that declares it)"
             )
     for name in attributes:
         assert name in field_names or hasattr(obj, name) or _assigned(obj, name), (
             f"{qualname}: attribute {name!r} is documented but the class has no such "
             "field, property, class attribute or attribute set on its instances"
         )
+
+
+def _documented_by_base(cls, name: str) -> bool:
+    """Whether the field ``name`` of ``cls`` is declared by a base of the package that documents it.
+
+    The base is the first class of the MRO whose own annotations declare the field (a
+    subclass that declares it again owns it); it documents it in its docstring's
+    ``Parameters`` or ``Attributes``, parsed as numpydoc.
+    """
+    owner = next((b for b in cls.__mro__ if name in vars(b).get("__annotations__", {})), None)
+    if owner is None or owner is cls or not _own(owner):
+        return False
+    doc = _parse(owner)
+    return name in _names(doc["Parameters"]) + _names(doc["Attributes"])
 
 
 def _constructor_signature(cls) -> inspect.Signature:

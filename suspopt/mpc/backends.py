@@ -10,8 +10,8 @@ the solver's own time for the step.
     the scaled units, about 1e-6 N). One compiled call
     a step (``suspopt._compile.compiled_library``): the vectors from ``theta`` and
     ``F_nom`` (the band along the predicted velocity, the travel bounds: the numpy work
-    of :meth:`CondensedQP.vectors` in C), then daqp on the QP whose Hessian was factorised
-    once at set-up, hot-started from the previous step's working set. The QP is first
+    of :meth:`~suspopt.mpc.qp.QPForm.vectors` in C), then daqp on the QP whose Hessian
+    was factorised once at set-up, hot-started from the previous step's working set. The QP is first
     solved without the travel slacks (forces and band slacks only): when its solution
     keeps every travel row satisfied with zero slack it is the optimum of the whole QP
     (the slacks cost a nonnegative linear term and are coupled to nothing else, so zero
@@ -98,13 +98,14 @@ CasADi 3.8.2.
 
 from __future__ import annotations
 
+import abc
 import ctypes
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .qp import V_GRID, CondensedQP
+from .qp import V_GRID, CondensedQP, QPForm
 
 __all__ = [
     "QP_BACKENDS",
@@ -220,17 +221,21 @@ def _bounds_and_rows(A: np.ndarray, n: int, rows: np.ndarray):
     return bound_row, bound_a, np.array(general, dtype=np.int32)
 
 
-class _Backend:
-    """The shared step: vectors in numpy, warm start from the shifted solution, solve."""
+class _Backend(abc.ABC):
+    """The shared step: vectors in numpy, warm start from the shifted solution, solve.
 
-    def __init__(self, qp: CondensedQP) -> None:
+    A back end supplies :meth:`solve` (and may replace :meth:`step` by a faster path);
+    both docstrings are written here once and inherited.
+    """
+
+    def __init__(self, qp: QPForm) -> None:
         self.qp = qp
         #: Input buffers a caller may fill in place (``step(b.theta, b.F_nom, ...)``).
         self.theta = np.zeros(qp.nx + (qp.N + 1) * qp.nw)
         self.F_nom = np.zeros(qp.N * qp.nd)
 
     def step(self, theta: np.ndarray, F_nom: np.ndarray, z_prev):
-        """One step: the vectors (:meth:`CondensedQP.vectors`), a warm start, the solve.
+        """One step: the QP's vectors, a warm start (``z_prev`` shifted), the solve.
 
         Parameters
         ----------
@@ -252,6 +257,25 @@ class _Backend:
         z_warm = None if z_prev is None else self.qp.shift(z_prev)
         return self.solve(q, lb, ub, z_warm)
 
+    @abc.abstractmethod
+    def solve(self, q: np.ndarray, lb: np.ndarray, ub: np.ndarray, z_warm):
+        """The QP with vectors ``q, lb, ub`` solved (the class says how).
+
+        Parameters
+        ----------
+        q : ndarray
+            Linear cost of the scaled QP.
+        lb, ub : ndarray
+            Bounds of the rows of ``A`` (±1e30: none).
+        z_warm : ndarray or None
+            Warm start (the previous solution shifted), or None.
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)`` as for :meth:`step`.
+        """
+
 
 class OSQPBackend(_Backend):
     """OSQP with the QP's matrices set up once; per step: vectors, warm start, solve.
@@ -262,15 +286,15 @@ class OSQPBackend(_Backend):
 
     Parameters
     ----------
-    qp : CondensedQP
-        The QP.
+    qp : QPForm
+        The QP, either form.
     settings : dict
         OSQP settings (:meth:`suspopt.mpc.MPCConfig.osqp_settings`).
     """
 
     PRIVATE_FAST_PATH = True
 
-    def __init__(self, qp: CondensedQP, settings: dict) -> None:
+    def __init__(self, qp: QPForm, settings: dict) -> None:
         import osqp
 
         super().__init__(qp)
@@ -298,23 +322,7 @@ class OSQPBackend(_Backend):
         fast = all(hasattr(core, a) for a in ("update_data_vec", "warm_start", "solve"))
         self._core = core if (fast and self.PRIVATE_FAST_PATH) else None
 
-    def solve(self, q, lb, ub, z_warm):
-        """The QP with vectors ``q, lb, ub`` solved by OSQP.
-
-        Parameters
-        ----------
-        q : ndarray
-            Linear cost of the scaled QP.
-        lb, ub : ndarray
-            Bounds of the rows of ``A`` (±1e30: none).
-        z_warm : ndarray or None
-            Warm start (the previous solution shifted), or None.
-
-        Returns
-        -------
-        tuple
-            ``(z, ok, status, seconds)`` as for :meth:`step`.
-        """
+    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is _Backend.solve's
         self._used = True
         core = self._core
         if core is not None:
@@ -350,7 +358,8 @@ class SparseOSQPBackend(OSQPBackend):
     QP's exact optimum (``polished``, ``last_exact``) only when its certificate holds:
     every row within its bounds and every multiplier of the sign of the bound it holds
     (with the KKT system's stationarity, the optimality conditions). ``steps`` counts
-    all solved steps; the others return ADMM's answer at its tolerance.
+    all solved steps; the others return ADMM's answer at its tolerance. A step's
+    ``seconds`` include the polish (which OSQP times apart).
 
     Parameters
     ----------
@@ -383,24 +392,7 @@ class SparseOSQPBackend(OSQPBackend):
             and np.all(np.abs(Az[upper] - ub[upper]) <= tol[upper])
         )
 
-    def solve(self, q, lb, ub, z_warm):
-        """The QP with vectors ``q, lb, ub`` by OSQP, polished (see :meth:`OSQPBackend.solve`).
-
-        Parameters
-        ----------
-        q : ndarray
-            Linear cost of the scaled QP.
-        lb, ub : ndarray
-            Bounds of the rows of ``A`` (±1e30: none).
-        z_warm : ndarray or None
-            Warm start (the previous solution shifted), or None.
-
-        Returns
-        -------
-        tuple
-            ``(z, ok, status, seconds)`` as for :meth:`step`; ``seconds`` includes
-            the polish.
-        """
+    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is _Backend.solve's
         z, ok, status, seconds = super().solve(q, lb, ub, z_warm)
         info = self.last_info
         self.steps += 1
@@ -458,23 +450,7 @@ class CvxpyBackend(_Backend):
         self._fresh = True
         self.z.value = None
 
-    def solve(self, q, lb, ub, z_warm):
-        """The QP with vectors ``q, lb, ub`` solved through cvxpy.
-
-        Parameters
-        ----------
-        q : ndarray
-            Linear cost of the scaled QP.
-        lb, ub : ndarray
-            Bounds of the rows of ``A`` (±1e30: none).
-        z_warm : ndarray or None
-            Warm start (the previous solution shifted), or None.
-
-        Returns
-        -------
-        tuple
-            ``(z, ok, status, seconds)`` as for :meth:`step`.
-        """
+    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is _Backend.solve's
         cp = self.cp
         self.q.value = q
         self.l.value = np.clip(lb, -self.BIG, self.BIG)
@@ -509,8 +485,10 @@ DAQP_STATUS = {
 class DaqpBackend(_Backend):
     """daqp, exact: the compiled one-call step, or the ``daqp`` package per step.
 
-    See the module docstring. ``compiled`` says which; ``full_solves`` counts the
-    steps that needed the whole QP (a travel row active).
+    See the module docstring. ``compiled`` says which. Compiled, :meth:`step` is one
+    call: the vectors, the QP without travel slacks, and the whole QP where a travel
+    row is active (``full_solves`` counts those steps); without the compiled driver,
+    :meth:`solve` hands the whole QP to the ``daqp`` package each step.
 
     Parameters
     ----------
@@ -714,7 +692,7 @@ class DaqpBackend(_Backend):
         self._x_prev = None
 
     def vectors(self, theta: np.ndarray, F_nom: np.ndarray):
-        """``q, l, u`` as the compiled step computes them (:meth:`CondensedQP.vectors`).
+        """``q, l, u`` as the compiled step computes them (:meth:`~suspopt.mpc.qp.QPForm.vectors`).
 
         Parameters
         ----------
@@ -745,25 +723,7 @@ class DaqpBackend(_Backend):
         )
         return q, lo, up
 
-    def step(self, theta: np.ndarray, F_nom: np.ndarray, z_prev):
-        """One compiled call (see the class): vectors, the QP without travel slacks, the QP.
-
-        Parameters
-        ----------
-        theta : ndarray
-            The prediction's start and the road samples over the horizon,
-            ``[x0; w_0 .. w_N]`` (SI units).
-        F_nom : ndarray
-            The nominal forces F_0 ... F_{N-1} [N] (the previous plan shifted).
-        z_prev : ndarray or None
-            The previous step's solution (scaled), for a warm start; None for none.
-
-        Returns
-        -------
-        tuple
-            ``(z, ok, status, seconds)``: the scaled solution (None on a failure),
-            whether the solver succeeded, its status and its time [s].
-        """
+    def step(self, theta, F_nom, z_prev):  # noqa: D102 - the docstring is _Backend.step's
         if self._h is None:
             return super().step(theta, F_nom, z_prev)
         if theta is not self.theta:
@@ -776,23 +736,7 @@ class DaqpBackend(_Backend):
             self.full_solves += 1
         return self._z.copy(), flag > 0, DAQP_STATUS.get(flag, str(flag)), float(info[0])
 
-    def solve(self, q, lb, ub, z_warm):
-        """The ``daqp`` package on the whole QP (the path without the compiled driver).
-
-        Parameters
-        ----------
-        q : ndarray
-            Linear cost of the scaled QP.
-        lb, ub : ndarray
-            Bounds of the rows of ``A`` (±1e30: none).
-        z_warm : ndarray or None
-            Warm start (the previous solution shifted), or None.
-
-        Returns
-        -------
-        tuple
-            ``(z, ok, status, seconds)`` as for :meth:`step`.
-        """
+    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is _Backend.solve's
         br, ba, gen, Ag = self._py
         has = br >= 0
         r = np.where(has, br, 0)

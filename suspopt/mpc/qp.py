@@ -1,5 +1,10 @@
 """The condensed QP of the semi-active MPC: built once, only vectors change per step.
 
+What the condensed form (:class:`CondensedQP`) and the stage-wise one
+(:class:`~suspopt.mpc.sparse.SparseQP`) share is written once here: the stage matrices
+(:class:`StageModel`, :func:`stage_model`) and the QP's sizes, scaling, band and travel
+rows, slack bounds, vectors, forces and shift (:class:`QPForm`, the base of both).
+
 Prediction (exact discretisation of the force-input model at the MPC's step dt, forces
 held, road linear between samples):
 
@@ -28,8 +33,10 @@ Soft travel limit: |susp_defl_k| <= travel_max + s_k, k = 1 ... N.
 
 from __future__ import annotations
 
+import abc
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Self
 
 import numpy as np
 import scipy.linalg
@@ -41,7 +48,7 @@ from ..control.laws import lqr_design
 from ..control.plant import Plant
 from ..linear.statespace import discretize
 
-__all__ = ["CondensedQP", "StageModel", "nominal_forces", "stage_model"]
+__all__ = ["CondensedQP", "QPForm", "StageModel", "nominal_forces", "stage_model"]
 
 INF = np.inf
 #: OSQP's infinity: bounds beyond it are treated as absent.
@@ -282,13 +289,18 @@ def nominal_forces(F_plan: np.ndarray | None, N: int, nd: int) -> np.ndarray:
     return np.concatenate([F_plan[nd:], F_plan[-nd:]])
 
 
-@dataclass(frozen=True, eq=False)
-class CondensedQP:
-    """The matrices of the MPC's QP and the affine maps to its vectors.
+@dataclass(frozen=True, eq=False, kw_only=True)
+class QPForm(abc.ABC):
+    """What both forms of the MPC's QP share: sizes, scaling, the band and travel rows.
 
-    Build with :meth:`build`; :meth:`vectors` gives ``q, l, u`` for a state, a preview and
-    the nominal forces. The QP is stored *scaled* (forces in units of ``F_scale``, travel
-    slacks in units of ``S_scale``) so that OSQP's ADMM converges in a few tens of
+    The condensed form (:class:`CondensedQP`, the states eliminated) and the stage-wise
+    one (:class:`~suspopt.mpc.sparse.SparseQP`, the states kept) are the same QP (the
+    module docstring's cost, band rows, slacks and travel rows, from one
+    :class:`StageModel`); they differ in the variables after the forces and slacks and
+    in how theta reaches the vectors. Build either with :meth:`build`; :meth:`vectors`
+    gives ``q, l, u`` for a state, a preview and the nominal forces. The QP is stored
+    *scaled* (forces and band slacks in units of ``F_scale``, travel slacks in units of
+    ``S_scale``, states in SI units) so that OSQP's ADMM converges in a few tens of
     iterations; :meth:`forces` reads the forces [N] back from a solution.
 
     ``band="box"``: stage k's force lies in the band at the velocity predicted with the
@@ -296,9 +308,9 @@ class CondensedQP:
     sign-aware rows of the module docstring with the velocity affine in the forces and
     slacks at stages 1 ... N-1 (tighter model, harder QP).
 
-    The decision vector z (length :attr:`n_z`) is [F (N nd), e (:attr:`n_e`), s (N nt)],
-    stage-major within each block; ``theta = [x0; w_0 .. w_N]``, length
-    nx + (N + 1) nw.
+    The decision vector (length :attr:`n_z`) starts with [F (N nd), e (:attr:`n_e`),
+    s (N nt)] (length :attr:`n_c`), stage-major within each block;
+    ``theta = [x0; w_0 .. w_N]``, length nx + (N + 1) nw.
 
     Attributes
     ----------
@@ -313,19 +325,12 @@ class CondensedQP:
     band : {"box", "affine"}
         How the damper band is imposed (see above).
     P : scipy.sparse.csc_matrix
-        Hessian of the scaled QP, (n_z, n_z), positive definite.
+        Hessian of the scaled QP, (n_z, n_z), positive semidefinite (positive definite
+        in the condensed form: every variable has a quadratic weight).
     A : scipy.sparse.csc_matrix
-        Constraint matrix of the scaled QP (band rows, travel rows, slack bounds); it
-        never changes, only the bounds do.
-    G : ndarray
-        ``[q_F; v_c; d_c] = G @ theta`` (unscaled): the force part of the linear cost
-        [1/N], the force-free velocities at stages 0 ... N-1 [m/s] and the force-free
-        travel at stages 1 ... N [m].
-    Vu : ndarray
-        ``v = v_c + Vu F``: the velocities' dependence on the forces [m/s per N],
-        (N nd, N nd).
-    Xn : ndarray
-        Predicted states ``[x_1 .. x_N] = Xn @ [theta; F]`` [SI units].
+        Constraint matrix of the scaled QP; it never changes, only the bounds do. Its
+        rows: the band rows, the travel rows (upper, then lower), the slack bounds and,
+        in the stage-wise form, the N nx equality rows of the prediction.
     q_const : ndarray
         The scaled linear cost that does not depend on ``theta``: the slacks' linear
         penalties, (n_z,).
@@ -338,8 +343,6 @@ class CondensedQP:
         Force unit of the scaled QP [N]: the mean hard-setting force at 0.25 m/s.
     S_scale : float
         Travel-slack unit of the scaled QP [m].
-    z_scale : ndarray
-        Unit of each decision variable (``F_scale`` or ``S_scale``), (n_z,).
     n_band_rows : int
         Number of band rows at the top of ``A`` (nd N for ``"box"``, 4 nd N for
         ``"affine"``).
@@ -352,6 +355,9 @@ class CondensedQP:
         the velocity grid (-5 ... 5 m/s), in units of ``F_scale``.
     """
 
+    #: Travel-slack unit of the scaled QP [m] (``S_scale``).
+    S_UNIT = 0.01
+
     N: int
     nd: int
     nt: int
@@ -360,21 +366,17 @@ class CondensedQP:
     band: str
     P: sp.csc_matrix
     A: sp.csc_matrix
-    G: np.ndarray  # [q_F; v_c; d_c] = G @ [x0; Wv]  (unscaled: N, m/s, m)
-    Vu: np.ndarray  # v = v_c + Vu F  [m/s per N]
-    Xn: np.ndarray  # predicted states [x_1..x_N] = Xn @ [x0; Wv; F]
     q_const: np.ndarray
     c_min: np.ndarray
     c_max: np.ndarray
     travel_max: float
     F_scale: float
     S_scale: float
-    z_scale: np.ndarray
     n_band_rows: int
     l_bounds: np.ndarray
     u_bounds: np.ndarray
-    curve_rows: np.ndarray  # (n_curved, N): positions of each curve damper's forces
-    curve_lo: np.ndarray  # (n_curved, n_grid): its band's lower / upper end, scaled
+    curve_rows: np.ndarray
+    curve_lo: np.ndarray
     curve_hi: np.ndarray
 
     @property
@@ -386,6 +388,11 @@ class CondensedQP:
     def n_e(self) -> int:
         """Number of band slacks (0 for ``band="box"``)."""
         return self.N * self.nd if self.band == "affine" else 0
+
+    @property
+    def n_c(self) -> int:
+        """Number of forces and slacks: the condensed decision vector, the first block of any."""
+        return self.N * (self.nd + self.nt) + self.n_e
 
     @classmethod
     def build(
@@ -401,8 +408,8 @@ class CondensedQP:
         terminal: bool = True,
         band: str = "box",
         lag: bool = False,
-    ) -> CondensedQP:
-        """Form the QP for ``plant`` (see the module docstring for the formulation).
+    ) -> Self:
+        """Form the QP for ``plant`` in this class's form (the module docstring's formulation).
 
         Parameters
         ----------
@@ -434,18 +441,240 @@ class CondensedQP:
 
         Returns
         -------
-        CondensedQP
+        QPForm
+            An instance of the class it is called on (:class:`CondensedQP`,
+            :class:`~suspopt.mpc.sparse.SparseQP`).
 
         Raises
         ------
         ValueError
             A damper of a kind the QP cannot take (an MR damper; measured curves with
-            ``band="affine"``), or a stacked prediction that would not fit in the
-            memory budget (:func:`suspopt.memory_limit`).
+            ``band="affine"``), or matrices that would not fit in the memory budget
+            (:func:`suspopt.memory_limit`).
         """
         st = stage_model(plant, dt=dt, weights=weights, terminal=terminal, lag=lag, band=band)
-        nd, nx, nw, nt = st.nd, st.nx, st.nw, st.nt
         N = int(horizon)
+        nf, ns = N * st.nd, N * st.nt
+        ne = nf if band == "affine" else 0
+        s_ref = max(float(travel_max), 1e-6)
+        slack_hessian = np.concatenate(
+            [np.full(ne, 2.0 * band_weight / 1e3), np.full(ns, 2.0 * travel_weight / s_ref)]
+        )
+        slack_cost = np.concatenate([np.full(ne, band_weight), np.full(ns, travel_weight)])
+        l_bounds = np.zeros(ne + ns)
+        u_bounds = np.full(ne + ns, BIG)
+        if ne:
+            u_bounds[: st.nd] = 0.0  # e_0 = 0: the band is exact at the measured velocity
+        shared = dict(
+            N=N,
+            nd=st.nd,
+            nt=st.nt,
+            nx=st.nx,
+            nw=st.nw,
+            band=band,
+            c_min=np.tile(np.where(st.curved, 0.0, plant.c_min), N),
+            c_max=np.tile(np.where(st.curved, 0.0, plant.c_max), N),
+            travel_max=float(travel_max),
+            F_scale=st.F_scale,
+            S_scale=cls.S_UNIT,
+            l_bounds=l_bounds,
+            u_bounds=u_bounds,
+            curve_rows=np.flatnonzero(st.curved)[:, None] + st.nd * np.arange(N)[None, :],
+            curve_lo=st.tab_lo[st.curved] / st.F_scale,
+            curve_hi=st.tab_hi[st.curved] / st.F_scale,
+        )
+        return cls._assemble(
+            st, shared, weights=weights, slack_hessian=slack_hessian, slack_cost=slack_cost
+        )
+
+    @classmethod
+    @abc.abstractmethod
+    def _assemble(
+        cls,
+        st: StageModel,
+        shared: dict,
+        *,
+        weights: Weights,
+        slack_hessian: np.ndarray,
+        slack_cost: np.ndarray,
+    ) -> Self:
+        """The QP of this form from the stage model and the ``shared`` fields.
+
+        Forms ``P``, ``A``, ``q_const``, ``n_band_rows`` and the form's own fields; the
+        slacks' Hessian diagonal and linear cost (unscaled) are given.
+        """
+
+    @abc.abstractmethod
+    def _vector_parts(self, theta: np.ndarray, F_nom: np.ndarray):
+        """What :meth:`vectors` needs of this form: ``(q, v_off, v_hat, dc)``.
+
+        The linear cost (scaled), the velocities' part the band rows do not carry
+        [m/s], the velocities predicted with ``F_nom`` [m/s] and the force-free travel
+        at stages 1 ... N [m].
+        """
+
+    def _equality_rhs(self, theta: np.ndarray) -> np.ndarray:
+        """Right-hand side of the rows after the slack bounds (none in the condensed form)."""
+        return np.zeros(0)
+
+    def vectors(self, theta: np.ndarray, F_nom: np.ndarray):
+        """Scaled ``q, l, u`` for ``theta = [x0; w_0..w_N]`` and the nominal forces [N].
+
+        The velocity signs (and, for ``band="box"``, the force bounds) come from the
+        prediction with ``F_nom`` (the previous plan shifted); the velocity at stage 0
+        does not depend on the forces, so stage 0 is exact. Infinite bounds are
+        returned as ±1e30 (OSQP's infinity).
+
+        Parameters
+        ----------
+        theta : ndarray
+            The current state of the prediction model and the road samples over the
+            horizon, stacked: (nx + (N + 1) nw,) [SI units].
+        F_nom : ndarray
+            Nominal forces F_0 ... F_{N-1} [N], stage-major, (N nd,).
+
+        Returns
+        -------
+        q : ndarray
+            Linear cost, (n_z,).
+        l, u : ndarray
+            Lower and upper bounds of the rows of ``A``.
+        """
+        nf = self.N * self.nd
+        q, v_off, v_hat, dc = self._vector_parts(theta, F_nom)
+        m = self.A.shape[0]
+        lo = np.empty(m)
+        up = np.empty(m)
+        nb = self.n_band_rows
+        if self.band == "affine":
+            pos = v_hat >= 0.0
+            a_off = self._neg_cmin_s * v_off
+            c_off = self._neg_cmax_s * v_off
+            lo[:nf] = -BIG
+            up[:nf] = np.where(pos, a_off, BIG)
+            lo[nf : 2 * nf] = np.where(pos, -BIG, a_off)
+            up[nf : 2 * nf] = BIG
+            lo[2 * nf : 3 * nf] = np.where(pos, c_off, -BIG)
+            up[2 * nf : 3 * nf] = BIG
+            lo[3 * nf : 4 * nf] = -BIG
+            up[3 * nf : 4 * nf] = np.where(pos, BIG, c_off)
+        else:
+            vp = np.maximum(v_hat, 0.0)
+            vn = v_hat - vp
+            lo[:nf] = self._neg_cmax_s * vp + self._neg_cmin_s * vn
+            up[:nf] = self._neg_cmin_s * vp + self._neg_cmax_s * vn
+            for i, r in enumerate(self.curve_rows):  # measured curves: their tables
+                lo[r] = np.interp(v_hat[r], V_GRID, self.curve_lo[i])
+                up[r] = np.interp(v_hat[r], V_GRID, self.curve_hi[i])
+        ns = dc.size
+        Ss = self.S_scale
+        lo[nb : nb + ns] = -BIG
+        up[nb : nb + ns] = (self.travel_max - dc) / Ss
+        lo[nb + ns : nb + 2 * ns] = (-self.travel_max - dc) / Ss
+        up[nb + ns : nb + 2 * ns] = BIG
+        k = nb + 2 * ns
+        nsl = self.l_bounds.size
+        lo[k : k + nsl] = self.l_bounds
+        up[k : k + nsl] = self.u_bounds
+        if k + nsl < m:
+            lo[k + nsl :] = up[k + nsl :] = self._equality_rhs(theta)
+        return q, lo, up
+
+    @cached_property
+    def _neg_cmin_s(self) -> np.ndarray:
+        """-c_min in units of ``F_scale`` per m/s: the soft end of the band per velocity."""
+        return -self.c_min / self.F_scale
+
+    @cached_property
+    def _neg_cmax_s(self) -> np.ndarray:
+        """-c_max in units of ``F_scale`` per m/s: the hard end of the band per velocity."""
+        return -self.c_max / self.F_scale
+
+    def forces(self, z: np.ndarray) -> np.ndarray:
+        """The forces F_0 ... F_{N-1} [N] of a (scaled) solution, stage-major.
+
+        Parameters
+        ----------
+        z : ndarray
+            A solution of the scaled QP, (n_z,).
+
+        Returns
+        -------
+        ndarray
+            (N nd,) [N].
+        """
+        return z[: self.N * self.nd] * self.F_scale
+
+    @abc.abstractmethod
+    def prediction(self, theta: np.ndarray, z: np.ndarray):
+        """Predicted states x_1 ... x_N stacked (N nx,) and velocities at 0 ... N-1 (N nd,).
+
+        Parameters
+        ----------
+        theta : ndarray
+            ``[x0; w_0 .. w_N]`` of the solve.
+        z : ndarray
+            Its (scaled) solution.
+
+        Returns
+        -------
+        X, v : ndarray
+        """
+
+    def shift(self, z: np.ndarray) -> np.ndarray:
+        """A solution shifted by one stage (the last stage repeated): a warm start.
+
+        Parameters
+        ----------
+        z : ndarray
+            A solution of the scaled QP, (n_z,); each block (forces, band slacks,
+            travel slacks and, in the stage-wise form, states) is shifted on its own.
+
+        Returns
+        -------
+        ndarray
+            A new array, (n_z,).
+        """
+        out = z.copy()
+        nf, ne, nc = self.N * self.nd, self.n_e, self.n_c
+        blocks = ((0, nf, self.nd), (nf, nf + ne, self.nd), (nf + ne, nc, self.nt))
+        for a, b, s in (*blocks, (nc, z.size, self.nx)):
+            if s and b > a:
+                out[a : b - s] = z[a + s : b]
+        return out
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class CondensedQP(QPForm):
+    """The MPC's QP with the predicted states eliminated: forces and slacks only.
+
+    The decision vector z is [F (N nd), e (:attr:`QPForm.n_e`), s (N nt)] (so ``n_z`` is
+    ``n_c``); the fields both forms share are :class:`QPForm`'s.
+
+    Attributes
+    ----------
+    G : ndarray
+        ``[q_F; v_c; d_c] = G @ theta`` (unscaled): the force part of the linear cost
+        [1/N], the force-free velocities at stages 0 ... N-1 [m/s] and the force-free
+        travel at stages 1 ... N [m].
+    Vu : ndarray
+        ``v = v_c + Vu F``: the velocities' dependence on the forces [m/s per N],
+        (N nd, N nd).
+    Xn : ndarray
+        Predicted states ``[x_1 .. x_N] = Xn @ [theta; F]`` [SI units].
+    z_scale : ndarray
+        Unit of each decision variable (``F_scale`` or ``S_scale``), (n_z,).
+    """
+
+    G: np.ndarray
+    Vu: np.ndarray
+    Xn: np.ndarray
+    z_scale: np.ndarray
+
+    @classmethod
+    def _assemble(cls, st, shared, *, weights, slack_hessian, slack_cost):
+        N, nd, nx, nw, nt = shared["N"], st.nd, st.nx, st.nw, st.nt
+        band = shared["band"]
         Phi, Gam, G0, G1 = st.Phi, st.Gam, st.G0, st.G1
         Wv, wz = st.Wv, st.wz
         Cz, Dz, Dzw = st.Cz, st.Dz, st.Dzw
@@ -493,7 +722,7 @@ class CondensedQP:
         Zt, Zf = Z[:, :ntheta], Z[:, ntheta:]
         H = 2.0 * (Zf.T @ (wts[:, None] * Zf) + weights.force * np.eye(N * nd))
         Qf = 2.0 * Zf.T @ (wts[:, None] * Zt)
-        if terminal:
+        if st.Pn is not None:  # the terminal cost
             Pn = st.Pn
             Xt = xk(N) - st.Sr @ sel_w(N)
             Xtt, Xtf = Xt[:, :ntheta], Xt[:, ntheta:]
@@ -503,26 +732,18 @@ class CondensedQP:
         nf = N * nd
         ne = nf if band == "affine" else 0
         ns = N * nt
-        tab_lo, tab_hi, curved, F_scale = st.tab_lo, st.tab_hi, st.curved, st.F_scale
-        S_scale = 0.01  # m
+        F_scale, S_scale = shared["F_scale"], shared["S_scale"]
         z_scale = np.concatenate([np.full(nf + ne, F_scale), np.full(ns, S_scale)])
         # cost in physical units, then scaled: slacks with linear and quadratic penalties
-        s_ref = max(float(travel_max), 1e-6)
-        Hs = np.concatenate(
-            [np.full(ne, 2.0 * band_weight / 1e3), np.full(ns, 2.0 * travel_weight / s_ref)]
-        )
-        q_const = np.concatenate(
-            [np.zeros(nf), np.full(ne, band_weight), np.full(ns, travel_weight)]
-        )
-        P = sp.block_diag([sp.csc_matrix(H), sp.diags(Hs)], format="csc")
+        q_const = np.concatenate([np.zeros(nf), slack_cost])
+        P = sp.block_diag([sp.csc_matrix(H), sp.diags(slack_hessian)], format="csc")
         Dz_ = sp.diags(z_scale)
         P = (Dz_ @ P @ Dz_).tocsc()
         q_const = q_const * z_scale
         # constraint rows (physical), scaled by row below
         Vt, Vf = V[:, :ntheta], V[:, ntheta:]
         Dt_, Df = D[:, :ntheta], D[:, ntheta:]
-        c_min = np.tile(np.where(curved, 0.0, plant.c_min), N)
-        c_max = np.tile(np.where(curved, 0.0, plant.c_max), N)
+        c_min, c_max = shared["c_min"], shared["c_max"]
         I_F = np.eye(nf)
         blocks, row_scale = [], []
         if band == "affine":
@@ -546,165 +767,30 @@ class CondensedQP:
         r = np.concatenate(row_scale)
         A = sp.csc_matrix((r[:, None] * np.vstack(blocks)) * z_scale[None, :])
         A.eliminate_zeros()
-        l_bounds = np.zeros(bound_idx.size)
-        u_bounds = np.full(bound_idx.size, BIG)
-        if ne:
-            u_bounds[:nd] = 0.0  # e_0 = 0: the band is exact at the measured velocity
-        G = np.vstack([Qf, Vt, Dt_])
         return cls(
-            N,
-            nd,
-            nt,
-            nx,
-            nw,
-            band,
-            P,
-            A,
-            G,
-            Vf,
-            T[nx:],
-            q_const,
-            c_min,
-            c_max,
-            float(travel_max),
-            F_scale,
-            S_scale,
-            z_scale,
-            n_band_rows,
-            l_bounds,
-            u_bounds,
-            np.flatnonzero(curved)[:, None] + nd * np.arange(N)[None, :],
-            tab_lo[curved] / F_scale,
-            tab_hi[curved] / F_scale,
+            **shared,
+            P=P,
+            A=A,
+            q_const=q_const,
+            n_band_rows=n_band_rows,
+            G=np.vstack([Qf, Vt, Dt_]),
+            Vu=Vf,
+            Xn=T[nx:],
+            z_scale=z_scale,
         )
 
-    def vectors(self, theta: np.ndarray, F_nom: np.ndarray):
-        """Scaled ``q, l, u`` for ``theta = [x0; w_0..w_N]`` and the nominal forces [N].
-
-        The velocity signs (and, for ``band="box"``, the force bounds) come from the
-        prediction with ``F_nom`` (the previous plan shifted); the velocity at stage 0
-        does not depend on the forces, so stage 0 is exact. Infinite bounds are
-        returned as ±1e30 (OSQP's infinity).
-
-        Parameters
-        ----------
-        theta : ndarray
-            The current state of the prediction model and the road samples over the
-            horizon, stacked: (nx + (N + 1) nw,) [SI units].
-        F_nom : ndarray
-            Nominal forces F_0 ... F_{N-1} [N], stage-major, (N nd,).
-
-        Returns
-        -------
-        q : ndarray
-            Linear cost, (n_z,).
-        l, u : ndarray
-            Lower and upper bounds of the rows of ``A``.
-        """
+    def _vector_parts(self, theta, F_nom):
         nf = self.N * self.nd
         g = self.G @ theta
         q = self.q_const.copy()
         q[:nf] = g[:nf] * self.F_scale
         vc, dc = g[nf : 2 * nf], g[2 * nf :]
-        v_hat = vc + self.Vu @ F_nom
-        m = self.A.shape[0]
-        lo = np.empty(m)
-        up = np.empty(m)
-        nb = self.n_band_rows
-        if self.band == "affine":
-            pos = v_hat >= 0.0
-            a_off = self._neg_cmin_s * vc
-            c_off = self._neg_cmax_s * vc
-            lo[:nf] = -BIG
-            up[:nf] = np.where(pos, a_off, BIG)
-            lo[nf : 2 * nf] = np.where(pos, -BIG, a_off)
-            up[nf : 2 * nf] = BIG
-            lo[2 * nf : 3 * nf] = np.where(pos, c_off, -BIG)
-            up[2 * nf : 3 * nf] = BIG
-            lo[3 * nf : 4 * nf] = -BIG
-            up[3 * nf : 4 * nf] = np.where(pos, BIG, c_off)
-        else:
-            vp = np.maximum(v_hat, 0.0)
-            vn = v_hat - vp
-            lo[:nf] = self._neg_cmax_s * vp + self._neg_cmin_s * vn
-            up[:nf] = self._neg_cmin_s * vp + self._neg_cmax_s * vn
-            for i, r in enumerate(self.curve_rows):  # measured curves: their tables
-                lo[r] = np.interp(v_hat[r], V_GRID, self.curve_lo[i])
-                up[r] = np.interp(v_hat[r], V_GRID, self.curve_hi[i])
-        ns = dc.size
-        Ss = self.S_scale
-        lo[nb : nb + ns] = -BIG
-        up[nb : nb + ns] = (self.travel_max - dc) / Ss
-        lo[nb + ns : nb + 2 * ns] = (-self.travel_max - dc) / Ss
-        up[nb + ns : nb + 2 * ns] = BIG
-        lo[nb + 2 * ns :] = self.l_bounds
-        up[nb + 2 * ns :] = self.u_bounds
-        return q, lo, up
+        return q, vc, vc + self.Vu @ F_nom, dc
 
-    @cached_property
-    def _neg_cmin_s(self) -> np.ndarray:
-        """-c_min in units of ``F_scale`` per m/s: the soft end of the band per velocity."""
-        return -self.c_min / self.F_scale
-
-    @cached_property
-    def _neg_cmax_s(self) -> np.ndarray:
-        """-c_max in units of ``F_scale`` per m/s: the hard end of the band per velocity."""
-        return -self.c_max / self.F_scale
-
-    def forces(self, z: np.ndarray) -> np.ndarray:
-        """The forces F_0 ... F_{N-1} [N] of a (scaled) solution, stage-major.
-
-        Parameters
-        ----------
-        z : ndarray
-            A solution of the scaled QP, (n_z,).
-
-        Returns
-        -------
-        ndarray
-            (N nd,) [N].
-        """
-        nf = self.N * self.nd
-        return z[:nf] * self.F_scale
-
-    def prediction(self, theta: np.ndarray, z: np.ndarray):
-        """Predicted states x_1 ... x_N stacked (N nx,) and velocities at 0 ... N-1 (N nd,).
-
-        Parameters
-        ----------
-        theta : ndarray
-            ``[x0; w_0 .. w_N]`` of the solve.
-        z : ndarray
-            Its (scaled) solution.
-
-        Returns
-        -------
-        X, v : ndarray
-        """
+    def prediction(self, theta, z):  # noqa: D102 - the docstring is QPForm.prediction's
         nf = self.N * self.nd
         F = self.forces(z)
         return self.Xn @ np.concatenate([theta, F]), self.G[nf : 2 * nf] @ theta + self.Vu @ F
-
-    def shift(self, z: np.ndarray) -> np.ndarray:
-        """A solution shifted by one stage (the last stage repeated): a warm start.
-
-        Parameters
-        ----------
-        z : ndarray
-            A solution of the scaled QP, (n_z,); each block (forces, band slacks,
-            travel slacks) is shifted on its own.
-
-        Returns
-        -------
-        ndarray
-            A new array, (n_z,).
-        """
-        out = z.copy()
-        nf, ne, nd, nt = self.N * self.nd, self.n_e, self.nd, self.nt
-        for a, b, s in ((0, nf, nd), (nf, nf + ne, nd), (nf + ne, z.size, nt)):
-            if s and b > a:
-                out[a : b - s] = z[a + s : b]
-        return out
 
     def cholesky_factor(self) -> np.ndarray:
         """L with P = L Lᵀ (P is positive definite: every variable has a quadratic weight)."""
