@@ -242,6 +242,9 @@ def design_file(path: Path, line: str = "", extra: str = "") -> Path:
         ("seed = -1", "[design] seed = -1: must be an integer in [0, 4294967295]"),
         ("seed = 4294967296", "[design] seed = 4294967296: must be an integer in [0, 4294967295]"),
         ("method = 'fast'", '[design] method = "fast": must be one of "auto", "covariance", "psd"'),
+        ("stop_after_same = -1", "[design] stop_after_same = -1: must be an integer >= 0"),
+        ("stop_after_same = 1.0", "[design] stop_after_same = 1.0: must be an integer >= 0"),
+        ("stop_after_same = true", "[design] stop_after_same = true: must be an integer >= 0"),
     ],
 )
 def test_design_file_mistakes(tmp_path, capsys, line, needle):
@@ -360,6 +363,19 @@ def test_design_solver_failure_writes_nothing(tmp_path, capsys):
         ("[road]\nduration_s = 1e9\n", "[road] duration_s = 1e+09 s"),
         ("[vehicle]\ntau = 1e-9\n", "[vehicle] tau = 1e-09: the car's fastest mode"),
         ("[mpc]\ndt = 0.0025\n", "[mpc] dt = 0.0025: must be a whole multiple of 0.001 s"),
+        (
+            '[mpc]\nformulation = "dense"\n',
+            '[mpc] formulation = "dense": must be one of "auto", "condensed", "sparse"',
+        ),
+        (
+            '[mpc]\nformulation = "Sparse"\n',
+            '[mpc] formulation = "Sparse": must be one of "auto", "condensed", "sparse" '
+            '(did you mean "sparse"?)',
+        ),
+        (
+            '[nmpc]\nqp_solver = "gurobi"\n',
+            '[nmpc] qp_solver = "gurobi": must be one of "auto", "daqp", "osqp", "qpoases", "qrqp"',
+        ),
         ("vehicle = [1, 2]\n", "vehicle = [1, 2]: must be a table"),
     ],
 )

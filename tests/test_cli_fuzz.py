@@ -304,7 +304,8 @@ MPC_RULES = {
         "horizon": st.one_of(int_bad(1), st.integers(10**7, 2**63 - 1)),
         "travel_max": positive_bad(),
         "preview": bool_bad(),
-        "backend": choice_bad(["osqp", "cvxpy"]),
+        "backend": choice_bad(["daqp", "osqp", "cvxpy"]),
+        "formulation": choice_bad(["auto", "condensed", "sparse"]),
     },
     "nmpc": {
         "dt": st.one_of(positive_bad(), st.sampled_from([0.0015, 0.0025, 1e-5])),
@@ -414,6 +415,7 @@ DESIGN_RULES = {
         "n_starts": st.one_of(int_bad(1), st.integers(10**15, 2**63 - 1)),
         "seed": seed_bad(),
         "method": choice_bad(["auto", "covariance", "psd"]),
+        "stop_after_same": int_bad(0),
     },
     "pareto": {
         "objectives": st.one_of(

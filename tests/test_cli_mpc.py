@@ -58,3 +58,30 @@ def test_mpc_file_takes_the_nonlinear_mpc_and_the_power_driven_damper():
     assert "c_sa" in nm.model.state_names  # the valve lag is in the prediction model
     with pytest.raises(Exception, match="method"):
         mpc_spec({"controllers": {"use": ["nmpc"]}, "nmpc": {"method": "newton"}})
+
+
+@pytest.mark.parametrize(
+    ("formulation", "form"),
+    [("condensed", "CondensedQP"), ("sparse", "SparseQP"), ("auto", "CondensedQP")],
+)
+def test_mpc_formulation_key_reaches_the_mpc(formulation, form):
+    """``[mpc] formulation`` sets MPCConfig.formulation, and so the QP the controller solves.
+
+    "auto" with the default daqp back end is the condensed form at every horizon
+    (MPCConfig's documented rule).
+    """
+    spec = mpc_spec(
+        {"controllers": {"use": ["mpc"]}, "mpc": {"horizon": 6, "formulation": formulation}}
+    )
+    mpc = spec["controllers"]["mpc"]
+    assert mpc.config.formulation == formulation
+    assert type(mpc.qp).__name__ == form
+    assert mpc.qp.N == 6
+
+
+def test_nmpc_qp_solver_key_reaches_the_nonlinear_mpc():
+    """``[nmpc] qp_solver`` sets NMPCConfig.qp_solver; left out, the library's "auto" holds."""
+    spec = mpc_spec({"controllers": {"use": ["nmpc"]}, "nmpc": {"horizon": 6, "qp_solver": "osqp"}})
+    assert spec["controllers"]["nmpc"].config.qp_solver == "osqp"
+    spec = mpc_spec({"controllers": {"use": ["nmpc"]}, "nmpc": {"horizon": 6}})
+    assert spec["controllers"]["nmpc"].config.qp_solver == "daqp"  # "auto": daqp with RK4

@@ -241,6 +241,8 @@ per axle); tables and keys (all optional except ``[design] over``)::
     n_starts = 4         # starting points, integer >= 1
     seed = 0             # seed of the Latin hypercube of starts, integer in [0, 2**32 - 1]
     method = "auto"      # "auto" | "covariance" | "psd"
+    stop_after_same = 2  # stop the starts once this many reached the best design so far,
+                         #   integer >= 0 (0: solve every start; DesignConfig)
     [design.over]        # required: parameter = [lower, upper], numbers, lower < upper,
     cs = [300.0, 6000.0] #   both admissible for the parameter (ms, mu, ks, kt > 0 ...);
                          #   any parameter of the vehicle (`suspopt check` lists them)
@@ -289,7 +291,9 @@ Every table and key is optional (:func:`mpc_spec`)::
     horizon = 20         # prediction steps, integer >= 1 (its QP must fit the budget)
     travel_max = 0.05    # soft travel limit [m], > 0
     preview = true       # road ahead known over the horizon
-    backend = "osqp"     # "osqp" | "cvxpy"
+    backend = "daqp"     # "daqp" (exact) | "osqp" | "cvxpy"
+    formulation = "auto" # the QP's form: "auto" | "condensed" (the states eliminated) |
+                         #   "sparse" (the states kept, solved by OSQP; MPCConfig)
     [nmpc]               # the nonlinear MPC (suspopt.mpc.NMPCConfig): dt, horizon,
     method = "rti"       #   travel_max, preview as [mpc], and "rti" | "ipopt"
     qp_solver = "auto"   # "auto" (daqp with RK4) | "daqp" | "osqp" | "qpoases" | "qrqp"

@@ -45,8 +45,8 @@ def add(sub) -> None:
             "damper laws), "
             "[road] (class, speed_mps, level), [design] (minimize, over = {name = [lower, "
             "upper]}, subject_to = {quantity = limit or ['>=', limit]}, n_starts, seed, "
-            "method) and optionally [pareto] (objectives = [f1, f2], n_points); see "
-            "examples/design.toml."
+            "method, stop_after_same) and optionally [pareto] (objectives = [f1, f2], "
+            "n_points); see examples/design.toml."
         ),
         epilog=(
             "DIR holds design.json and, with [pareto], pareto.csv and pareto.png; a run "

@@ -55,6 +55,7 @@ from .qp import CondensedQP
 from .sparse import SparseQP
 
 __all__ = [
+    "FORMULATIONS",
     "SPARSE_ABOVE",
     "SPARSE_OSQP",
     "MPCConfig",

@@ -78,3 +78,36 @@ def test_design_command_bad_files(tmp_path, capsys):
         capsys.readouterr().err
     )
     assert main(["design", str(tmp_path / "missing.toml")]) == 2
+
+
+@pytest.mark.parametrize("stop_after_same", [0, 1])
+def test_stop_after_same_key_reaches_the_design(tmp_path, capsys, stop_after_same):
+    """``[design] stop_after_same`` sets DesignConfig.stop_after_same, and so the starts solved.
+
+    The quarter car's ride-comfort optimum over cs alone is one point, reached from every
+    start: with 1 the first start that reaches it ends the run (the other two are
+    skipped); with 0 all three are solved.
+    """
+    from suspopt.cli import design_spec
+
+    doc = {
+        "design": {
+            "over": {"cs": [300.0, 6000.0]},
+            "subject_to": {"susp_defl": 0.012},
+            "n_starts": 3,
+            "stop_after_same": stop_after_same,
+        }
+    }
+    spec = design_spec(doc)
+    assert spec["config"].stop_after_same == stop_after_same
+    assert design_spec({"design": {"over": {"cs": [300.0, 6000.0]}}})["config"].stop_after_same == 2
+    res = design.optimize(
+        spec["model"],
+        spec["over"],
+        spec["minimize"],
+        spec["subject_to"],
+        spec["road"],
+        config=spec["config"],
+    )
+    skipped = [s for s in res.starts if s.status.startswith("Skipped")]
+    assert len(skipped) == (2 if stop_after_same == 1 else 0)

@@ -21,6 +21,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
+from ...design.config import DesignConfig
 from .schema import (
     REQUIRED,
     ROAD_CLASS,
@@ -33,6 +34,7 @@ from .schema import (
     Key,
     Real,
     check_key,
+    config_default,
     did_you_mean,
     fail,
     nonneg,
@@ -100,6 +102,11 @@ DESIGN_KEYS: Mapping[str, Mapping[str, Key]] = MappingProxyType(
                 "n_starts": Key(Integer(1), 4, "starting points"),
                 "seed": Key(SEED, 0, "seed of the Latin hypercube of starts"),
                 "method": Key(Choice(("auto", "covariance", "psd")), "auto", "RMS transcription"),
+                "stop_after_same": Key(
+                    Integer(0),
+                    config_default(DesignConfig, "stop_after_same"),
+                    "stop once this many starts reach the best design (0: solve every start)",
+                ),
             }
         ),
         "pareto": MappingProxyType(
@@ -312,7 +319,8 @@ def design_spec(
     config : mapping
         The parsed TOML document: ``[vehicle]`` (the vehicle-file keys), ``[road]``
         (``class``, ``speed_mps``, ``level``), ``[design]`` (``minimize``, ``over``,
-        ``subject_to``, ``n_starts``, ``seed``, ``method``) and optionally ``[pareto]``
+        ``subject_to``, ``n_starts``, ``seed``, ``method``, ``stop_after_same``) and
+        optionally ``[pareto]``
         (``objectives``, ``n_points``).
     source : str
         Where it came from, for messages.
@@ -338,7 +346,7 @@ def design_spec(
     >>> spec["over"], spec["road"].speed_mps
     ({'cs': (300.0, 6000.0)}, 20.0)
     """
-    from ...design import DesignConfig, Road
+    from ...design import Road
 
     where = source
     unknown_keys(where, None, config, _DESIGN_TABLES, what="table")
@@ -365,7 +373,12 @@ def design_spec(
 
     try:
         road = Road(road_t["class"], road_t["speed_mps"], level=road_t["level"])
-        cfg = DesignConfig(n_starts=des["n_starts"], seed=des["seed"], method=des["method"])
+        cfg = DesignConfig(
+            n_starts=des["n_starts"],
+            seed=des["seed"],
+            method=des["method"],
+            stop_after_same=des["stop_after_same"],
+        )
     except (TypeError, ValueError) as exc:  # pragma: no cover - checked above
         raise CLIError(f"{where}: {exc}") from None
     return {

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -36,6 +36,7 @@ from .schema import (
     Key,
     NameList,
     Real,
+    config_default,
     default_note,
     fail,
     nonneg,
@@ -95,13 +96,9 @@ _BAND = ("c_min", "c_max", "tau")
 _MPC_DX = 0.05
 
 
-def _config_default(cls, name: str):
-    f = {f.name: f for f in fields(cls)}[name]
-    return f.default
-
-
 def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
     from ...mpc import QP_BACKENDS, QP_SOLVERS, MPCConfig, NMPCConfig
+    from ...mpc.controller import FORMULATIONS
 
     car = VEHICLES["quarter_car"]
     veh = {k: VEHICLE_KEYS[k] for k in car.params}
@@ -110,15 +107,15 @@ def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
     def horizon_keys(cls):
         return {
             "dt": Key(
-                positive("s"), _config_default(cls, "dt"), "sample time, a whole multiple of 1 ms"
+                positive("s"), config_default(cls, "dt"), "sample time, a whole multiple of 1 ms"
             ),
             "horizon": Key(
-                Integer(1, unit="steps"), _config_default(cls, "horizon"), "prediction horizon"
+                Integer(1, unit="steps"), config_default(cls, "horizon"), "prediction horizon"
             ),
             "travel_max": Key(
-                positive("m"), _config_default(cls, "travel_max"), "soft travel limit"
+                positive("m"), config_default(cls, "travel_max"), "soft travel limit"
             ),
-            "preview": Key(Bool(), _config_default(cls, "preview"), "road ahead known"),
+            "preview": Key(Bool(), config_default(cls, "preview"), "road ahead known"),
         }
 
     return MappingProxyType(
@@ -131,7 +128,7 @@ def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
                     "c_min": Key(param_check(band["c_min"]), C_MIN, "soft damping"),
                     "c_max": Key(param_check(band["c_max"]), C_MAX, "hard damping, > c_min"),
                     # 0 (no lag) is admissible here: then tau is not a model parameter
-                    "tau": Key(nonneg("s"), _config_default(SemiActive, "tau"), "valve lag"),
+                    "tau": Key(nonneg("s"), config_default(SemiActive, "tau"), "valve lag"),
                 }
             ),
             "road": MappingProxyType(
@@ -162,8 +159,13 @@ def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
                     **horizon_keys(MPCConfig),
                     "backend": Key(
                         Choice(QP_BACKENDS),
-                        _config_default(MPCConfig, "backend"),
+                        config_default(MPCConfig, "backend"),
                         "QP back end",
+                    ),
+                    "formulation": Key(
+                        Choice(FORMULATIONS),
+                        config_default(MPCConfig, "formulation"),
+                        "QP form: states eliminated or kept",
                     ),
                 }
             ),
@@ -172,12 +174,12 @@ def _mpc_keys() -> Mapping[str, Mapping[str, Key]]:
                     **horizon_keys(NMPCConfig),
                     "method": Key(
                         Choice(("rti", "ipopt")),
-                        _config_default(NMPCConfig, "method"),
+                        config_default(NMPCConfig, "method"),
                         "NLP method",
                     ),
                     "qp_solver": Key(
                         Choice(QP_SOLVERS),
-                        _config_default(NMPCConfig, "qp_solver"),
+                        config_default(NMPCConfig, "qp_solver"),
                         "QP solver",
                     ),
                 }
@@ -532,11 +534,11 @@ def mpc_spec(config: Mapping[str, Any], *, source: str = "config") -> dict:
     (``use``: names from passive, skyhook, skyhook_on_off, groundhook, hybrid, add, pdd
     (power-driven damper), lqr, mpc, nmpc; ``passive_c``, ``c_sky``, ``c_ground``
     [N s/m], ``alpha``), ``[mpc]`` (``dt`` [s], ``horizon``, ``travel_max`` [m],
-    ``preview``, ``backend``) and ``[nmpc]`` (the nonlinear MPC: ``dt``, ``horizon``,
-    ``travel_max``, ``preview``, ``method``, ``qp_solver``); keys, ranges and defaults
-    in the :mod:`suspopt.cli` docstring and :data:`MPC_KEYS`. Missing keys keep defaults (the
-    acceptance quarter car, c in [300, 4000] N s/m, class C at 20 m/s). Every key is
-    checked before anything is built.
+    ``preview``, ``backend``, ``formulation``) and ``[nmpc]`` (the nonlinear MPC:
+    ``dt``, ``horizon``, ``travel_max``, ``preview``, ``method``, ``qp_solver``); keys,
+    ranges and defaults in the :mod:`suspopt.cli` docstring and :data:`MPC_KEYS`. Missing
+    keys keep defaults (the acceptance quarter car, c in [300, 4000] N s/m, class C at
+    20 m/s). Every key is checked before anything is built.
 
     Parameters
     ----------

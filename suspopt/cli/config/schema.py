@@ -26,7 +26,7 @@ import datetime as _dt
 import difflib
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 from ... import _resources
@@ -48,6 +48,7 @@ __all__ = [
     "SEED",
     "Text",
     "check_key",
+    "config_default",
     "default_note",
     "did_you_mean",
     "fail",
@@ -567,6 +568,28 @@ class Key:
 
 
 Schema = Mapping[str, Key]
+
+
+def config_default(config: type, name: str) -> Any:
+    """The default of the field ``name`` of the library's dataclass ``config``.
+
+    A key that sets a library setting takes its default from the library's own
+    configuration (:class:`suspopt.mpc.MPCConfig`, :class:`suspopt.design.DesignConfig`,
+    a component), not from a copy here.
+
+    Parameters
+    ----------
+    config : type
+        A dataclass of the library.
+    name : str
+        One of its fields, with a plain default.
+
+    Returns
+    -------
+    object
+        The field's default.
+    """
+    return {f.name: f for f in fields(config)}[name].default
 
 
 def where_key(where: str, table: str | None, key: str) -> str:
