@@ -7,18 +7,19 @@ the solver's own time for the step.
 
 ``"daqp"`` (:class:`DaqpBackend`, the default)
     The dual active-set solver daqp, exact (the optimum to a primal tolerance of 1e-9 in
-    the scaled units, about 1e-6 N). One compiled call
-    a step (``suspopt._compile.compiled_library``): the vectors from ``theta`` and
-    ``F_nom`` (the band along the predicted velocity, the travel bounds: the numpy work
-    of :meth:`~suspopt.mpc.qp.QPForm.vectors` in C), then daqp on the QP whose Hessian
-    was factorised once at set-up, hot-started from the previous step's working set. The QP is first
-    solved without the travel slacks (forces and band slacks only): when its solution
-    keeps every travel row satisfied with zero slack it is the optimum of the whole QP
-    (the slacks cost a nonnegative linear term and are coupled to nothing else, so zero
-    slack meets the optimality conditions), else the whole QP is solved. daqp's C library
-    and headers come with CasADi (``casadi/include/daqp``, ``libdaqpstat.a``); where they
-    or a C compiler are missing, each step calls the ``daqp`` Python package on the whole
-    QP instead (the same answer, slower: the Hessian is factorised every step).
+    the scaled units, about 1e-6 N). One compiled call a step
+    (``suspopt._compile.compiled_library``): the vectors from ``theta`` and ``F_nom``
+    (the band along the predicted velocity, the travel bounds: the numpy work of
+    :meth:`~suspopt.mpc.qp.QPForm.vectors` in C), then daqp on the QP whose Hessian was
+    factorised once at set-up, hot-started from the previous step's working set. The QP
+    is first solved without the travel slacks (forces and band slacks only): when its
+    solution keeps every travel row satisfied with zero slack it is the optimum of the
+    whole QP (the slacks cost a nonnegative linear term and are coupled to nothing else,
+    so zero slack meets the optimality conditions), else the whole QP is solved. daqp's
+    C library and headers come with CasADi (``casadi/include/daqp``,
+    ``libdaqpstat.a``); where they or a C compiler are missing, each step calls the
+    ``daqp`` Python package on the whole QP instead (the same answer, slower: the
+    Hessian is factorised every step).
 ``"osqp"`` (:class:`OSQPBackend`)
     OSQP called directly: the matrices are factorised once at set-up, each step only
     updates the vectors q, l, u and warm-starts from the previous solution shifted by
