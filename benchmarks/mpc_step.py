@@ -135,6 +135,7 @@ SPEED = 20.0
 DT = 0.005
 TAU = 0.01  # s: valve lag of the NMPC tables (as in the examples)
 HORIZONS = (10, 20, 40, 80)
+TABLES = ("qp", "horizon", "nmpc", "do-mpc")  # the tables, in the order printed
 
 
 # ---------------------------------------------------------------------------- vehicles
@@ -531,8 +532,15 @@ def main(argv=None) -> int:
     """Record the loops, run every method interleaved, print the tables."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer steps (about a minute)")
+    ap.add_argument(
+        "--only",
+        choices=TABLES,
+        action="append",
+        help="print only these tables (repeatable; default all)",
+    )
     args = ap.parse_args(argv)
     q = args.quick
+    only = set(args.only or TABLES)
     # seconds of 5 ms steps: QP tables, horizon scan, NMPC tables, NMPC closed-loop cost
     qp_s, hz_s, nl_s, cost_s = (1.0, 0.5, 0.3, 0.5) if q else (10.0, 10.0, 10.0, 10.0)
     n_checks = 100 if q else 500
@@ -542,11 +550,22 @@ def main(argv=None) -> int:
         print("\n".join(out), flush=True)
         out.clear()
 
-    for name in VEHICLES:
+    for name in VEHICLES if "qp" in only else ():
         qp_table(name, qp_s, n_checks, out)
         show()
-    horizon_table(hz_s, out)
+    if "horizon" in only:
+        horizon_table(hz_s, out)
+        show()
+    if "nmpc" in only:
+        nmpc_tables(nl_s, cost_s, out, show)
+    if "do-mpc" in only:
+        do_mpc_table(qp_s, q, out)
     show()
+    return 0
+
+
+def nmpc_tables(nl_s, cost_s, out, show):
+    """The NMPC table of each vehicle, with the acados rows when it loads."""
     try:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         import _acados_anchor as acados
@@ -558,6 +577,10 @@ def main(argv=None) -> int:
     for name in VEHICLES:
         nmpc_table(name, nl_s, cost_s, acados, out)
         show()
+
+
+def do_mpc_table(qp_s, q, out):
+    """do-mpc on the quarter car's QP problem, when it is installed."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -579,8 +602,6 @@ def main(argv=None) -> int:
         out.append(HEAD)
         out.append(fmt_row(pol.mpc.label + " [default]", *stats(t_so), stats(t_so)[0]))
         out.append(fmt_row("do-mpc (IPOPT, collocation)", *stats(t_do), stats(t_so)[0]))
-    show()
-    return 0
 
 
 if __name__ == "__main__":

@@ -431,19 +431,63 @@ def _write_digest(lib: Path, tmp: Path) -> None:
     os.replace(tmp_digest, lib.with_suffix(".sha256"))
 
 
-def _build(folder: Path, lib: Path, src: str, key: str, cc: str, flags: list[str], make, libs=()):
+def _compile_units(cc: str, flags: list[str], units: list[Path]) -> list[Path]:
+    """Compile the C files ``units`` to objects side by side, one compiler each.
+
+    Raises ``subprocess.CalledProcessError`` (the first that failed) or
+    ``subprocess.TimeoutExpired``; every compiler started is waited for.
+    """
+    procs = [
+        (
+            subprocess.Popen(
+                [cc, *flags, "-c", "-o", str(u.with_suffix(".o")), str(u)],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+            ),
+            u,
+        )
+        for u in units
+    ]
+    failed: subprocess.SubprocessError | None = None
+    deadline = time.monotonic() + _COMPILE_TIMEOUT
+    for proc, u in procs:
+        try:
+            _, err = proc.communicate(timeout=max(deadline - time.monotonic(), 0.0))
+        except subprocess.TimeoutExpired as e:
+            proc.kill()
+            proc.communicate()
+            failed = failed or e
+            continue
+        if proc.returncode and failed is None:
+            failed = subprocess.CalledProcessError(proc.returncode, [cc, str(u)], stderr=err)
+    if failed is not None:
+        raise failed
+    return [u.with_suffix(".o") for u in units]
+
+
+def _build(folder: Path, lib: Path, src, key: str, cc: str, flags: list[str], make, libs=()):
     """Compile ``src`` into ``lib`` in ``folder``, write its digest and load it.
 
-    Raises ``OSError``, ``subprocess.SubprocessError`` or :class:`_Rejected`.
+    ``src`` is the C source, or a tuple of translation units compiled side by side
+    (:func:`_compile_units`) and then linked. Raises ``OSError``,
+    ``subprocess.SubprocessError`` or :class:`_Rejected`.
     """
     _remove_stale(folder)
     tmp = Path(tempfile.mkdtemp(prefix=_TMP_PREFIX, dir=folder))
     try:
-        c_file = tmp / "loop.c"
-        c_file.write_text(src)
         tmp_lib = tmp / "loop.so"
+        if isinstance(src, str):
+            c_file = tmp / "loop.c"
+            c_file.write_text(src)
+            inputs = [c_file]
+        else:
+            units = []
+            for i, text in enumerate(src):
+                units.append(tmp / f"unit{i}.c")
+                units[-1].write_text(text)
+            inputs = _compile_units(cc, flags, units)
         subprocess.run(
-            [cc, *flags, "-o", str(tmp_lib), str(c_file), *map(str, libs), "-lm"],
+            [cc, *flags, "-o", str(tmp_lib), *map(str, inputs), *map(str, libs), "-lm"],
             check=True,
             capture_output=True,
             timeout=_COMPILE_TIMEOUT,
@@ -516,6 +560,7 @@ def compiled_library(
     flags: tuple[str, ...] = (),
     libs: tuple[Path, ...] = (),
     instead: str = "the caller's slower path is used instead",
+    separate: bool = False,
 ):
     """Compile C ``source`` into a shared library (or load it from the cache, verified).
 
@@ -524,7 +569,10 @@ def compiled_library(
     ``flags`` are extra compiler flags (include folders, say); ``libs`` are archives or
     objects linked in, whose contents enter the cache key with the source, so a changed
     library is recompiled. Exported functions in ``source`` are marked
-    ``CASADI_SYMBOL_EXPORT`` (defined here when no Function is generated).
+    ``CASADI_SYMBOL_EXPORT`` (defined here when no Function is generated). With
+    ``separate``, the generated Functions and ``source`` are two translation units
+    compiled at once (two compilers: the wall time of the larger), ``source`` after the
+    Functions' declarations; otherwise one file, ``source`` after their code.
 
     Returns a :class:`CompiledLibrary`, or ``None`` when no C compiler is available or
     compiling fails (a damaged or unsafe cache costs one
@@ -532,28 +580,36 @@ def compiled_library(
     """
     if _compiler() is None:
         return None
-    head = ""
+    export = (
+        "#ifndef CASADI_SYMBOL_EXPORT\n"
+        '#define CASADI_SYMBOL_EXPORT __attribute__((visibility("default")))\n'
+        "#endif\n"
+    )
+    generated = header = ""
     if functions:
         with tempfile.TemporaryDirectory() as tmp:
-            cg = ca.CodeGenerator("so_lib.c", {"with_header": False})
+            cg = ca.CodeGenerator("so_lib.c", {"with_header": bool(separate)})
             for f in functions:
                 cg.add(f)
             cg.generate(tmp + os.sep)
-            head = Path(tmp, "so_lib.c").read_text()
+            generated = Path(tmp, "so_lib.c").read_text()
+            if separate:
+                header = Path(tmp, "so_lib.h").read_text()
+    if separate and functions:
+        # the generated code and ``source`` (after the Functions' declarations) are
+        # compiled side by side
+        units = (generated, export + header + source + _KEY_C)
     else:
-        head = (
-            "#ifndef CASADI_SYMBOL_EXPORT\n"
-            '#define CASADI_SYMBOL_EXPORT __attribute__((visibility("default")))\n'
-            "#endif\n"
-        )
-    src = head + source + _KEY_C
+        units = ((generated or export) + source + _KEY_C,)
     all_flags = ["-O2", "-shared", "-fPIC", "-fno-math-errno", *flags]
-    h = hashlib.sha256((src + " ".join(all_flags) + ca.CasadiMeta.version()).encode())
+    text = "\f".join(units)
+    h = hashlib.sha256((text + " ".join(all_flags) + ca.CasadiMeta.version()).encode())
     for lib in libs:
         h.update(Path(lib).read_bytes())
     key = h.hexdigest()
     make = lambda handle, path: CompiledLibrary(handle, path, functions)  # noqa: E731
-    return _cached(src.replace("@KEY@", key), all_flags, key, name, make, instead, libs)
+    src = tuple(u.replace("@KEY@", key) for u in units)
+    return _cached(src if separate else src[0], all_flags, key, name, make, instead, libs)
 
 
 def _cached(src, flags, key, prefix, make, instead, libs=()):

@@ -124,7 +124,7 @@ _DRIVER = Path(__file__).with_name("daqp_driver.c")
 _DAQP_LIBRARY: list = []  # the compiled driver of this process once tried: [lib or None]
 
 
-def _daqp_sources() -> tuple[Path, Path] | None:
+def daqp_sources() -> tuple[Path, Path] | None:
     """CasADi's daqp headers and static library, or None where it ships none."""
     import casadi
 
@@ -155,7 +155,7 @@ def daqp_library():
     if not _DAQP_LIBRARY:
         from .._compile import compiled_library
 
-        found = _daqp_sources()
+        found = daqp_sources()
         lib = None
         if found is not None:
             inc, archive = found

@@ -63,20 +63,28 @@ model predictive control, IFAC-PapersOnLine 53:6563-6569 (condensing).
 
 from __future__ import annotations
 
+import ctypes
+import weakref
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 
 from .._compile import compiled_functions
 
-__all__ = ["DAQP_DEFAULTS", "CondensedRTI"]
+__all__ = ["DAQP_DEFAULTS", "DRIVER_SETTINGS", "CondensedRTI", "condensed_qp"]
 
 #: Settings of daqp (its ``daqp.solve`` keyword names), overridable through
 #: ``NMPCConfig.solver_options``.
 DAQP_DEFAULTS = {"primal_tol": 1e-9, "dual_tol": 1e-12, "iter_limit": 2000}
 
 
-def _stage_function(tr) -> ca.Function:
-    """One stage's linearisation in the transcription's scaled variables."""
+def _stage_function(tr, dense: bool = False) -> ca.Function:
+    """One stage's linearisation in the transcription's scaled variables.
+
+    Sparse outputs for the MX condensing (its products skip the structural zeros), dense
+    ones (column-major) for the compiled driver.
+    """
     nx, nu, nw, nt = tr.nx, tr.nu, tr.nw, tr.nt
     xs, xs1 = ca.SX.sym("xs", nx), ca.SX.sym("xs1", nx)
     us, ss = ca.SX.sym("us", nu), ca.SX.sym("ss", nt)
@@ -90,11 +98,22 @@ def _stage_function(tr) -> ca.Function:
     jac = ca.jacobian
     outs = [f, jac(f, xs), jac(f, us), r, jac(r, xs), jac(r, us)]
     outs += [g, jac(g, xs), jac(g, us), jac(g, xs1), jac(g, ss)]
-    # sparse Jacobians: the products of the condensing skip their structural zeros
+    if dense:
+        outs = [ca.densify(o) for o in outs]
     return ca.Function("nmpc_stage", [xs, us, ss, wk, wk1, xs1], outs)
 
 
-def _condensed_qp(tr, travel_weight: float, travel_max: float) -> ca.Function:
+def _terminal_function(tr) -> ca.Function:
+    """``(xs_N, w_N) -> (r_N, dr_N/dxs_N)``, the terminal residual (none: zero rows)."""
+    xsN, wN = ca.SX.sym("xs", tr.nx), ca.SX.sym("w", tr.nw)
+    if tr.terminal_residual is None:
+        rN = ca.SX(0, 1)
+    else:
+        rN = tr.terminal_residual(xsN * ca.DM(tr.x_scale), wN)
+    return ca.Function("nmpc_terminal", [xsN, wN], [rN, ca.densify(ca.jacobian(rN, xsN))])
+
+
+def condensed_qp(tr, travel_weight: float, travel_max: float) -> ca.Function:
     """``qp(z, theta) -> H, f, Aᵀ, lb_A, ub_A, lb_v, ub_v, T, t``: the condensed QP.
 
     v = (ΔU_0 ... ΔU_{N-1}, ΔS_1 ... ΔS_N) in the transcription's scaling; the state steps
@@ -144,10 +163,7 @@ def _condensed_qp(tr, travel_weight: float, travel_max: float) -> ca.Function:
         T.append(Gam)
         t.append(gam)
     if tr.terminal_residual is not None:
-        xsN, wN = ca.SX.sym("xs", nx), ca.SX.sym("w", tr.nw)
-        rN = tr.terminal_residual(xsN * ca.DM(tr.x_scale), wN)
-        term = ca.Function("nmpc_terminal", [xsN, wN], [rN, ca.densify(ca.jacobian(rN, xsN))])
-        rNv, RN = term(Xs[:, N], W[:, N])
+        rNv, RN = _terminal_function(tr)(Xs[:, N], W[:, N])
         J.append(ca.mtimes(RN, Gam))
         c.append(rNv + ca.mtimes(RN, gam))
     Jc, rc = ca.vertcat(*J), ca.vertcat(*c)
@@ -191,6 +207,14 @@ def _plan_function(tr) -> ca.Function:
 class CondensedRTI:
     """Gauss-Newton SQP steps on the condensed QP, built in compiled code, solved by daqp.
 
+    Where a C compiler and CasADi's bundled daqp are found (and every setting in
+    ``options`` is one the bundled daqp has, :data:`DRIVER_SETTINGS`), a whole sample is
+    one call of the compiled driver (``rti_driver.c``, beside this module): the stage
+    linearisations, the condensing, the screened daqp solve and the update of the decision
+    vector. Otherwise the condensed QP comes from the compiled (or virtual-machine) MX
+    Function :func:`condensed_qp` and the ``daqp`` package solves it
+    (:meth:`solve_qp`); both take the same step.
+
     Parameters
     ----------
     tr : _Transcription
@@ -207,9 +231,6 @@ class CondensedRTI:
     """
 
     def __init__(self, tr, travel_weight, travel_max, options, iterations) -> None:
-        import daqp  # the package: the solver's Python interface
-
-        self._daqp = daqp
         self.tr = tr
         self.iterations = iterations
         self.options = {**DAQP_DEFAULTS, **options}
@@ -219,9 +240,6 @@ class CondensedRTI:
                 f"NonlinearMPC: unknown daqp settings {sorted(unknown)}; allowed: "
                 f"{sorted(_DAQP_SETTINGS)}."
             )
-        self.fn, self.plan_fn = compiled_functions(
-            [_condensed_qp(tr, travel_weight, travel_max), _plan_function(tr)], ("-O1",)
-        )
         self.ns = tr.n_states
         self.nU = tr.nu * tr.N
         # which slack each inequality row involves (rows x slacks), and the distance
@@ -235,16 +253,43 @@ class CondensedRTI:
                 r0 = k * per + n_gen + 2 * j
                 self.slack_rows[r0 : r0 + 2, k * tr.nt + j] = True
         self.screen = 0.2 * travel_max
+        self.cs2 = (travel_weight / max(travel_max, 1e-6)) * tr.S_ref**2  # slack², scaled
+        self.slack_lin = travel_weight * tr.S_ref
+        self.fn = None
+        self._driver = None
+        if set(self.options) <= set(DRIVER_SETTINGS):
+            self._driver = _Driver.build(self)
+        if self._driver is not None:
+            self.plan_fn = self._driver.plan_fn
+        else:
+            import daqp  # the package: the solver's Python interface
+
+            self._daqp = daqp
+            self.fn, self.plan_fn = compiled_functions(
+                [condensed_qp(tr, travel_weight, travel_max), _plan_function(tr)], ("-O1",)
+            )
         self.reset()
+
+    @property
+    def path(self):
+        """The compiled library's path (None: CasADi's virtual machine)."""
+        return self._driver.path if self._driver is not None else self.fn.path
 
     @property
     def compiled(self) -> bool:
         """Whether the QP data runs as compiled C (not CasADi's virtual machine)."""
-        return self.fn.path is not None
+        return self.path is not None
+
+    @property
+    def one_call(self) -> bool:
+        """Whether a sample is one call of the compiled driver."""
+        return self._driver is not None
 
     def reset(self) -> None:
         """Forget the previous sample's kept rows."""
         self._kept = None
+        if self._driver is not None:
+            self._driver.reset()
 
     def qp(self, z: np.ndarray, theta: np.ndarray):
         """The condensed QP at ``z``, in daqp's form.
@@ -261,8 +306,10 @@ class CondensedRTI:
         tuple of ndarray
             (H, f, A, lower, upper, T, t): min ½ vᵀHv + fᵀv subject to lower <= (v, A v)
             <= upper (the bounds of v first), and the state steps T v[:nU] + t. The
-            arrays are the compiled call's buffers, overwritten by the next call.
+            arrays are buffers overwritten by the next call.
         """
+        if self._driver is not None:
+            return self._driver.qp(z, theta)
         H, f, At, lbA, ubA, lbv, ubv, T, t = self.fn(z, theta)
         return (
             H,
@@ -289,13 +336,15 @@ class CondensedRTI:
         tuple
             (z or None, success, daqp's status, steps taken).
         """
+        if self._driver is not None:
+            return self._driver.step(z0, theta)
         z = z0.copy()
         status = ""
         ns, nU = self.ns, self.nU
         for it in range(self.iterations):
             H, f, A, lo, up, T, t = self.qp(z, theta)
             v, flag = self.solve_qp(H, f, A, lo, up)
-            status = _DAQP_STATUS.get(flag, f"daqp exit flag {flag}")
+            status = _status(flag)
             if flag not in (1, 2) or not np.all(np.isfinite(v)):
                 self._kept = None
                 return None, False, status, it + 1
@@ -371,6 +420,164 @@ class CondensedRTI:
                 return v, flag
             kept = kept | bad
         return v, -4  # pragma: no cover - every row kept solves the full QP
+
+
+def _status(flag: int) -> str:
+    return _DAQP_STATUS.get(flag, f"daqp exit flag {flag}")
+
+
+#: The C source of the one-call sample (beside this module, shipped with the package).
+_DRIVER_C = Path(__file__).with_name("rti_driver.c")
+
+#: The daqp settings the compiled driver passes to CasADi's bundled daqp (the order of
+#: its ``rti_new`` arguments); with any other setting the ``daqp`` package solves.
+DRIVER_SETTINGS = (
+    "primal_tol",
+    "dual_tol",
+    "zero_tol",
+    "pivot_tol",
+    "progress_tol",
+    "fval_bound",
+    "eps_prox",
+    "eta_prox",
+    "rho_soft",
+    "rel_subopt",
+    "abs_subopt",
+    "iter_limit",
+    "cycle_tol",
+)
+
+
+#: The compiled driver's library of each transcription (None: not available).
+_LIBRARIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+class _Driver:
+    """The compiled one-call sample of a :class:`CondensedRTI` (``rti_driver.c``)."""
+
+    @classmethod
+    def build(cls, rti: CondensedRTI):
+        """The driver of ``rti``, or None (no compiler, no bundled daqp, Radau states).
+
+        The library depends on the transcription only (the weights and settings are
+        data of ``rti_new``), so it is built once per transcription: a controller bound
+        to a second plant reuses it.
+        """
+        tr = rti.tr
+        if tr not in _LIBRARIES:
+            _LIBRARIES[tr] = cls._library(tr)
+        found = _LIBRARIES[tr]
+        return None if found is None else cls(rti, *found)
+
+    @staticmethod
+    def _library(tr):
+        """(library, residual rows, terminal rows, inequality rows, plan) or None."""
+        from .._compile import compiled_library
+        from .backends import daqp_sources
+
+        found = daqp_sources()
+        if found is None or tr.nc or tr.n_states != tr.nx * (tr.N + 1):
+            return None
+        stage, term = _stage_function(tr, dense=True), _terminal_function(tr)
+        ng = stage.size1_out(6)
+        if ng * tr.N != len(tr.lbg) - tr.n_eq:
+            return None
+        inc, archive = found
+        plan = _plan_function(tr)
+        lib = compiled_library(
+            _DRIVER_C.read_text(),
+            name="nmpc_rti",
+            functions=(stage, term, plan),
+            flags=("-O1", f"-I{inc}"),
+            libs=(archive,),
+            instead="the daqp Python package solves the nonlinear MPC's QPs instead",
+            separate=True,  # the stage linearisation and the driver: two compilers
+        )
+        if lib is None:
+            return None
+        return lib, stage.size1_out(3), term.size1_out(0), ng, plan
+
+    def __init__(self, rti, lib, nr: int, nrN: int, ng: int, plan) -> None:
+        tr = rti.tr
+        c = lib.lib
+        vp = ctypes.c_void_p
+        c.rti_new.restype = vp
+        c.rti_new.argtypes = [vp] * 8
+        c.rti_step.restype = ctypes.c_int
+        c.rti_step.argtypes = [vp] * 4
+        c.rti_qp.restype = ctypes.c_int
+        c.rti_qp.argtypes = [vp] * 10
+        c.rti_reset.restype = None
+        c.rti_reset.argtypes = [vp]
+        c.rti_free.restype = None
+        c.rti_free.argtypes = [vp]
+        self._c, self.path = c, lib.path
+        (self.plan_fn,) = lib.functions([plan])
+        opts = rti.options
+        iter_limit, cycle_tol = (int(opts.get(k, -1)) for k in DRIVER_SETTINGS[-2:])
+        ints = np.array(
+            [tr.N, tr.nx, tr.nu, tr.nt, tr.nw, nr, nrN, ng, tr.theta.numel(), tr.nz]
+            + [rti.iterations, iter_limit, cycle_tol],
+            dtype=np.int32,
+        )
+        dbl = np.array(
+            [rti.cs2, rti.slack_lin, rti.screen]
+            + [float(opts.get(k, np.nan)) for k in DRIVER_SETTINGS[:-2]]
+        )
+        ns = tr.n_states
+        lbg = np.ascontiguousarray(tr.lbg[tr.n_eq :], dtype=float)
+        ubg = np.minimum(np.asarray(tr.ubg[tr.n_eq :], dtype=float), 1e30)
+        lbz = np.ascontiguousarray(tr.lbz[ns:], dtype=float)
+        ubz = np.minimum(np.asarray(tr.ubz[ns:], dtype=float), 1e30)
+        row_slack = np.full(len(lbg), -1, dtype=np.int32)
+        rows, slacks = np.nonzero(rti.slack_rows)
+        row_slack[rows] = rti.nU + slacks
+        xscale = np.ascontiguousarray(tr.x_scale, dtype=float)
+        args = (ints, dbl, xscale, lbg, ubg, lbz, ubz, row_slack)
+        self._ptr = c.rti_new(*[a.ctypes.data for a in args])
+        if not self._ptr:
+            raise MemoryError("NonlinearMPC: the compiled driver could not allocate its work.")
+        self._z = np.zeros(tr.nz)
+        self._theta = np.zeros(tr.theta.numel())
+        self._info = np.zeros(2, dtype=np.int32)
+        nv, n_in = tr.nu * tr.N + tr.nt * tr.N, len(lbg)
+        self._qp = (
+            np.zeros((nv, nv)),
+            np.zeros(nv),
+            np.zeros((n_in, nv)),
+            np.zeros(nv + n_in),
+            np.zeros(nv + n_in),
+            np.zeros((tr.nx * (tr.N + 1), tr.nu * tr.N)),
+            np.zeros(tr.nx * (tr.N + 1)),
+        )
+
+    def __del__(self) -> None:
+        ptr, self._ptr = getattr(self, "_ptr", None), None
+        if ptr:
+            self._c.rti_free(ptr)
+
+    def reset(self) -> None:
+        self._c.rti_reset(self._ptr)
+
+    def _inputs(self, z, theta):
+        self._z[:] = z
+        self._theta[:] = theta
+        return self._z.ctypes.data, self._theta.ctypes.data
+
+    def qp(self, z, theta):
+        zp, tp = self._inputs(z, theta)
+        if self._c.rti_qp(self._ptr, zp, tp, *[a.ctypes.data for a in self._qp]):
+            raise FloatingPointError("NonlinearMPC: a stage linearisation failed.")
+        return self._qp
+
+    def step(self, z0, theta):
+        zp, tp = self._inputs(z0, theta)
+        flag = int(self._c.rti_step(self._ptr, zp, tp, self._info.ctypes.data))
+        steps = int(self._info[0])
+        if flag not in (1, 2):
+            status = _status(flag) if flag != -100 else "the linearisation was not finite"
+            return None, False, status, steps
+        return self._z.copy(), True, _status(flag), steps
 
 
 _DAQP_STATUS = {

@@ -2,8 +2,9 @@
 
 Its QP step against an independent solve of the same multiple-shooting QP (qpOASES's
 exact active set on the sparse QP, states not eliminated), with the travel limit and
-the command bounds active; its closed loop against the RTI + OSQP path's; the compiled
-library reused by a new process; the virtual-machine fallback.
+the command bounds active; the compiled driver's QP against the symbolic condensing; its
+closed loop against the RTI + OSQP path's; the compiled library reused by a new process;
+the daqp-package and virtual-machine fallbacks.
 """
 
 import json
@@ -23,7 +24,7 @@ from suspopt.models.dampers import Linear
 from suspopt.models.presets import MIDSIZE_CAR, TRACTOR_SEMITRAILER
 from suspopt.models.semiactive import SemiActive
 from suspopt.mpc import NMPCConfig, NonlinearMPC
-from suspopt.mpc.rti import CondensedRTI
+from suspopt.mpc.rti import CondensedRTI, condensed_qp
 from suspopt.road import iso8608, two_tracks
 
 C_MIN, C_MAX = 300.0, 4000.0
@@ -48,26 +49,30 @@ def _truck():
 
 def _steps(model, cfg, seed):
     """One RTI step of the condensed path and of qpOASES on the sparse QP, same start."""
-    fast = NonlinearMPC(model, config=cfg).policy()
+    fast, z0, theta = _start(model, cfg, seed)
     ref = NonlinearMPC(model, config=NMPCConfig(**{**_kw(cfg), "qp_solver": "qpoases"})).policy()
     assert isinstance(fast.solver, CondensedRTI)
-    tr = fast.tr
+    za, oka, _, _ = fast.solver.solve(z0, theta)
+    zb, okb, _, _ = ref.solver.solve(z0, theta)
+    assert oka and okb
+    return fast.tr, z0, za, zb
+
+
+def _start(model, cfg, seed):
+    """A policy and a hard (z, theta): travel limits reached, commands off centre."""
+    pol = NonlinearMPC(model, config=cfg).policy()
+    tr = pol.tr
     rng = np.random.default_rng(seed)
-    x = rng.normal(size=tr.nx) * tr.x_scale * 3.0  # a hard start: travel limits reached
+    x = rng.normal(size=tr.nx) * tr.x_scale * 3.0
     for ch in NonlinearMPC(model).plant.channels:  # valve states inside their range
         if ch.lag is not None:
             i = tr.model.state_names.index(ch.lag_state)
             x[i] = rng.uniform(0.1, 0.9) * tr.x_scale[i]
     W = rng.normal(size=(tr.nw, tr.N + 1)) * 0.02
-    theta = fast._theta(x, W)
     u0 = np.where(np.isfinite(tr.lb_u), 0.5 * (tr.lb_u + tr.ub_u), 0.0)
-    z0 = tr.initial_guess(0.5 * x, u0)
-    z0[tr.n_states :] += rng.uniform(-0.3, 0.3, size=tr.nz - tr.n_states)
-    z0 = np.clip(z0, tr.lbz, tr.ubz)
-    za, oka, _, _ = fast.solver.solve(z0, theta)
-    zb, okb, _, _ = ref.solver.solve(z0, theta)
-    assert oka and okb
-    return tr, z0, za, zb
+    z = tr.initial_guess(0.5 * x, u0)
+    z[tr.n_states :] += rng.uniform(-0.3, 0.3, size=tr.nz - tr.n_states)
+    return pol, np.clip(z, tr.lbz, tr.ubz), pol._theta(x, W)
 
 
 def _kw(cfg):
@@ -101,6 +106,44 @@ def test_condensed_step_equals_the_sparse_qp_step_full_car():
     step = zb - z0
     np.testing.assert_allclose(za - z0, step, atol=1e-6 * np.max(np.abs(step)))
     assert np.max(zb[tr.n_states + tr.nu * tr.N :]) > 1e-3
+
+
+@pytest.mark.skipif(_compile._compiler() is None, reason="no C compiler")
+@pytest.mark.parametrize(
+    ("model", "horizon", "seed"),
+    [(QUARTER, 12, 5), (FORCE, 6, 6), (_truck(), 5, 7)],
+    ids=["quarter", "force-commanded", "half-truck"],
+)
+def test_compiled_driver_qp_equals_the_symbolic_condensing(model, horizon, seed):
+    """The driver's C loops build the QP the MX graph of ``condensed_qp`` builds."""
+    cfg = NMPCConfig(horizon=horizon, travel_max=0.01)
+    pol, z, theta = _start(model, cfg, seed)
+    assert pol.solver.one_call
+    H, f, A, lo, up, T, t = (a.copy() for a in pol.solver.qp(z, theta))
+    ref = condensed_qp(pol.tr, cfg.travel_weight, cfg.travel_max)  # CasADi's VM
+    Hr, fr, Atr, lbA, ubA, lbv, ubv, Tr, tr_ = (np.array(a) for a in ref(z, theta))
+    scale = np.max(np.abs(Hr))
+    np.testing.assert_allclose(H, Hr, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(f, fr.ravel(), rtol=0, atol=1e-12 * np.max(np.abs(fr)))
+    np.testing.assert_allclose(A, Atr.T, rtol=0, atol=1e-12 * np.max(np.abs(Atr)))
+    np.testing.assert_allclose(lo, np.concatenate([lbv.ravel(), lbA.ravel()]), atol=1e-12)
+    np.testing.assert_allclose(up, np.concatenate([ubv.ravel(), ubA.ravel()]), atol=1e-12)
+    np.testing.assert_allclose(T, Tr, rtol=0, atol=1e-12 * np.max(np.abs(Tr)))
+    np.testing.assert_allclose(t, tr_.ravel(), rtol=0, atol=1e-12 * np.max(np.abs(tr_)))
+
+
+def test_a_setting_the_driver_lacks_takes_the_daqp_package_to_the_same_step():
+    cfg = NMPCConfig(horizon=10, travel_max=0.01)
+    pol, z, theta = _start(QUARTER, cfg, 8)
+    slow = NonlinearMPC(
+        QUARTER, config=NMPCConfig(horizon=10, travel_max=0.01, solver_options={"sing_tol": 1e-11})
+    ).policy()
+    assert not slow.solver.one_call
+    za, oka, _, _ = pol.solver.solve(z, theta)
+    zb, okb, _, _ = slow.solver.solve(z, theta)
+    assert oka and okb
+    step = zb - z
+    np.testing.assert_allclose(za - z, step, rtol=0, atol=1e-8 * np.max(np.abs(step)))
 
 
 def _closed_loop(car, road, seconds):
@@ -153,7 +196,7 @@ _BUILD = textwrap.dedent(
                       damper=SemiActive(c_min=300.0, c_max=4000.0, tau=0.01))
     pol = NonlinearMPC(car).policy()
     plan = pol.solve(np.array([0.0, 0.3, 0.0, -0.2, 0.0]), np.zeros((2, 1)))
-    print(json.dumps({"path": str(pol.solver.fn.path), "u": plan.commands.tolist()}))
+    print(json.dumps({"path": str(pol.solver.path), "u": plan.commands.tolist()}))
     """
 )
 
@@ -169,7 +212,7 @@ def _run(env, mode):
 def test_a_new_process_reuses_the_compiled_library(tmp_path):
     env = {**os.environ, "SUSPOPT_CACHE": str(tmp_path)}
     first = _run(env, "build")
-    libs = sorted(tmp_path.glob("fn_*.so"))
+    libs = sorted(tmp_path.glob("*.so"))
     assert [str(p) for p in libs] == [first["path"]]
     before = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in tmp_path.iterdir()}
     second = _run(env, "forbid")  # gcc may not run: the library comes from the cache
