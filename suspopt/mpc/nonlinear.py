@@ -28,9 +28,10 @@ Solvers, one transcription:
 ``method="rti"``
     Real-time iteration (Diehl et al. 2005): per step ``rti_iterations`` (default 1)
     Gauss-Newton SQP steps from the shifted previous solution, each one QP. By default
-    (``qp_solver="daqp"``, RK4 prediction) the QP is condensed (the states eliminated
-    with the linearised dynamics) by one compiled call and solved exactly by daqp
-    (:mod:`suspopt.mpc.rti`, 5-20x faster than the sparse path, see its table); with
+    (``qp_solver="daqp"``, RK4 prediction) a whole sample is one compiled call: the
+    stage linearisation, the condensing (the states eliminated with the linearised
+    dynamics) and the exact daqp solve (:mod:`suspopt.mpc.rti`, 8-35x faster than the
+    sparse path, see its table); with
     ``qp_solver="osqp"``, ``"qpoases"`` or ``"qrqp"`` (and always for Radau) the sparse
     multiple-shooting QP goes to that CasADi conic solver.
 
@@ -80,8 +81,8 @@ METHODS = ("ipopt", "rti")
 #: Prediction integrators: explicit RK4, or the implicit (L-stable) two-stage Radau IIA
 #: collocation for stiff dampers.
 INTEGRATORS = ("rk4", "radau")
-#: QP solvers of the real-time iteration: ``"daqp"`` the condensed QP built in compiled
-#: code and solved by daqp (:mod:`suspopt.mpc.rti`, RK4 prediction only), the others
+#: QP solvers of the real-time iteration: ``"daqp"`` the condensed QP built and solved by
+#: daqp in one compiled call (:mod:`suspopt.mpc.rti`, RK4 prediction only), the others
 #: CasADi conic solvers on the sparse multiple-shooting QP (all ship with CasADi's
 #: wheels); ``"auto"`` (the default) is ``"daqp"`` with RK4 and ``"osqp"`` with Radau.
 #: OSQP kept set up between steps through its own interface was measured no faster here:
@@ -145,8 +146,9 @@ class NMPCConfig(HorizonSettings):
     qp_solver : {"auto", "daqp", "osqp", "qpoases", "qrqp"}
         The RTI's QP solver (default ``"auto"``: ``"daqp"`` with ``integrator="rk4"``,
         ``"osqp"`` with ``"radau"``; the resolved name is stored). ``"daqp"``: the
-        condensed QP (states eliminated) formed by one compiled call and solved exactly
-        by daqp's dual active set (:class:`suspopt.mpc.rti.CondensedRTI`; RK4 only).
+        condensed QP (states eliminated) formed and solved exactly by daqp's dual
+        active set in one compiled call (:class:`suspopt.mpc.rti.CondensedRTI`; RK4
+        only).
         ``"osqp"``, ``"qpoases"``, ``"qrqp"``: a CasADi ``conic`` plugin on the sparse
         multiple-shooting QP.
     rti_iterations : int

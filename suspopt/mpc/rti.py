@@ -1,56 +1,53 @@
-"""The nonlinear MPC's fast real-time iteration: a condensed QP built in compiled code, daqp.
+"""The nonlinear MPC's fast real-time iteration: one compiled call per sample, daqp.
 
 One Gauss-Newton SQP step of :class:`~suspopt.mpc.NonlinearMPC`'s multiple-shooting NLP
-(RK4 prediction) is
+(RK4 prediction) is, in one call of a compiled driver (``rti_driver.c`` beside this
+module, linked with the daqp that ships in CasADi's wheel):
 
-1. **one compiled call** that linearises every stage and condenses the QP: a CasADi SX
-   Function of one stage (the RK4 step and its Jacobians, the stage residuals and
-   inequalities and their Jacobians, all in the scaled variables of the transcription)
-   mapped over the horizon inside an MX Function that eliminates the state steps with
-   the linearised dynamics, ΔX_{k+1} = A_k ΔX_k + B_k ΔU_k + (F(X_k, U_k) - X_{k+1}),
-   ΔX_0 = x0 - X_0 (forward, ΔX = T ΔU + t, sparse block products, no Python per
-   stage), and forms the dense QP in the command and slack steps: Gauss-Newton Hessian
-   2 (J T)ᵀ (J T), gradient, inequality rows and their bounds. The MX Function is
-   generated to C and compiled once per model structure, together with the plan's
-   outputs (``suspopt._compile.compiled_functions``: gcc, the verified on-disk cache
-   shared with the simulation loops, so a new process loads it; CasADi's virtual
-   machine where no compiler is found or ``SUSPOPT_JIT=0``);
-2. **one daqp solve** (Arnström, Bemporad and Axehill's dual active-set method, exact)
-   of that dense QP, from the active set of the previous sample shifted, with the
-   inequality rows far from their bounds left out and checked afterwards
-   (:meth:`CondensedRTI.solve_qp`: still the exact solution);
-3. the state steps recovered as T ΔU + t.
+1. **the stage linearisation**: a CasADi SX Function of one stage (the RK4 step and its
+   Jacobians, the stage residuals and inequalities and their Jacobians, all in the
+   scaled variables of the transcription), generated to C, called for each stage;
+2. **the condensing**, in C loops: the state steps eliminated forward with the
+   linearised dynamics, ΔX_{k+1} = A_k ΔX_k + B_k ΔU_k + (F(X_k, U_k) - X_{k+1}),
+   ΔX_0 = x0 - X_0 (ΔX = T ΔU + t, every product along the rows of T, skipping the
+   Jacobians' zeros), and the dense QP in the command and slack steps: Gauss-Newton
+   Hessian 2 (J T)ᵀ (J T) by rank-one updates with the rows of J T, gradient,
+   inequality rows and their bounds;
+3. **one daqp solve** (Arnström, Bemporad and Axehill's dual active-set method, exact)
+   of that dense QP from the working set active at a zero step (for the shifted
+   previous solution: the previous sample's active set moved by one stage), with the
+   inequality rows far from their bounds left out and checked afterwards (still the
+   exact solution: :meth:`CondensedRTI.solve_qp` states why);
+4. the decision vector updated (the state steps T ΔU + t).
+
+The library (code generation and gcc, the generated stage code and the driver compiled
+side by side) is built once per transcription and kept in the verified on-disk cache
+shared with the simulation loops (``suspopt._compile.compiled_library``), so a new
+process loads it. Without a C compiler (or ``SUSPOPT_JIT=0``), without CasADi's daqp,
+or with a daqp setting the bundled daqp lacks, the same QP comes from the MX Function
+:func:`condensed_qp` (compiled, or on CasADi's virtual machine) and the ``daqp``
+package solves it: the same step, slower.
 
 This is what acados's full-condensing HPIPM does; the QP is the same one the sparse
 path (:class:`~suspopt.mpc.nonlinear.NMPCConfig` ``qp_solver="osqp"``) hands to OSQP,
 with the states eliminated, so both take the same step when both solve it exactly.
 
-Measured (one process per vehicle, the two paths one after the other on the same road,
-2000 closed-loop steps on ISO C at 20 m/s, N = 20 at 5 ms, valve lag on; wall time of
-each controller call as ``evaluate`` records it). The machine had 2 cores shared with
-four other jobs (load 4-6: a pure-Python loop ran 5x slower than idle), so absolute
-times are well above an idle machine's and the p99 is dominated by the load; the
-ratios are the finding:
+Measured (``benchmarks/mpc_step.py --only nmpc``: 2000 closed-loop steps on ISO C at
+20 m/s, N = 20 at 5 ms, valve lag on, the methods interleaved step by step; wall time of
+each controller call; acados 0.2.2 with full-condensing HPIPM on the same problem):
 
-=================================  ===============  ===============  =======  =================
-vehicle                            daqp (this)      RTI + OSQP       median   closed-loop cost
-                                   median / p99     median / p99     ratio    daqp / OSQP
-=================================  ===============  ===============  =======  =================
-quarter car (5 states, 1 damper)   0.26 / 20.6 ms   1.91 / 26.1 ms   7.2x     1.40880 / 1.40882
-half truck (16 states, 2 dampers)  1.16 / 25.6 ms   30.0 / 288 ms    26x      3.36002 / 3.35979
-full car (18 states, 4 dampers)    2.38 / 7.7 ms    55.4 / 273 ms    23x      1.07355 / 1.07260
-=================================  ===============  ===============  =======  =================
+@TABLE@
 
-(an earlier, quieter run: quarter car 0.29 / 1.9 ms against 2.10 / 13.8 ms.) Where the
-time goes on the full car: the compiled call about 1.4 ms (the stage linearisation
-0.25 ms of it, the condensing products the rest), daqp about 0.45 ms from the shifted
-active set (1.1 ms, 200 iterations, cold), the plan and the glue the rest. Tried and
-dropped: the condensing with dense blocks (the nonzero columns only, dense products):
-1.6-1.9x slower than the sparse products with structural zeros kept. Build (transcription,
-code generation, gcc -O1): 2.3 s (quarter car) to 3.3 s (full car) on a cold cache on
-the loaded machine, 0.1-0.7 s from the cache in a new process; most of the cold time is
-gcc on the stage linearisation (about 9000 instructions for the full car's RK4 step and
-its Jacobians).
+Where the full car's time goes (near idle, median per sample): the stage
+linearisations 0.04 ms, the condensing 0.2 ms, daqp 0.35 ms (about 37 iterations from
+the shifted working set, 200 from an empty one; its set-up, the factorisation of the
+80 x 80 Hessian, about half of it), the Python around the call about 0.1 ms. Before
+this driver the condensing was an MX Function (sparse block products, about 1 ms on
+the full car) and daqp was called through its Python package. Cold build (code
+generation and gcc, near idle): 0.6 s (quarter car) to 1.3 s (full car), most of it gcc
+on the full car's stage linearisation (about 9000 instructions, -Og: -O0 compiles in
+half the time but the stage runs 5x slower; -Og as fast as -O1 in 3/4 of its
+compile time); 0.05-0.2 s from the cache in a new process.
 
 References
 ----------
@@ -488,7 +485,9 @@ class _Driver:
             _DRIVER_C.read_text(),
             name="nmpc_rti",
             functions=(stage, term, plan),
-            flags=("-O1", f"-I{inc}"),
+            # -Og: the stage code runs as fast as with -O1 and compiles in 3/4 of the time
+            # (the driver asks for -O3 itself)
+            flags=("-Og", f"-I{inc}"),
             libs=(archive,),
             instead="the daqp Python package solves the nonlinear MPC's QPs instead",
             separate=True,  # the stage linearisation and the driver: two compilers

@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -239,3 +240,33 @@ def test_compiled_functions_equal_the_virtual_machine():
     sp = ca.Function("g_test_rti", [x], [ca.jacobian(ca.sin(x), x)])  # diagonal: sparse
     with pytest.raises(ValueError, match="sparse"):
         _compile.compiled_function(sp)
+
+
+_CALLER = """
+CASADI_SYMBOL_EXPORT double so_sep_call(double a, double b) {
+  const double *arg[2] = {&a, &b};
+  double out;
+  double *res[1] = {&out};
+  return so_sep_f(arg, res, 0, 0, 0) ? -1.0 : out;
+}
+"""
+
+
+@pytest.mark.skipif(_compile._compiler() is None, reason="no C compiler")
+def test_separate_translation_units_link_into_one_library(tmp_path, monkeypatch):
+    import ctypes
+
+    monkeypatch.setenv("SUSPOPT_CACHE", str(tmp_path))
+    a, b = ca.SX.sym("a"), ca.SX.sym("b")
+    f = ca.Function("so_sep_f", [a, b], [ca.sin(a) * b**2])
+    lib = _compile.compiled_library(_CALLER, name="sep", functions=(f,), separate=True)
+    call = lib.lib.so_sep_call
+    call.restype, call.argtypes = ctypes.c_double, [ctypes.c_double, ctypes.c_double]
+    assert call(0.7, -1.5) == pytest.approx(np.sin(0.7) * 2.25, rel=1e-14)
+    assert [p.name for p in tmp_path.glob("sep_*.so")] == [Path(lib.path).name]
+    # a unit that does not compile: no library, and no compile folder left behind
+    broken = _compile.compiled_library(
+        _CALLER + "int so_sep_broken( {", name="sep", functions=(f,), separate=True
+    )
+    assert broken is None
+    assert not list(tmp_path.glob("tmp-compile-*"))
