@@ -189,9 +189,7 @@ static void rti_condense(RtiWork *s, const double *z, const double *theta) {
   int N = s->N, nx = s->nx, nu = s->nu, nt = s->nt, nr = s->nr, ng = s->ng;
   int nU = s->nU, nv = s->nv, ns = s->ns;
   long nJ = (long) N * nr + s->nrN;
-  memset(s->T, 0, (long) ns * nU * sizeof(double));
-  memset(s->J, 0, nJ * nU * sizeof(double));
-  if (s->nin) memset(s->Ac, 0, (long) s->nin * nv * sizeof(double));
+  /* the entries past a row's prefix written below stay zero from the allocation */
   for (int i = 0; i < nx; ++i) s->t[i] = theta[i] / s->xscale[i] - z[i];
   for (int k = 0; k < N; ++k) {
     int nk = k * nu; /* the columns of T_k that can be nonzero */
@@ -200,6 +198,7 @@ static void rti_condense(RtiWork *s, const double *z, const double *theta) {
     double *t1 = s->t + (long) (k + 1) * nx, *T1 = s->T + (long) (k + 1) * nx * nU;
     for (int i = 0; i < nx; ++i) t1[i] = s->f[(long) k * nx + i] - z[(long) (k + 1) * nx + i];
     rti_gemv(nx, nx, Ak, tk, t1);
+    for (int i = 0; i < nx; ++i) memset(T1 + (long) i * nU, 0, nk * sizeof(double));
     rti_rows(nx, nx, Ak, Tk, nU, nk, nU, T1);
     for (int i = 0; i < nx; ++i)
       for (int j = 0; j < nu; ++j) T1[(long) i * nU + nk + j] = Bk[(long) j * nx + i];
@@ -209,6 +208,7 @@ static void rti_condense(RtiWork *s, const double *z, const double *theta) {
     double *Jk = s->J + r0 * nU;
     for (int i = 0; i < nr; ++i) s->c[r0 + i] = s->r[r0 + i];
     rti_gemv(nr, nx, Rxk, tk, s->c + r0);
+    for (int i = 0; i < nr; ++i) memset(Jk + (long) i * nU, 0, (nk + nu) * sizeof(double));
     rti_rows(nr, nx, Rxk, Tk, nU, nk, nU, Jk);
     for (int i = 0; i < nr; ++i)
       for (int j = 0; j < nu; ++j) Jk[(long) i * nU + nk + j] += Ruk[(long) j * nr + i];
@@ -217,6 +217,7 @@ static void rti_condense(RtiWork *s, const double *z, const double *theta) {
     const double *Gxk = s->Gx + (long) k * ng * nx, *Gx1k = s->Gx1 + (long) k * ng * nx;
     const double *Guk = s->Gu + (long) k * ng * nu, *Gsk = s->Gs + (long) k * ng * nt;
     double *Ak_rows = s->Ac + (long) k * ng * nv;
+    for (int i = 0; i < ng; ++i) memset(Ak_rows + (long) i * nv, 0, (nk + nu) * sizeof(double));
     rti_rows(ng, nx, Gxk, Tk, nU, nk, nv, Ak_rows);
     rti_rows(ng, nx, Gx1k, T1, nU, nk + nu, nv, Ak_rows);
     for (int i = 0; i < ng; ++i) {
@@ -236,12 +237,13 @@ static void rti_condense(RtiWork *s, const double *z, const double *theta) {
     long r0 = (long) N * nr;
     for (int i = 0; i < s->nrN; ++i) s->c[r0 + i] = s->rN[i];
     rti_gemv(s->nrN, nx, s->RN, s->t + (long) N * nx, s->c + r0);
+    memset(s->J + r0 * nU, 0, (long) s->nrN * nU * sizeof(double));
     rti_rows(s->nrN, nx, s->RN, s->T + (long) N * nx * nU, nU, nU, nU, s->J + r0 * nU);
   }
   /* H = 2 J'J (+ 1e-10 I, as the sparse path's Gauss-Newton Hessian), 2 cs2 on the
      slacks, by rank-one updates with the rows of J (row r of stage k: its first
      (k + 1) nu entries); the upper triangle, then mirrored */
-  memset(s->H, 0, (long) nv * nv * sizeof(double));
+  for (int j = 0; j < nU; ++j) memset(s->H + (long) j * nv, 0, nU * sizeof(double));
   memset(s->q, 0, nv * sizeof(double));
   for (long r = 0; r < nJ; ++r) {
     int len = r < (long) N * nr ? (int) (r / nr + 1) * nu : nU;
