@@ -111,10 +111,42 @@ def _terminal_function(tr) -> ca.Function:
 
 
 def condensed_qp(tr, travel_weight: float, travel_max: float) -> ca.Function:
-    """``qp(z, theta) -> H, f, Aᵀ, lb_A, ub_A, lb_v, ub_v, T, t``: the condensed QP.
+    """The condensed QP as one MX Function (the fallback's QP data; the driver's reference).
 
-    v = (ΔU_0 ... ΔU_{N-1}, ΔS_1 ... ΔS_N) in the transcription's scaling; the state steps
-    are T ΔU + t; Aᵀ is returned (column-major Aᵀ is row-major A).
+    ``qp(z, theta) -> H, f, Aᵀ, lb_A, ub_A, lb_v, ub_v, T, t``: v = (ΔU_0 ... ΔU_{N-1},
+    ΔS_1 ... ΔS_N) in the transcription's scaling; the state steps are T ΔU + t; Aᵀ is
+    returned (column-major Aᵀ is row-major A). The stage linearisations are one SX
+    Function mapped over the horizon; the eliminations are sparse block products.
+
+    Parameters
+    ----------
+    tr : _Transcription
+        The multiple-shooting NLP of :class:`~suspopt.mpc.NonlinearMPC` (RK4 prediction).
+    travel_weight : float
+        Penalty on exceeding the travel limit [1/m].
+    travel_max : float
+        Soft travel limit [m].
+
+    Returns
+    -------
+    casadi.Function
+        Dense outputs, named as above (``"H"``, ``"f"``, ``"At"``, ``"lbA"``, ``"ubA"``,
+        ``"lbv"``, ``"ubv"``, ``"T"``, ``"t"``).
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> from suspopt.mpc import NMPCConfig, NonlinearMPC
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> cfg = NMPCConfig(horizon=5)
+    >>> qp = condensed_qp(NonlinearMPC(car, config=cfg).transcription, cfg.travel_weight,
+    ...                   cfg.travel_max)
+    >>> qp.name_out()
+    ['H', 'f', 'At', 'lbA', 'ubA', 'lbv', 'ubv', 'T', 't']
+    >>> qp.size_out("H")
+    (10, 10)
     """
     N, nx, nu, nt = tr.N, tr.nx, tr.nu, tr.nt
     nU, nS = nu * N, nt * N
