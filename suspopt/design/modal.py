@@ -52,6 +52,7 @@ from contextlib import contextmanager
 import casadi as ca
 import numpy as np
 import scipy.linalg
+from scipy.linalg import lapack
 
 from ..linear.spectra import WheelLayout, psd_quadrature
 from ..linear.weighting import weighting as weighting_filter
@@ -59,7 +60,7 @@ from ..models.core import Model
 from ..road.spectral import iso8608_psd, isotropic_coherence
 from ._analysis import road_filter_system
 
-__all__ = ["MAX_CONDITION", "DenseCall", "ModalVariances"]
+__all__ = ["KRONECKER_MAX_STATES", "MAX_CONDITION", "DenseCall", "ModalVariances"]
 
 #: Eigenvalue pairs closer than this relative to their modulus get their PSD double sums
 #: directly rather than by partial fractions (``ModalVariances._double_sums``).
@@ -67,6 +68,11 @@ _CLOSE = 1e-3
 #: Largest condition number (1-norm) of the eigenvector matrix for which the modal formulas
 #: are used; above it the evaluator solves directly (module docstring).
 MAX_CONDITION = 1e7
+#: Largest augmented state count for which the covariance path solves the Lyapunov
+#: equation as one linear system in the m (m + 1) / 2 entries of the symmetric P (one LU)
+#: rather than in the modal basis; measured crossover on this kind of machine: about 16
+#: states (benchmarks/design_quarter_car.py's docstring).
+KRONECKER_MAX_STATES = 16
 
 
 _CONTROLLER: list = []
@@ -266,6 +272,7 @@ class ModalVariances:
         m = Aall.shape[0]
         self._mats = DenseCall(_with_jacobians("cov_matrices", p, x, [Aall, Gall, Cm]))
         self.m = m
+        self._vech = _VechLyapunov(m)
 
     # ------------------------------------------------------------ evaluation
     def _unpack(self, pfull: np.ndarray, shapes):
@@ -422,6 +429,8 @@ class ModalVariances:
         m, nch = self.m, self.n_ch
         (A, Gv, C), (dA, dG, dC) = self._unpack(pfull, [(m, m), (m, 1), (nch, m)])
         q = self._phi / 2.0
+        if m <= KRONECKER_MAX_STATES:
+            return self._cov_vech(A, Gv[:, 0], C, dA, dG[:, :, 0], dC, q, gradient)
         lam, V, Vi = self._modes(A)
         if np.max(lam.real) >= 0:  # no stationary RMS: NaN, so a solver steps back
             self.last_path = "unstable"
@@ -455,3 +464,82 @@ class ModalVariances:
             + 2.0 * q * np.einsum("pk,ok->op", dG[:, :, 0], SG)
         )
         return var, grad
+
+    def _cov_vech(self, A, g, C, dA, dG, dC, q, gradient):
+        """The covariance path by one LU of the Lyapunov operator on symmetric matrices.
+
+        A P + P Aᵀ = -q g gᵀ in the m (m + 1) / 2 unknowns P_kl, k >= l
+        (:class:`_VechLyapunov`); the same factors solve A X + X Aᵀ = -I, whose solution is
+        positive definite exactly when A is asymptotically stable (Lyapunov), and, for the
+        gradient, the forward sensitivities A dP + dP Aᵀ = -(dA P + P dAᵀ + q (dg gᵀ + g dgᵀ))
+        of every decision parameter: dσ²_o = 2 dc_o P c_oᵀ + c_o dP c_oᵀ. No eigenvectors,
+        so a defective A needs no special case.
+        """
+        nch = self.n_ch
+        vl = self._vech
+        ri, rj, full = vl.rows, vl.cols, vl.full
+        lu, piv, info = lapack.dgetrf(vl.operator(A))
+        rhs = np.empty((ri.size, 2))
+        np.multiply(-q * g[ri], g[rj], out=rhs[:, 0])
+        rhs[:, 1] = vl.minus_identity
+        sol, _ = lapack.dgetrs(lu, piv, rhs)
+        stable = info == 0 and np.isfinite(sol).all()
+        if stable:
+            try:
+                np.linalg.cholesky(sol[full, 1])
+            except np.linalg.LinAlgError:
+                stable = False
+        if not stable:  # no stationary RMS: NaN, so a solver steps back
+            self.last_path = "unstable"
+            return np.full(nch, np.nan), np.full((nch, self.npar), np.nan) if gradient else None
+        self.last_path = "kronecker"
+        pv = sol[:, 0]
+        wc = C[:, ri] * C[:, rj] * vl.weights  # c P cᵀ = wc · vech(P)
+        var = wc @ pv
+        if not gradient:
+            return var, None
+        P = pv[full]
+        dAP = dA @ P  # (npar, m, m)
+        R = dAP[:, ri, rj] + dAP[:, rj, ri] + q * (dG[:, ri] * g[rj] + g[ri] * dG[:, rj])
+        dp, _ = lapack.dgetrs(lu, piv, -R.T)  # (N, npar)
+        grad = 2.0 * np.einsum("pok,ok->op", dC, C @ P) + wc @ dp
+        return var, grad
+
+
+class _VechLyapunov:
+    """The Lyapunov operator P -> A P + P Aᵀ on symmetric m x m matrices, as an N x N matrix.
+
+    Unknowns: the entries P_kl, k >= l (``rows``, ``cols``: N = m (m + 1) / 2 of them,
+    row-major lower triangle); ``full`` maps each (i, j) of the m x m matrix to its
+    unknown. Row (i, j) of the operator is (A P + P Aᵀ)_ij = Σ_a A_ia P_aj + Σ_b A_jb P_ib:
+    ``operator(A)`` scatters A's entries into it by precomputed indices (one ``bincount``).
+    ``weights`` (1 on the diagonal, 2 off it) make ⟨X, Y⟩ = Σ_kl X_kl Y_kl = Σ weights
+    vech(X) vech(Y) for symmetric X, Y.
+    """
+
+    def __init__(self, m: int) -> None:
+        self.m = m
+        ri, rj = np.tril_indices(m)
+        n = ri.size
+        full = np.empty((m, m), dtype=np.intp)
+        full[ri, rj] = np.arange(n)
+        full[rj, ri] = np.arange(n)
+        a = np.arange(m)
+        # Σ_a A_ia P_aj: unknown full[a, j], entry A[i, a]; Σ_b A_jb P_ib: full[i, b], A[j, b]
+        tgt = np.concatenate(
+            [
+                np.arange(n)[:, None] * n + full[a[None, :], rj[:, None]],
+                np.arange(n)[:, None] * n + full[ri[:, None], a[None, :]],
+            ],
+            axis=1,
+        )
+        src = np.concatenate([ri[:, None] * m + a[None, :], rj[:, None] * m + a[None, :]], axis=1)
+        self.rows, self.cols, self.full, self.n = ri, rj, full, n
+        self._tgt, self._src = tgt.ravel(), src.ravel()
+        self.weights = np.where(ri == rj, 1.0, 2.0)
+        self.minus_identity = -(ri == rj).astype(float)
+
+    def operator(self, A: np.ndarray) -> np.ndarray:
+        """The N x N matrix of P -> A P + P Aᵀ on the unknowns."""
+        n = self.n
+        return np.bincount(self._tgt, weights=A.ravel()[self._src], minlength=n * n).reshape(n, n)

@@ -169,12 +169,14 @@ class DesignProblem:
         self.method = method
         self.solver = self.config.resolved_solver()
         self._layout = lay
+        self._layout_fixed = not any(k in self.names for k in layout_parameters(model))
         self._build(model)
         self.build_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ build
     def _build(self, model: Model) -> None:
         kinds = {q: self._vocabulary.kind(q) for q in self.quantities}
+        self._kinds = kinds
         channels: dict[str, Channel] = {}
         for k in kinds.values():
             if k[0] in ("rms", "rel"):
@@ -185,9 +187,10 @@ class DesignProblem:
         chans = list(channels.values())
         self._chans = chans
         self._channels = tuple(c.name for c in chans)
-        self._feed = (
-            white_feedthrough(model, chans) if chans and self.method == "covariance" else None
-        )
+        self._feed = None
+        if chans and self.method == "covariance":
+            feed = white_feedthrough(model, chans)
+            self._feed = DenseCall(ca.Function("feed", [model.p], [ca.densify(feed(model.p))]))
         # the quantities as expressions of the channels' variances and the parameters: one
         # assembly for the numeric (modal) and the symbolic evaluation
         ch_index = {c.name: i for i, c in enumerate(chans)}
@@ -227,6 +230,7 @@ class DesignProblem:
         self._base, self._sel = base, sel
         self._w_obj = np.array([self.objective.get(q, 0.0) for q in self.quantities])
         self._solvers: dict[bool, ca.Function] = {}
+        self._latin: tuple | None = None  # (seed, count), the starts after the first
         self._symbolic: dict | None = None
         # the last evaluations by the bytes of x: a solver asks for the value and the
         # gradient at one point separately, the checks after a solve revisit its optimum
@@ -381,7 +385,7 @@ class DesignProblem:
             return
         p = self._p_default.copy()
         p[self._idx] = x
-        d = np.asarray(self._feed(p), dtype=float).ravel()
+        d = self._feed(p)[0].ravel()
         bad = [c for c, v in zip(self._channels, d, strict=True) if abs(v) > 0]
         if bad:
             raise ValueError(
@@ -486,7 +490,7 @@ class DesignProblem:
             kw.update(method="covariance")
         outs = []  # only the outputs the quantities need: rms of a smaller system
         for q in self.quantities:
-            k = self._vocabulary.kind(q)
+            k = self._kinds[q]
             if k[0] in ("rms", "rel"):
                 outs.append(k[1].output)
             elif k[0] == "damage":
@@ -496,12 +500,14 @@ class DesignProblem:
         if outs:
             sub = ss.subsystem(outputs=outs)
             wts = {o: w for o, w in self.weighting.items() if o in outs}
-            lay = wheel_layout(model, full)
+            # the layout at the defaults unless a decision parameter moves the wheels
+            lay = self._layout if self._layout_fixed else wheel_layout(model, full)
             R = numeric_rms(sub, r.road_class, r.speed_mps, weighting=wts, layout=lay, **kw)
-        loads = model.static_loads(full)
+        needs_loads = any(self._kinds[q][0] != "rms" for q in self.quantities)
+        loads = model.static_loads(full) if needs_loads else {}
         out = {}
         for q in self.quantities:
-            k = self._vocabulary.kind(q)
+            k = self._kinds[q]
             if k[0] == "rms":
                 out[q] = R[k[1].name]
             elif k[0] == "rel":
@@ -761,10 +767,13 @@ class DesignProblem:
         n = self.config.n_starts - 1
         if n == 0:
             return first[None, :]
-        rng = np.random.default_rng(self.config.seed)
-        d = len(self.names)
-        u = (rng.permuted(np.tile(np.arange(n), (d, 1)), axis=1).T + rng.random((n, d))) / n
-        return np.vstack([first, self.lower + (self.upper - self.lower) * u])
+        key = (self.config.seed, n)
+        if self._latin is None or self._latin[0] != key:  # drawn once per seed and count
+            rng = np.random.default_rng(self.config.seed)
+            d = len(self.names)
+            u = (rng.permuted(np.tile(np.arange(n), (d, 1)), axis=1).T + rng.random((n, d))) / n
+            self._latin = (key, self.lower + (self.upper - self.lower) * u)
+        return np.vstack([first, self._latin[1]])
 
     def optimize(self, x0: Mapping[str, float] | None = None, *, progress=None) -> DesignResult:
         """Solve from every start and return the best converged design.

@@ -17,7 +17,7 @@ from ..errors import SolverError
 from ..models.core import Model
 from ._analysis import Road
 
-# frozen_map serves the result classes of design/, not users.
+# frozen_map and OptimalParams serve the result classes of design/, not users.
 __all__ = ["ConstraintValue", "DesignResult", "InfeasibleDesign", "StartRecord"]
 
 
@@ -34,6 +34,33 @@ def frozen_map(d) -> Mapping:
     Mapping
     """
     return MappingProxyType(dict(d))
+
+
+class OptimalParams:
+    """What every design result shares: optimal ``params`` and :meth:`apply` to put them in.
+
+    The base of :class:`DesignResult` and :class:`~suspopt.design.TimeDomainResult` (each
+    a frozen dataclass with a ``params`` field: decision parameter name -> value [SI
+    units]).
+    """
+
+    __slots__ = ()
+    params: Mapping[str, float]
+
+    def apply(self, model: Model) -> Model:
+        """The model with the optimal parameters (``model.with_params(**params)``).
+
+        Parameters
+        ----------
+        model : Model
+            The model that was designed (or any model with the same parameter names).
+
+        Returns
+        -------
+        Model
+            A copy whose defaults are the optimal :attr:`params`.
+        """
+        return model.with_params(**self.params)
 
 
 class InfeasibleDesign(SolverError):
@@ -132,7 +159,7 @@ class StartRecord:
 
 
 @dataclass(frozen=True)
-class DesignResult:
+class DesignResult(OptimalParams):
     """An optimal passive design.
 
     Attributes
@@ -190,21 +217,6 @@ class DesignResult:
     method: str
     road: Road
     units: Mapping[str, str] = field(default_factory=lambda: frozen_map({}))
-
-    def apply(self, model: Model) -> Model:
-        """The model with the optimal parameters (``model.with_params(**params)``).
-
-        Parameters
-        ----------
-        model : Model
-            The model that was designed (or any model with the same parameter names).
-
-        Returns
-        -------
-        Model
-            A copy whose defaults are the optimal :attr:`params`.
-        """
-        return model.with_params(**self.params)
 
     def __repr__(self) -> str:
         params = ", ".join(

@@ -42,7 +42,7 @@ from ..errors import SolverError
 from ..models.core import Model
 from .config import IPOPT_DEFAULTS, check_ipopt_options
 from .quantities import OutputStatistics, parse_spec
-from .results import ConstraintValue
+from .results import ConstraintValue, OptimalParams
 
 __all__ = ["TimeDomainResult", "optimize_time_domain"]
 
@@ -50,7 +50,7 @@ _WHERE = "optimize_time_domain"
 
 
 @dataclass(frozen=True)
-class TimeDomainResult:
+class TimeDomainResult(OptimalParams):
     """An optimal design on a road record (:func:`optimize_time_domain`).
 
     Attributes
@@ -105,21 +105,6 @@ class TimeDomainResult:
     shooting_interval: int
     n_intervals: int
     smoothing: str = field(default="")
-
-    def apply(self, model: Model) -> Model:
-        """The model with the optimal parameters (``model.with_params(**params)``).
-
-        Parameters
-        ----------
-        model : Model
-            The model that was designed (or any model with the same parameter names).
-
-        Returns
-        -------
-        Model
-            A copy whose defaults are the optimal :attr:`params`.
-        """
-        return model.with_params(**self.params)
 
 
 # ---------------------------------------------------------------------- checks

@@ -150,7 +150,8 @@ def weighting(name: str) -> StateSpace:
     -------
     StateSpace
         One input ``a`` (acceleration, m/s² or rad/s²), one output ``a_w`` (weighted, same
-        unit); states ``w0, w1, ...``.
+        unit); states ``w0, w1, ...``. Built once per weighting and shared (a StateSpace
+        is immutable).
 
     Examples
     --------
@@ -162,10 +163,20 @@ def weighting(name: str) -> StateSpace:
         raise ValueError(
             f"weighting: unknown weighting {name!r}; available: {', '.join(WEIGHTINGS)}."
         )
-    # a cascade of second-order sections, each realised on its own: well scaled (a single
-    # 8th-order polynomial realisation has coefficients near (2π 100)^8)
-    A, B, C, D = series_siso(_tf2ss(n, d) for n, d in _sections(WEIGHTINGS[name]))
-    return StateSpace(A, B, C, D, tuple(f"w{i}" for i in range(A.shape[0])), ("a",), ("a_w",))
+    spec = WEIGHTINGS[name]
+    built = _BUILT.get(spec)
+    if built is None:
+        # a cascade of second-order sections, each realised on its own: well scaled (a single
+        # 8th-order polynomial realisation has coefficients near (2π 100)^8)
+        A, B, C, D = series_siso(_tf2ss(n, d) for n, d in _sections(spec))
+        built = StateSpace(A, B, C, D, tuple(f"w{i}" for i in range(A.shape[0])), ("a",), ("a_w",))
+        _BUILT[spec] = built
+    return built
+
+
+#: The filters built so far, by their (frozen) specification: a StateSpace is immutable
+#: (read-only arrays), so every call for one weighting returns the same object.
+_BUILT: dict[WeightingSpec, StateSpace] = {}
 
 
 def weight_time_history(a, t, name: str) -> np.ndarray:

@@ -7,16 +7,19 @@ finite differences of it; the independent numpy/scipy covariance of eq. 2.7
 frequency grid; the symbolic CasADi transcription (design._analysis) for the values.
 """
 
+import contextlib
+
 import numpy as np
 import pytest
 import scipy.optimize
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from suspopt import design
 from suspopt.design import modal
 from suspopt.linear import rms
 from suspopt.models import dampers, quarter_car, single_dof
+from tests.oracles import quarter_car_matrices
 
 from .oracle import quarter_car_rms
 from .test_vehicles import PER_AXLE, make_car
@@ -73,6 +76,18 @@ def test_psd_gradient_equals_central_differences_of_linear_rms(k1, k2, c1, c2, a
         assert_gradient(grad, fd, ref[name], x)
 
 
+@contextlib.contextmanager
+def covariance_path(path: str):
+    """Force the covariance path: "kronecker" (the default at these sizes) or "modal"."""
+    saved = modal.KRONECKER_MAX_STATES
+    modal.KRONECKER_MAX_STATES = 10**6 if path == "kronecker" else 0
+    try:
+        yield
+    finally:
+        modal.KRONECKER_MAX_STATES = saved
+
+
+@pytest.mark.parametrize("path", ["kronecker", "modal"])
 @settings(max_examples=15, deadline=None)
 @given(
     ms=st.floats(150.0, 600.0),
@@ -82,31 +97,60 @@ def test_psd_gradient_equals_central_differences_of_linear_rms(k1, k2, c1, c2, a
     speed=st.floats(5.0, 40.0),
 )
 def test_covariance_gradient_equals_central_differences_of_the_independent_formula(
-    ms, ks, cs, kt, speed
+    path, ms, ks, cs, kt, speed
 ):
-    """Quarter car, Lyapunov path: d RMS / d(ks, cs, kt) against central differences of the
-    independent numpy/scipy covariance of eq. 2.7 (Wk weighting built from its polynomials)."""
+    """Quarter car, Lyapunov path (one LU on the symmetric unknowns, and the modal basis):
+    RMS and d RMS / d(ks, cs, kt) against the independent numpy/scipy covariance of eq. 2.7
+    (Wk weighting built from its polynomials) and its central differences."""
     model = quarter_car(ms=ms, mu=35.0, ks=ks, kt=kt, damper=dampers.Linear(c=cs))
     box = {"ks": (1e3, 1e5), "cs": (50.0, 1e4), "kt": (5e4, 5e5)}
-    prob = design.DesignProblem(
-        model, box, "body_acc_w", {"susp_defl": 1.0, "tyre_force": 1e6}, road=("C", speed)
-    )
-    x = {"ks": ks, "cs": cs, "kt": kt}
+    with covariance_path(path):
+        prob = design.DesignProblem(
+            model, box, "body_acc_w", {"susp_defl": 1.0, "tyre_force": 1e6}, road=("C", speed)
+        )
+        x = {"ks": ks, "cs": cs, "kt": kt}
 
-    def indep(p, key, weighted):
-        return quarter_car_rms(ms, 35.0, p["ks"], p["cs"], p["kt"], speed=speed, weighted=weighted)[
-            key
-        ]
+        def indep(p, key, weighted):
+            return quarter_car_rms(
+                ms, 35.0, p["ks"], p["cs"], p["kt"], speed=speed, weighted=weighted
+            )[key]
 
-    for name, key, weighted in (
-        ("body_acc_w", "body_acc", True),
-        ("susp_defl", "susp_defl", False),
-        ("tyre_force", "tyre_force", False),
-    ):
-        grad = prob.gradient(x, quantity=name)
-        fd = {k: central(lambda p, a=key, b=weighted: indep(p, a, b), x, k) for k in x}
-        assert_gradient(grad, fd, indep(x, key, weighted), x)
-    assert prob._modal.last_path == "modal"
+        q = prob.evaluate(x)
+        for name, key, weighted in (
+            ("body_acc_w", "body_acc", True),
+            ("susp_defl", "susp_defl", False),
+            ("tyre_force", "tyre_force", False),
+        ):
+            assert q[name] == pytest.approx(indep(x, key, weighted), rel=1e-9), name
+            grad = prob.gradient(x, quantity=name)
+            fd = {k: central(lambda p, a=key, b=weighted: indep(p, a, b), x, k) for k in x}
+            assert_gradient(grad, fd, indep(x, key, weighted), x)
+        assert prob._modal.last_path == path
+
+
+@pytest.mark.parametrize("path", ["kronecker", "modal"])
+@settings(max_examples=30, deadline=None)
+@given(ks=st.floats(-3e4, 6e4), cs=st.floats(-3000.0, 6000.0))
+def test_covariance_path_returns_nan_exactly_where_the_car_is_unstable(path, ks, cs):
+    """Either covariance path gives NaN (and says "unstable") exactly where the quarter
+    car of eq. 2.7 has an eigenvalue with a real part >= 0 (numpy's eigenvalues of the
+    independent matrices), and finite variances elsewhere."""
+    A, _ = quarter_car_matrices(250.0, 35.0, ks, cs, 160e3)
+    top = float(np.max(np.linalg.eigvals(A).real))
+    assume(abs(top) > 1e-3)  # away from the stability boundary
+    model = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=dampers.Linear(c=1500.0))
+    with covariance_path(path):
+        prob = design.DesignProblem(model, QBOX, "body_acc_w", {"susp_defl": 1.0})
+        p = model.param_values()
+        p[model.param_names.index("ks")] = ks
+        p[model.param_names.index("cs")] = cs
+        var, grad = prob._modal(p, True)
+    if top >= 0:
+        assert np.isnan(var).all() and np.isnan(grad).all()
+        assert prob._modal.last_path == "unstable"
+    else:
+        assert np.isfinite(var).all() and np.isfinite(grad).all() and (var > 0).all()
+        assert prob._modal.last_path == path
 
 
 @pytest.mark.parametrize("method", ["covariance", "psd"])
@@ -126,30 +170,38 @@ def test_defective_a_falls_back_to_direct_solves_with_the_right_gradient(method)
         config=design.DesignConfig(method=method),
     )
     x = {"c": c, "k": k}
-    q = prob.evaluate(x)
-    assert prob._modal.last_path == "direct"
 
     def ref(p, name):
         return rms(model, "C", 20.0, method="covariance", params=p)[name]
 
     tol = 1e-9 if method == "covariance" else 1e-5  # the PSD grid against the exact value
-    for name in ("susp_defl", "body_pos"):
-        assert q[name] == pytest.approx(ref(x, name), rel=tol), name
-        grad = prob.gradient(x, quantity=name)
-        fd = {key: central(lambda p, n=name: ref(p, n), x, key) for key in x}
-        assert_gradient(grad, fd, ref(x, name), x, rel=1e-6 if method == "covariance" else 1e-4)
+    # covariance: the modal basis (forced) falls back to the direct solves; the default
+    # one LU on the symmetric unknowns needs no eigenvectors and takes A as it is
+    for path in ("modal", "kronecker") if method == "covariance" else ("modal",):
+        with covariance_path(path):
+            prob._cache.clear()
+            q = prob.evaluate(x)
+            assert prob._modal.last_path == ("direct" if path == "modal" else "kronecker")
+            for name in ("susp_defl", "body_pos"):
+                assert q[name] == pytest.approx(ref(x, name), rel=tol), name
+                grad = prob.gradient(x, quantity=name)
+                fd = {key: central(lambda p, n=name: ref(p, n), x, key) for key in x}
+                rel = 1e-6 if method == "covariance" else 1e-4
+                assert_gradient(grad, fd, ref(x, name), x, rel=rel)
     # away from the defective point the modal path is taken and agrees with the direct one
     x2 = {"c": 1.3 * c, "k": k}
-    g_modal = prob.gradient(x2)
-    assert prob._modal.last_path == "modal"
-    prob._cache.clear()
-    saved = modal.MAX_CONDITION
-    try:
-        modal.MAX_CONDITION = 0.0  # force the direct solves
-        g_direct = prob.gradient(x2)
-        assert prob._modal.last_path == "direct"
-    finally:
-        modal.MAX_CONDITION = saved
+    with covariance_path("modal"):
+        prob._cache.clear()
+        g_modal = prob.gradient(x2)
+        assert prob._modal.last_path == "modal"
+        prob._cache.clear()
+        saved = modal.MAX_CONDITION
+        try:
+            modal.MAX_CONDITION = 0.0  # force the direct solves
+            g_direct = prob.gradient(x2)
+            assert prob._modal.last_path == "direct"
+        finally:
+            modal.MAX_CONDITION = saved
     for key in x2:
         assert g_modal[key] == pytest.approx(g_direct[key], rel=1e-8), key
 
