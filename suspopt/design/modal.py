@@ -134,6 +134,7 @@ class DenseCall:
         self._in = [np.zeros(fn.numel_in(i)) for i in range(fn.n_in())]
         self._out = [np.zeros(fn.numel_out(i)) for i in range(fn.n_out())]
         self._shapes = [(fn.size1_out(i), fn.size2_out(i)) for i in range(fn.n_out())]
+        self._views = [o.reshape(c, r).T for o, (r, c) in zip(self._out, self._shapes, strict=True)]
         self._buf, self._eval = fn.buffer()
         for i, a in enumerate(self._in):
             self._buf.set_arg(i, memoryview(a))
@@ -146,6 +147,18 @@ class DenseCall:
             dst[:] = np.ravel(a, order="F")
         self._eval()
         return [o.reshape(c, r).T.copy() for o, (r, c) in zip(self._out, self._shapes, strict=True)]
+
+    def views(self, *args) -> list[np.ndarray]:
+        """Outputs at ``args`` as the buffers themselves, each in its output's shape.
+
+        No copies: each array is column-major (Fortran-contiguous, as LAPACK takes it),
+        valid until the next call, and may be overwritten by the caller (a factorisation
+        in place).
+        """
+        for dst, a in zip(self._in, args, strict=True):
+            dst[:] = np.ravel(a, order="F")
+        self._eval()
+        return self._views
 
 
 def _sym_matrices(model: Model):
@@ -272,7 +285,34 @@ class ModalVariances:
         m = Aall.shape[0]
         self._mats = DenseCall(_with_jacobians("cov_matrices", p, x, [Aall, Gall, Cm]))
         self.m = m
-        self._vech = _VechLyapunov(m)
+        self._vech = vl = _VechLyapunov(m)
+        # the operator, the right-hand side and the variances as functions of p and vech(P)
+        E, Dup = vl.selection(), vl.duplication()
+        K = E @ (ca.kron(ca.SX.eye(m), Aall) + ca.kron(Aall, ca.SX.eye(m))) @ Dup
+        q = self._phi / 2.0
+        rows, cols = K.sparsity().get_triplet()
+        self._k_at = np.asarray(cols, dtype=np.intp) * vl.n + np.asarray(rows, dtype=np.intp)
+        self._lyap = DenseCall(
+            ca.Function(
+                "cov_operator",
+                [p],
+                [ca.vertcat(*K.nonzeros()), ca.densify(-q * E @ ca.vec(Gall @ Gall.T))],
+            )
+        )
+        pv = ca.SX.sym("pv", vl.n)
+        P = ca.reshape(Dup @ pv, m, m)
+        res = E @ ca.vec(Aall @ P + P @ Aall.T + q * (Gall @ Gall.T))
+        var = ca.sum2((Cm @ P) * Cm)
+        self._lyap_var = DenseCall(
+            ca.Function(
+                "cov_variances",
+                [p, pv],
+                [
+                    ca.densify(e)
+                    for e in (ca.jacobian(res, x), var, ca.jacobian(var, x), ca.jacobian(var, pv))
+                ],
+            )
+        )
 
     # ------------------------------------------------------------ evaluation
     def _unpack(self, pfull: np.ndarray, shapes):
@@ -427,10 +467,10 @@ class ModalVariances:
 
     def _cov(self, pfull, gradient):
         m, nch = self.m, self.n_ch
+        if m <= KRONECKER_MAX_STATES:
+            return self._cov_vech(pfull, gradient)
         (A, Gv, C), (dA, dG, dC) = self._unpack(pfull, [(m, m), (m, 1), (nch, m)])
         q = self._phi / 2.0
-        if m <= KRONECKER_MAX_STATES:
-            return self._cov_vech(A, Gv[:, 0], C, dA, dG[:, :, 0], dC, q, gradient)
         lam, V, Vi = self._modes(A)
         if np.max(lam.real) >= 0:  # no stationary RMS: NaN, so a solver steps back
             self.last_path = "unstable"
@@ -465,45 +505,38 @@ class ModalVariances:
         )
         return var, grad
 
-    def _cov_vech(self, A, g, C, dA, dG, dC, q, gradient):
+    def _cov_vech(self, pfull, gradient):
         """The covariance path by one LU of the Lyapunov operator on symmetric matrices.
 
         A P + P Aᵀ = -q g gᵀ in the m (m + 1) / 2 unknowns P_kl, k >= l
-        (:class:`_VechLyapunov`); the same factors solve A X + X Aᵀ = -I, whose solution is
-        positive definite exactly when A is asymptotically stable (Lyapunov), and, for the
-        gradient, the forward sensitivities A dP + dP Aᵀ = -(dA P + P dAᵀ + q (dg gᵀ + g dgᵀ))
-        of every decision parameter: dσ²_o = 2 dc_o P c_oᵀ + c_o dP c_oᵀ. No eigenvectors,
-        so a defective A needs no special case.
+        (:class:`_VechLyapunov`; the operator and the right-hand side from one CasADi
+        function of p); the same factors solve A X + X Aᵀ = -I, whose solution is positive
+        definite exactly when A is asymptotically stable (Lyapunov), and, for the gradient,
+        the forward sensitivities: with r(x, vech P) = vech(A P + P Aᵀ + q g gᵀ) = 0,
+        K d(vech P)/dx = -∂r/∂x, and dσ²/dx = ∂σ²/∂x + ∂σ²/∂(vech P) d(vech P)/dx (the
+        partial derivatives exact, from a second CasADi function of p and vech P). No
+        eigenvectors, so a defective A needs no special case.
         """
-        nch = self.n_ch
-        vl = self._vech
-        ri, rj, full = vl.rows, vl.cols, vl.full
-        lu, piv, info = lapack.dgetrf(vl.operator(A))
-        rhs = np.empty((ri.size, 2))
-        np.multiply(-q * g[ri], g[rj], out=rhs[:, 0])
+        nch, vl = self.n_ch, self._vech
+        knz, rhs0 = self._lyap.views(pfull)
+        K = np.zeros(vl.n * vl.n)
+        K[self._k_at] = knz[:, 0]  # the structural nonzeros, column-major
+        lu, piv, info = lapack.dgetrf(K.reshape(vl.n, vl.n, order="F"), overwrite_a=1)
+        rhs = np.empty((vl.n, 2), order="F")
+        rhs[:, 0] = rhs0[:, 0]
         rhs[:, 1] = vl.minus_identity
-        sol, _ = lapack.dgetrs(lu, piv, rhs)
-        stable = info == 0 and np.isfinite(sol).all()
-        if stable:
-            try:
-                np.linalg.cholesky(sol[full, 1])
-            except np.linalg.LinAlgError:
-                stable = False
-        if not stable:  # no stationary RMS: NaN, so a solver steps back
-            self.last_path = "unstable"
+        sol, _ = lapack.dgetrs(lu, piv, rhs, overwrite_b=1)
+        _, not_pd = lapack.dpotrf(sol[vl.full, 1], overwrite_a=1)  # Cholesky of X: A stable?
+        dres, var, dvar_x, dvar_p = self._lyap_var.views(pfull, sol[:, 0])
+        var = var[:, 0].copy()
+        if info != 0 or not_pd != 0 or not np.isfinite(var).all():
+            self.last_path = "unstable"  # no stationary RMS: NaN, so a solver steps back
             return np.full(nch, np.nan), np.full((nch, self.npar), np.nan) if gradient else None
         self.last_path = "kronecker"
-        pv = sol[:, 0]
-        wc = C[:, ri] * C[:, rj] * vl.weights  # c P cᵀ = wc · vech(P)
-        var = wc @ pv
         if not gradient:
             return var, None
-        P = pv[full]
-        dAP = dA @ P  # (npar, m, m)
-        R = dAP[:, ri, rj] + dAP[:, rj, ri] + q * (dG[:, ri] * g[rj] + g[ri] * dG[:, rj])
-        dp, _ = lapack.dgetrs(lu, piv, -R.T)  # (N, npar)
-        grad = 2.0 * np.einsum("pok,ok->op", dC, C @ P) + wc @ dp
-        return var, grad
+        dp, _ = lapack.dgetrs(lu, piv, -dres)  # (N, npar)
+        return var, dvar_x + dvar_p @ dp
 
 
 class _VechLyapunov:
@@ -512,7 +545,8 @@ class _VechLyapunov:
     Unknowns: the entries P_kl, k >= l (``rows``, ``cols``: N = m (m + 1) / 2 of them,
     row-major lower triangle); ``full`` maps each (i, j) of the m x m matrix to its
     unknown. Row (i, j) of the operator is (A P + P Aᵀ)_ij = Σ_a A_ia P_aj + Σ_b A_jb P_ib:
-    ``operator(A)`` scatters A's entries into it by precomputed indices (one ``bincount``).
+    ``operator(A)`` scatters A's entries into it by precomputed indices (one ``bincount``);
+    ``lower`` are the unknowns' positions in the flattened m x m matrix.
     ``weights`` (1 on the diagonal, 2 off it) make ⟨X, Y⟩ = Σ_kl X_kl Y_kl = Σ weights
     vech(X) vech(Y) for symmetric X, Y.
     """
@@ -535,9 +569,22 @@ class _VechLyapunov:
         )
         src = np.concatenate([ri[:, None] * m + a[None, :], rj[:, None] * m + a[None, :]], axis=1)
         self.rows, self.cols, self.full, self.n = ri, rj, full, n
+        self.lower = ri * m + rj  # the unknowns' positions in a flattened m x m matrix
         self._tgt, self._src = tgt.ravel(), src.ravel()
         self.weights = np.where(ri == rj, 1.0, 2.0)
         self.minus_identity = -(ri == rj).astype(float)
+
+    def selection(self) -> ca.DM:
+        """E (N x m²): vech(X) = E vec(X), vec column-major."""
+        cols = (self.cols * self.m + self.rows).tolist()
+        sp = ca.Sparsity.triplet(self.n, self.m * self.m, list(range(self.n)), cols)
+        return ca.DM(sp, 1.0)
+
+    def duplication(self) -> ca.DM:
+        """D (m² x N): vec(P) = D vech(P) for a symmetric P, vec column-major."""
+        m = self.m
+        sp = ca.Sparsity.triplet(m * m, self.n, list(range(m * m)), self.full.T.ravel().tolist())
+        return ca.DM(sp, 1.0)
 
     def operator(self, A: np.ndarray) -> np.ndarray:
         """The N x N matrix of P -> A P + P Aᵀ on the unknowns."""

@@ -640,28 +640,39 @@ class DesignProblem:
         gs = gscale[ci] if len(cons) else np.zeros(0)
         opts = self.config.slsqp_options()
 
-        def q(z):
-            return self._q(lo + span * np.asarray(z))
+        gfac = -(sgn / gs)[:, None]
+        last: dict[bytes, tuple] = {}
 
-        def J(z):
-            return self._jac(lo + span * np.asarray(z))
-
-        def bad(v):
-            return not np.all(np.isfinite(v))
+        def at(z) -> tuple:
+            """(f, df, g, dg) at z, from one evaluation: SLSQP asks for each separately."""
+            z = np.asarray(z, dtype=float)
+            key = z.tobytes()
+            r = last.get(key)
+            if r is None:
+                qz, Jz = self._evaluate(lo + span * z, True)
+                fz = float(wobj @ qz) / fref
+                gz = sgn * (lim - qz[ci]) / gs
+                r = (
+                    fz if math.isfinite(fz) else 1e300,
+                    (wobj @ Jz) * span / fref,
+                    gz if np.isfinite(gz).all() else np.full(len(ci), -1e300),
+                    gfac * Jz[ci] * span[None, :],
+                )
+                last.clear()
+                last[key] = r
+            return r
 
         def f(z):
-            v = float(wobj @ q(z)) / fref
-            return v if math.isfinite(v) else 1e300
+            return at(z)[0]
 
         def df(z):
-            return (wobj @ J(z)) * span / fref
+            return at(z)[1]
 
         def g(z):
-            v = sgn * (lim - q(z)[ci]) / gs
-            return np.full(len(ci), -1e300) if bad(v) else v
+            return at(z)[2]
 
         def dg(z):
-            return -(sgn / gs)[:, None] * J(z)[ci] * span[None, :]
+            return at(z)[3]
 
         import scipy.optimize  # lazy: only this solver needs it
 
@@ -801,6 +812,9 @@ class DesignProblem:
         starts = self.starts(x0)
         for s in starts:
             self._check_feed(s, "design")
+        # every solve evaluates afresh (its cost does not depend on what was solved before);
+        # the cache serves the points revisited within it
+        self._cache.clear()
         t0 = time.perf_counter()
         tick = getattr(progress, "update", progress)
         runs = []
