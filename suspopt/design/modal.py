@@ -29,8 +29,18 @@ the CasADi function of the matrices is called through preallocated buffers
 (:class:`DenseCall`).
 
 ``"covariance"``: the Lyapunov equation A P + P Aᵀ + Q = 0 of the augmented system of
-``_analysis`` (road low cut, weighting filters in series), solved in the modal basis
-(P̃_kl = -Q̃_kl / (λ_k + λ̄_l)); the gradient of c P cᵀ by the adjoint equation
+``_analysis`` (road low cut, weighting filters in series). Up to
+:data:`KRONECKER_MAX_STATES` states (the quarter car's 13 with one ISO weighting) it is
+one linear system in the m (m + 1) / 2 entries of the symmetric P, E (I ⊗ A + A ⊗ I) D,
+assembled by a CasADi function of p and factorised by LAPACK: the weighting filters'
+block of A is constant and feeds nothing back, so the operator is block lower
+triangular with a constant trailing block (inverted once) and only the other blocks'
+unknowns are factorised per evaluation. The same factors solve A X + X Aᵀ = -I, whose
+solution is positive definite (a Cholesky factorisation exists) exactly when A is
+asymptotically stable, and the forward sensitivities of vech P for the gradient, with
+the partial derivatives of the residual and of the variances exact from a second CasADi
+function (:meth:`ModalVariances._cov_vech`). Larger systems: the modal basis
+(P̃_kl = -Q̃_kl / (λ_k + λ̄_l)), the gradient of c P cᵀ by the adjoint equation
 Aᵀ S + S A + cᵀ c = 0: dσ² = 2 dc P cᵀ + 2 ⟨dA, S P⟩ + tr(S dQ).
 
 Defective or nearly defective A: when the eigenvector matrix is ill-conditioned
@@ -39,8 +49,9 @@ eigenvectors), the modal formulas would lose accuracy silently, so the evaluator
 back to direct linear solves: one complex LU per frequency (PSD) or the Bartels-Stewart
 Lyapunov solver of scipy (covariance), with the same adjoint formulas. Each evaluation
 records which path it took (``ModalVariances.last_path``: ``"modal"``, ``"direct"``,
-or ``"unstable"`` where A has an eigenvalue with a real part >= 0 and the variances are
-NaN: no stationary RMS, and a solver steps back).
+``"kronecker"`` (the one-LU covariance path, which needs no eigenvectors and so no
+fallback), or ``"unstable"`` where A has an eigenvalue with a real part >= 0 and the
+variances are NaN: no stationary RMS, and a solver steps back).
 """
 
 from __future__ import annotations
@@ -69,10 +80,11 @@ _CLOSE = 1e-3
 #: are used; above it the evaluator solves directly (module docstring).
 MAX_CONDITION = 1e7
 #: Largest augmented state count for which the covariance path solves the Lyapunov
-#: equation as one linear system in the m (m + 1) / 2 entries of the symmetric P (one LU)
-#: rather than in the modal basis; measured crossover on this kind of machine: about 16
-#: states (benchmarks/design_quarter_car.py's docstring).
-KRONECKER_MAX_STATES = 16
+#: equation as a linear system in the m (m + 1) / 2 entries of the symmetric P (one LU)
+#: rather than in the modal basis; measured crossover on this kind of machine: about 21
+#: states (the quarter car with one ISO weighting has 13: 100 µs against 260 µs an
+#: evaluation with its gradient).
+KRONECKER_MAX_STATES = 20
 
 
 _CONTROLLER: list = []
@@ -285,18 +297,39 @@ class ModalVariances:
         m = Aall.shape[0]
         self._mats = DenseCall(_with_jacobians("cov_matrices", p, x, [Aall, Gall, Cm]))
         self.m = m
-        self._vech = vl = _VechLyapunov(m)
-        # the operator, the right-hand side and the variances as functions of p and vech(P)
-        E, Dup = vl.selection(), vl.duplication()
-        K = E @ (ca.kron(ca.SX.eye(m), Aall) + ca.kron(Aall, ca.SX.eye(m))) @ Dup
+        self._cov_sx = (p, x, model.nx + 1, ca.sparsify(Aall), Gall, Cm)
+        self._lyap = None  # the functions of the one-LU path, built when it is first taken
+
+    def _build_vech(self) -> None:
+        """The one-LU covariance path's functions of p (:meth:`_cov_vech`).
+
+        The filters' states (after the vehicle's and the road's) feed nothing back and their
+        block of A is constant: the operator is then block lower triangular with a constant
+        trailing block (inverted here once), and the unknowns of P's other blocks are
+        solved alone (where A has no such structure, all unknowns are solved together).
+        """
+        p, x, lead, Aall, Gall, Cm = self._cov_sx
+        m = self.m
+        if Aall[:lead, lead:].nnz() or ca.depends_on(Aall[lead:, lead:], p):
+            lead = m
+        for split in (lead, m):
+            vl = _VechLyapunov(m, split)
+            E, Dup = vl.selection(), vl.duplication()
+            K = E @ (ca.kron(ca.SX.eye(m), Aall) + ca.kron(Aall, ca.SX.eye(m))) @ Dup
+            nl = vl.n_lead
+            if K[:nl, nl:].nnz() == 0:  # block lower triangular (always so for lead = m)
+                try:
+                    inv = np.linalg.inv(np.array(ca.evalf(K[nl:, nl:]), dtype=float))
+                except np.linalg.LinAlgError:  # some λ_i + λ_j = 0 in the filters
+                    continue
+                break
+        self._vech, self._k_tt_inv = vl, inv
         q = self._phi / 2.0
-        rows, cols = K.sparsity().get_triplet()
-        self._k_at = np.asarray(cols, dtype=np.intp) * vl.n + np.asarray(rows, dtype=np.intp)
         self._lyap = DenseCall(
             ca.Function(
                 "cov_operator",
                 [p],
-                [ca.vertcat(*K.nonzeros()), ca.densify(-q * E @ ca.vec(Gall @ Gall.T))],
+                [ca.densify(K[:, :nl]), ca.densify(-q * E @ ca.vec(Gall @ Gall.T))],
             )
         )
         pv = ca.SX.sym("pv", vl.n)
@@ -517,61 +550,68 @@ class ModalVariances:
         partial derivatives exact, from a second CasADi function of p and vech P). No
         eigenvectors, so a defective A needs no special case.
         """
-        nch, vl = self.n_ch, self._vech
-        knz, rhs0 = self._lyap.views(pfull)
-        K = np.zeros(vl.n * vl.n)
-        K[self._k_at] = knz[:, 0]  # the structural nonzeros, column-major
-        lu, piv, info = lapack.dgetrf(K.reshape(vl.n, vl.n, order="F"), overwrite_a=1)
+        if self._lyap is None:
+            self._build_vech()
+        vl = self._vech
+        nl = vl.n_lead
+        Kl, rhs0 = self._lyap.views(pfull)  # (N, nl): [K_ll; K_tl]
+        lu, piv, info = lapack.dgetrf(Kl[:nl])
+        if info != 0:  # singular: some λ_i + λ_j = 0, so A is not asymptotically stable
+            return self._unstable(gradient)
         rhs = np.empty((vl.n, 2), order="F")
         rhs[:, 0] = rhs0[:, 0]
         rhs[:, 1] = vl.minus_identity
-        sol, _ = lapack.dgetrs(lu, piv, rhs, overwrite_b=1)
+        sol = self._block_solve(lu, piv, Kl[nl:], rhs)
         _, not_pd = lapack.dpotrf(sol[vl.full, 1], overwrite_a=1)  # Cholesky of X: A stable?
         dres, var, dvar_x, dvar_p = self._lyap_var.views(pfull, sol[:, 0])
         var = var[:, 0].copy()
-        if info != 0 or not_pd != 0 or not np.isfinite(var).all():
-            self.last_path = "unstable"  # no stationary RMS: NaN, so a solver steps back
-            return np.full(nch, np.nan), np.full((nch, self.npar), np.nan) if gradient else None
+        if not_pd != 0 or not np.isfinite(var).all():
+            return self._unstable(gradient)
         self.last_path = "kronecker"
         if not gradient:
             return var, None
-        dp, _ = lapack.dgetrs(lu, piv, -dres)  # (N, npar)
+        dp = self._block_solve(lu, piv, Kl[nl:], -dres)  # (N, npar)
         return var, dvar_x + dvar_p @ dp
+
+    def _unstable(self, gradient):
+        """No stationary RMS: NaN variances (and gradient), so a solver steps back."""
+        self.last_path = "unstable"
+        nan = np.full((self.n_ch, self.npar), np.nan) if gradient else None
+        return np.full(self.n_ch, np.nan), nan
+
+    def _block_solve(self, lu, piv, Ktl, b):
+        """[K_ll 0; K_tl K_tt] y = b: y_l by the LU of K_ll, y_t by the constant K_tt⁻¹."""
+        nl = self._vech.n_lead
+        y = np.empty_like(b)
+        y[:nl] = lapack.dgetrs(lu, piv, b[:nl])[0]
+        y[nl:] = self._k_tt_inv @ (b[nl:] - Ktl @ y[:nl])
+        return y
 
 
 class _VechLyapunov:
-    """The Lyapunov operator P -> A P + P Aᵀ on symmetric m x m matrices, as an N x N matrix.
+    """The unknowns of A P + P Aᵀ = -Q for a symmetric m x m P: its entries P_kl, k >= l.
 
-    Unknowns: the entries P_kl, k >= l (``rows``, ``cols``: N = m (m + 1) / 2 of them,
-    row-major lower triangle); ``full`` maps each (i, j) of the m x m matrix to its
-    unknown. Row (i, j) of the operator is (A P + P Aᵀ)_ij = Σ_a A_ia P_aj + Σ_b A_jb P_ib:
-    ``operator(A)`` scatters A's entries into it by precomputed indices (one ``bincount``);
-    ``lower`` are the unknowns' positions in the flattened m x m matrix.
-    ``weights`` (1 on the diagonal, 2 off it) make ⟨X, Y⟩ = Σ_kl X_kl Y_kl = Σ weights
-    vech(X) vech(Y) for symmetric X, Y.
+    ``rows``, ``cols``: the N = m (m + 1) / 2 unknowns, those with l < ``lead`` first, then
+    the rest (both indices >= ``lead``), each group in row-major lower-triangle order;
+    ``full`` maps each (i, j) of the m x m matrix to its unknown. ``selection()`` and
+    ``duplication()`` are E and D with vech(X) = E vec(X) and vec(P) = D vech(P), so the
+    operator on the unknowns is E (I ⊗ A + A ⊗ I) D. Where A is block lower triangular
+    with its trailing block (indices >= ``lead``) constant, that operator is block lower
+    triangular in this order, with a constant trailing block.
     """
 
-    def __init__(self, m: int) -> None:
-        self.m = m
+    def __init__(self, m: int, lead: int) -> None:
+        self.m, self.lead = m, lead
         ri, rj = np.tril_indices(m)
+        first = rj < lead
+        ri = np.concatenate([ri[first], ri[~first]])
+        rj = np.concatenate([rj[first], rj[~first]])
         n = ri.size
         full = np.empty((m, m), dtype=np.intp)
         full[ri, rj] = np.arange(n)
         full[rj, ri] = np.arange(n)
-        a = np.arange(m)
-        # Σ_a A_ia P_aj: unknown full[a, j], entry A[i, a]; Σ_b A_jb P_ib: full[i, b], A[j, b]
-        tgt = np.concatenate(
-            [
-                np.arange(n)[:, None] * n + full[a[None, :], rj[:, None]],
-                np.arange(n)[:, None] * n + full[ri[:, None], a[None, :]],
-            ],
-            axis=1,
-        )
-        src = np.concatenate([ri[:, None] * m + a[None, :], rj[:, None] * m + a[None, :]], axis=1)
         self.rows, self.cols, self.full, self.n = ri, rj, full, n
-        self.lower = ri * m + rj  # the unknowns' positions in a flattened m x m matrix
-        self._tgt, self._src = tgt.ravel(), src.ravel()
-        self.weights = np.where(ri == rj, 1.0, 2.0)
+        self.n_lead = int(first.sum())
         self.minus_identity = -(ri == rj).astype(float)
 
     def selection(self) -> ca.DM:
@@ -585,8 +625,3 @@ class _VechLyapunov:
         m = self.m
         sp = ca.Sparsity.triplet(m * m, self.n, list(range(m * m)), self.full.T.ravel().tolist())
         return ca.DM(sp, 1.0)
-
-    def operator(self, A: np.ndarray) -> np.ndarray:
-        """The N x N matrix of P -> A P + P Aᵀ on the unknowns."""
-        n = self.n
-        return np.bincount(self._tgt, weights=A.ravel()[self._src], minlength=n * n).reshape(n, n)

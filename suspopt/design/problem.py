@@ -933,7 +933,9 @@ class DesignProblem:
         params = dict(zip(self.names, x.tolist(), strict=True))
         full = dict(self.model.params)
         full.update(params)
-        ss = self.model.linearize(params=full)
+        # the model is linear (checked when the problem was built: affine in x, u, w at
+        # random points, a constant Jacobian), so it has no kink for linearize to look for
+        ss = self.model.linearize(params=full, allow_kinks=True)
         if not ss.is_stable():
             raise SolverError(
                 f"design: the optimum {params} is not asymptotically stable; raise the lower "

@@ -394,6 +394,11 @@ def test_dense_call_equals_the_casadi_call_and_refuses_sparse_outputs():
             assert g.shape == want.shape
             np.testing.assert_allclose(g, np.asarray(want), rtol=1e-15, atol=0)
         np.testing.assert_allclose(got[1], yv @ yv.T, rtol=1e-14)
+        # the buffers themselves: the same numbers, column-major, in the outputs' shapes
+        views = call.views(xv, yv)
+        for v, g in zip(views, got, strict=True):
+            assert v.shape == g.shape and v.flags.f_contiguous
+            np.testing.assert_array_equal(v, g)
     sparse = ca.Function("s", [x], [ca.jacobian(x[0] * x[1], x)])
     with pytest.raises(ValueError, match="output 0 of 's' is sparse; densify it"):
         modal.DenseCall(sparse)
@@ -421,3 +426,20 @@ def test_psd_double_sums_by_partial_fractions_and_directly_give_the_gradient(mon
             for k in x
         }
         assert_gradient(grad, fd, ref[key] / scale, x)
+
+
+def test_the_applied_design_carries_the_optimum_and_its_quantities():
+    """DesignResult.apply (the one apply of the design results): the model it returns has
+    the optimal parameters as defaults, the others untouched, and there the independent
+    covariance of eq. 2.7 gives the result's quantities."""
+    car = quarter_car(**QCAR, damper=dampers.Linear(c=1500.0))
+    res = design.optimize(
+        car, QBOX, "body_acc_w", {"susp_defl": 0.012}, config=design.DesignConfig(n_starts=1)
+    )
+    tuned = res.apply(car)
+    for k, v in car.params.items():
+        assert tuned.params[k] == (res.params[k] if k in res.params else v), k
+    p = tuned.params
+    indep = quarter_car_rms(p["ms"], p["mu"], p["ks"], p["cs"], p["kt"], weighted=True)
+    assert res.quantities["body_acc_w"] == pytest.approx(indep["body_acc"], rel=1e-9)
+    assert res.quantities["susp_defl"] == pytest.approx(indep["susp_defl"], rel=1e-9)
