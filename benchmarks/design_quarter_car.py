@@ -22,39 +22,60 @@ included). The ratio is SLSQP-FD's median over suspopt's warm median, in the sam
 ``--symbolic`` adds the symbolic transcription (CasADi graph, IPOPT with the exact
 Hessian; ``DesignConfig(derivatives="symbolic")``, one start) for comparison.
 
-Measured on a loaded 2-core machine (load average 2.5-3: other engineers' processes at
-once; ``import suspopt`` took 1.3 s there against about 0.2 s quiet, so absolute times
-run well above an idle one; the ratios, interleaved in one process, are the stable
-figures), ``--repeats 9 --cold 5 --symbolic``:
+Measured on a loaded 2-core machine (load average 2.2-2.8 during the run, printed at its
+start and end: other engineers' processes at once; ``import suspopt`` took 0.8-0.9 s
+there, so absolute times run above an idle one; the ratios, interleaved in one process,
+are the stable figures), ``--repeats 9 --cold 5 --symbolic``:
 
 | problem | warm, default starts | worst | cold | SLSQP-FD, 1 start | ratio | optimum vs SLSQP-FD |
 |---|---|---|---|---|---|---|
-| quarter car | 22.6 ms | 36 ms | 0.06 s | 68 ms | 3.0 | -5.4e-10 |
-| quarter car, symbolic IPOPT, 1 start | 94.5 ms | | 0.38 s | | 0.7 | -8.8e-09 |
-| full car per axle | 122.6 ms | 171 ms | 0.21 s | 1389 ms | 11.3 | -5.6e-16 |
-| full car per axle, symbolic IPOPT, 1 start | 16.3 s | | 31.9 s | | 0.1 | -1.8e-08 |
+| quarter car | 7.5 ms | 10 ms | 0.03 s | 36 ms | 4.8 | +1.1e-12 |
+| quarter car, symbolic IPOPT, 1 start | 23.0 ms | | 0.11 s | | 1.6 | -8.8e-09 |
+| full car per axle | 83.2 ms | 122 ms | 0.15 s | 993 ms | 11.9 | -5.6e-16 |
+| full car per axle, symbolic IPOPT, 1 start | 11.8 s | | 9.6 s | | 0.1 | -1.8e-08 |
 
-A second run (load average 1.5-2.1, ``--repeats 9 --cold 5``): quarter car 20.2 ms warm
-(worst 26 ms), 0.04 s cold, SLSQP-FD 69 ms, ratio 3.4; full car 99.2 ms warm (worst
-139 ms), 0.15 s cold, SLSQP-FD 1230 ms, ratio 12.4; the same optima.
+Two more runs without ``--symbolic`` (load 2.6-3.1): quarter car 8.3 and 9.1 ms warm
+(worst 9 and 11 ms), 0.04 s cold, ratio 4.7 both; full car 87.2 and 95.0 ms warm,
+0.15 s cold, ratio 11.7 and 11.5. The code before this round, run alternately with them
+on the same machine: quarter car 21.5 and 14.3 ms warm (ratio 3.4 and 3.2), full car 98.9
+and 61.4 ms (ratio 10.4 and 20.6: the full car's warm time swings with the load by more
+than the change). Both versions in one process, interleaved (30 repeats, load 2.4): quarter
+car 14.1 ms before, 8.6 ms now (1.64x); full car 92.2 and 88.2 ms (1.04x, within noise).
 
-The same run before this round of work (same machine, load 4.5-5.3): quarter car 60.5 ms
-warm (ratio 1.3), full car 370 ms (ratio 6.8). What changed, measured on the warm full-car
-solve: the PSD sums over all 934 frequencies in one pass with the weighted coherence
-products formed once, and the gradient's double sums Σ_f r_k r_l (...) by partial
-fractions over the modes (two sums against g instead of a product with n² nch columns):
-an evaluation with its gradient about 1.4 ms, the value alone 0.9 ms (was 2.2 and 1.2 ms
-at best); the CasADi functions called through preallocated buffers (0.06-0.1 ms a call to
-microseconds); the BLAS thread limit set once per start instead of per evaluation (tens
-of microseconds to half a millisecond each on a busy machine); the multi-start stopped
-once two starts reach the same optimum (``DesignConfig.stop_after_same``; both problems
-solve two starts of four: 19 SLSQP iterations instead of 35 (full car) or 32 (quarter
-car)); a cache of the last evaluations by point, so the checks after a solve
-(violation, KKT fit, the early-stop test) evaluate nothing again. Full car now: about 25
-evaluations in all; the independent check of the optimum (one ``rms`` on the outputs
-needed, once per optimize) is about 8 ms of it. The quarter car: 19 evaluations of about
-0.27 ms (a 13-state Lyapunov in the modal basis; half of it the eigendecomposition),
-2.2 ms of independent check, the rest scipy's SLSQP wrapper and Python.
+What changed for the quarter car (13 states with the road's low cut and the Wk filter):
+the Lyapunov equation is one linear system in the 91 entries of the symmetric P instead
+of an eigendecomposition; the Wk filter's block of the operator is constant, so its 36
+unknowns are eliminated by an inverse formed once and the other 55 are factorised per
+evaluation; the operator, its right-hand side and the exact partial derivatives of the
+residual and of the variances come from two CasADi functions through their buffers, the
+stability test is the Cholesky factor of the solution of A X + X Aᵀ = -I, and the gradient
+takes the forward sensitivities with the same factors: an evaluation with its gradient
+0.10-0.14 ms against 0.25-0.33 ms in the modal basis, measured side by side (the modal
+path stays for more than ``modal.KRONECKER_MAX_STATES`` = 20 states; crossover about 21).
+SLSQP's four callbacks share one evaluation per point; the independent check (linearise,
+``linear.rms``) builds no ISO filter, layout or static-load function it does not need and
+skips the kink search of a model already known to be linear: about 1.0-1.3 ms instead of
+2.0. Each ``optimize`` now evaluates afresh (it used to find every point of an earlier
+identical solve in its cache once a solve needed at most 16 points: a warm time of cache
+hits). The number of evaluations depends on the last bits of rounding in SLSQP's end game:
+this run 6 + 10 iterations, 16-24 evaluations across versions and paths, the optimum the
+same to 1e-11. Now about 19 evaluations x 0.14 ms, 1.2-1.5 ms of independent check, 0.3
+ms of KKT fits, the rest scipy's SLSQP wrapper (about 0.6 ms a start) and Python.
+
+Before that round (same machine, load 4.5-5.3): quarter car 60.5 ms warm (ratio 1.3), full
+car 370 ms (ratio 6.8); then 22.6 ms and 122.6 ms (load 2.5-3). What changed then,
+measured on the warm full-car solve: the PSD sums over all 934 frequencies in one pass
+with the weighted coherence products formed once, and the gradient's double sums
+Σ_f r_k r_l (...) by partial fractions over the modes (two sums against g instead of a
+product with n² nch columns): an evaluation with its gradient about 1.4 ms, the value
+alone 0.9 ms (was 2.2 and 1.2 ms at best); the CasADi functions called through
+preallocated buffers (0.06-0.1 ms a call to microseconds); the BLAS thread limit set once
+per start instead of per evaluation; the multi-start stopped once two starts reach the
+same optimum (``DesignConfig.stop_after_same``; both problems solve two starts of four);
+a cache of the last evaluations by point, so the checks after a solve (violation, KKT fit,
+the early-stop test) evaluate nothing again. Full car: about 25 evaluations in all; the
+independent check of the optimum (one ``rms`` on the outputs needed, once per optimize)
+is about 8 ms of it.
 
 Run: ``.venv/bin/python benchmarks/design_quarter_car.py [--repeats N] [--symbolic]``.
 """
@@ -62,6 +83,7 @@ Run: ``.venv/bin/python benchmarks/design_quarter_car.py [--repeats N] [--symbol
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -185,6 +207,7 @@ def main() -> int:
     ap.add_argument("--cold", type=int, default=3, help="fresh processes (default 3)")
     ap.add_argument("--symbolic", action="store_true", help="add the symbolic IPOPT row")
     args = ap.parse_args()
+    print("load average (1, 5, 15 min) at the start: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
     print(
         f"{'problem':42s} {'suspopt warm':>13s} {'worst':>8s} {'cold':>8s} {'SLSQP-FD':>9s} "
         f"{'ratio':>6s}  optimum (suspopt / SLSQP-FD - 1)"
@@ -229,6 +252,7 @@ def main() -> int:
                 f"{'':8s} {first:6.2f} s {'':9s} {sp / again:6.1f}  "
                 f"{sres.objective / f_sp - 1:+.1e}"
             )
+    print("load average (1, 5, 15 min) at the end: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
     return 0
 
 
