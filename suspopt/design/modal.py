@@ -39,7 +39,7 @@ unknowns are factorised per evaluation. The same factors solve A X + X Aᵀ = -I
 solution is positive definite (a Cholesky factorisation exists) exactly when A is
 asymptotically stable, and the forward sensitivities of vech P for the gradient, with
 the partial derivatives of the residual and of the variances exact from a second CasADi
-function (:meth:`ModalVariances._cov_vech`). Larger systems: the modal basis
+function (``ModalVariances._cov_vech``). Larger systems: the modal basis
 (P̃_kl = -Q̃_kl / (λ_k + λ̄_l)), the gradient of c P cᵀ by the adjoint equation
 Aᵀ S + S A + cᵀ c = 0: dσ² = 2 dc P cᵀ + 2 ⟨dA, S P⟩ + tr(S dQ).
 
@@ -301,7 +301,7 @@ class ModalVariances:
         self._lyap = None  # the functions of the one-LU path, built when it is first taken
 
     def _build_vech(self) -> None:
-        """The one-LU covariance path's functions of p (:meth:`_cov_vech`).
+        """The one-LU covariance path's functions of p (``_cov_vech``).
 
         The filters' states (after the vehicle's and the road's) feed nothing back and their
         block of A is constant: the operator is then block lower triangular with a constant
@@ -542,7 +542,7 @@ class ModalVariances:
         """The covariance path by one LU of the Lyapunov operator on symmetric matrices.
 
         A P + P Aᵀ = -q g gᵀ in the m (m + 1) / 2 unknowns P_kl, k >= l
-        (:class:`_VechLyapunov`; the operator and the right-hand side from one CasADi
+        (``_VechLyapunov``; the operator and the right-hand side from one CasADi
         function of p); the same factors solve A X + X Aᵀ = -I, whose solution is positive
         definite exactly when A is asymptotically stable (Lyapunov), and, for the gradient,
         the forward sensitivities: with r(x, vech P) = vech(A P + P Aᵀ + q g gᵀ) = 0,
