@@ -29,8 +29,18 @@ the CasADi function of the matrices is called through preallocated buffers
 (:class:`DenseCall`).
 
 ``"covariance"``: the Lyapunov equation A P + P Aᵀ + Q = 0 of the augmented system of
-``_analysis`` (road low cut, weighting filters in series), solved in the modal basis
-(P̃_kl = -Q̃_kl / (λ_k + λ̄_l)); the gradient of c P cᵀ by the adjoint equation
+``_analysis`` (road low cut, weighting filters in series). Up to
+:data:`KRONECKER_MAX_STATES` states (the quarter car's 13 with one ISO weighting) it is
+one linear system in the m (m + 1) / 2 entries of the symmetric P, E (I ⊗ A + A ⊗ I) D,
+assembled by a CasADi function of p and factorised by LAPACK: the weighting filters'
+block of A is constant and feeds nothing back, so the operator is block lower
+triangular with a constant trailing block (inverted once) and only the other blocks'
+unknowns are factorised per evaluation. The same factors solve A X + X Aᵀ = -I, whose
+solution is positive definite (a Cholesky factorisation exists) exactly when A is
+asymptotically stable, and the forward sensitivities of vech P for the gradient, with
+the partial derivatives of the residual and of the variances exact from a second CasADi
+function (``ModalVariances._cov_vech``). Larger systems: the modal basis
+(P̃_kl = -Q̃_kl / (λ_k + λ̄_l)), the gradient of c P cᵀ by the adjoint equation
 Aᵀ S + S A + cᵀ c = 0: dσ² = 2 dc P cᵀ + 2 ⟨dA, S P⟩ + tr(S dQ).
 
 Defective or nearly defective A: when the eigenvector matrix is ill-conditioned
@@ -39,8 +49,9 @@ eigenvectors), the modal formulas would lose accuracy silently, so the evaluator
 back to direct linear solves: one complex LU per frequency (PSD) or the Bartels-Stewart
 Lyapunov solver of scipy (covariance), with the same adjoint formulas. Each evaluation
 records which path it took (``ModalVariances.last_path``: ``"modal"``, ``"direct"``,
-or ``"unstable"`` where A has an eigenvalue with a real part >= 0 and the variances are
-NaN: no stationary RMS, and a solver steps back).
+``"kronecker"`` (the one-LU covariance path, which needs no eigenvectors and so no
+fallback), or ``"unstable"`` where A has an eigenvalue with a real part >= 0 and the
+variances are NaN: no stationary RMS, and a solver steps back).
 """
 
 from __future__ import annotations
@@ -52,6 +63,7 @@ from contextlib import contextmanager
 import casadi as ca
 import numpy as np
 import scipy.linalg
+from scipy.linalg import lapack
 
 from ..linear.spectra import WheelLayout, psd_quadrature
 from ..linear.weighting import weighting as weighting_filter
@@ -59,7 +71,7 @@ from ..models.core import Model
 from ..road.spectral import iso8608_psd, isotropic_coherence
 from ._analysis import road_filter_system
 
-__all__ = ["MAX_CONDITION", "DenseCall", "ModalVariances"]
+__all__ = ["KRONECKER_MAX_STATES", "MAX_CONDITION", "DenseCall", "ModalVariances"]
 
 #: Eigenvalue pairs closer than this relative to their modulus get their PSD double sums
 #: directly rather than by partial fractions (``ModalVariances._double_sums``).
@@ -67,6 +79,12 @@ _CLOSE = 1e-3
 #: Largest condition number (1-norm) of the eigenvector matrix for which the modal formulas
 #: are used; above it the evaluator solves directly (module docstring).
 MAX_CONDITION = 1e7
+#: Largest augmented state count for which the covariance path solves the Lyapunov
+#: equation as a linear system in the m (m + 1) / 2 entries of the symmetric P (one LU)
+#: rather than in the modal basis; measured crossover on this kind of machine: about 21
+#: states (the quarter car with one ISO weighting has 13: 100 µs against 260 µs an
+#: evaluation with its gradient).
+KRONECKER_MAX_STATES = 20
 
 
 _CONTROLLER: list = []
@@ -128,6 +146,7 @@ class DenseCall:
         self._in = [np.zeros(fn.numel_in(i)) for i in range(fn.n_in())]
         self._out = [np.zeros(fn.numel_out(i)) for i in range(fn.n_out())]
         self._shapes = [(fn.size1_out(i), fn.size2_out(i)) for i in range(fn.n_out())]
+        self._views = [o.reshape(c, r).T for o, (r, c) in zip(self._out, self._shapes, strict=True)]
         self._buf, self._eval = fn.buffer()
         for i, a in enumerate(self._in):
             self._buf.set_arg(i, memoryview(a))
@@ -140,6 +159,18 @@ class DenseCall:
             dst[:] = np.ravel(a, order="F")
         self._eval()
         return [o.reshape(c, r).T.copy() for o, (r, c) in zip(self._out, self._shapes, strict=True)]
+
+    def views(self, *args) -> list[np.ndarray]:
+        """Outputs at ``args`` as the buffers themselves, each in its output's shape.
+
+        No copies: each array is column-major (Fortran-contiguous, as LAPACK takes it),
+        valid until the next call, and may be overwritten by the caller (a factorisation
+        in place).
+        """
+        for dst, a in zip(self._in, args, strict=True):
+            dst[:] = np.ravel(a, order="F")
+        self._eval()
+        return self._views
 
 
 def _sym_matrices(model: Model):
@@ -266,6 +297,55 @@ class ModalVariances:
         m = Aall.shape[0]
         self._mats = DenseCall(_with_jacobians("cov_matrices", p, x, [Aall, Gall, Cm]))
         self.m = m
+        self._cov_sx = (p, x, model.nx + 1, ca.sparsify(Aall), Gall, Cm)
+        self._lyap = None  # the functions of the one-LU path, built when it is first taken
+
+    def _build_vech(self) -> None:
+        """The one-LU covariance path's functions of p (``_cov_vech``).
+
+        The filters' states (after the vehicle's and the road's) feed nothing back and their
+        block of A is constant: the operator is then block lower triangular with a constant
+        trailing block (inverted here once), and the unknowns of P's other blocks are
+        solved alone (where A has no such structure, all unknowns are solved together).
+        """
+        p, x, lead, Aall, Gall, Cm = self._cov_sx
+        m = self.m
+        if Aall[:lead, lead:].nnz() or ca.depends_on(Aall[lead:, lead:], p):
+            lead = m
+        for split in (lead, m):
+            vl = _VechLyapunov(m, split)
+            E, Dup = vl.selection(), vl.duplication()
+            K = E @ (ca.kron(ca.SX.eye(m), Aall) + ca.kron(Aall, ca.SX.eye(m))) @ Dup
+            nl = vl.n_lead
+            if K[:nl, nl:].nnz() == 0:  # block lower triangular (always so for lead = m)
+                try:
+                    inv = np.linalg.inv(np.array(ca.evalf(K[nl:, nl:]), dtype=float))
+                except np.linalg.LinAlgError:  # some λ_i + λ_j = 0 in the filters
+                    continue
+                break
+        self._vech, self._k_tt_inv = vl, inv
+        q = self._phi / 2.0
+        self._lyap = DenseCall(
+            ca.Function(
+                "cov_operator",
+                [p],
+                [ca.densify(K[:, :nl]), ca.densify(-q * E @ ca.vec(Gall @ Gall.T))],
+            )
+        )
+        pv = ca.SX.sym("pv", vl.n)
+        P = ca.reshape(Dup @ pv, m, m)
+        res = E @ ca.vec(Aall @ P + P @ Aall.T + q * (Gall @ Gall.T))
+        var = ca.sum2((Cm @ P) * Cm)
+        self._lyap_var = DenseCall(
+            ca.Function(
+                "cov_variances",
+                [p, pv],
+                [
+                    ca.densify(e)
+                    for e in (ca.jacobian(res, x), var, ca.jacobian(var, x), ca.jacobian(var, pv))
+                ],
+            )
+        )
 
     # ------------------------------------------------------------ evaluation
     def _unpack(self, pfull: np.ndarray, shapes):
@@ -420,6 +500,8 @@ class ModalVariances:
 
     def _cov(self, pfull, gradient):
         m, nch = self.m, self.n_ch
+        if m <= KRONECKER_MAX_STATES:
+            return self._cov_vech(pfull, gradient)
         (A, Gv, C), (dA, dG, dC) = self._unpack(pfull, [(m, m), (m, 1), (nch, m)])
         q = self._phi / 2.0
         lam, V, Vi = self._modes(A)
@@ -455,3 +537,91 @@ class ModalVariances:
             + 2.0 * q * np.einsum("pk,ok->op", dG[:, :, 0], SG)
         )
         return var, grad
+
+    def _cov_vech(self, pfull, gradient):
+        """The covariance path by one LU of the Lyapunov operator on symmetric matrices.
+
+        A P + P Aᵀ = -q g gᵀ in the m (m + 1) / 2 unknowns P_kl, k >= l
+        (``_VechLyapunov``; the operator and the right-hand side from one CasADi
+        function of p); the same factors solve A X + X Aᵀ = -I, whose solution is positive
+        definite exactly when A is asymptotically stable (Lyapunov), and, for the gradient,
+        the forward sensitivities: with r(x, vech P) = vech(A P + P Aᵀ + q g gᵀ) = 0,
+        K d(vech P)/dx = -∂r/∂x, and dσ²/dx = ∂σ²/∂x + ∂σ²/∂(vech P) d(vech P)/dx (the
+        partial derivatives exact, from a second CasADi function of p and vech P). No
+        eigenvectors, so a defective A needs no special case.
+        """
+        if self._lyap is None:
+            self._build_vech()
+        vl = self._vech
+        nl = vl.n_lead
+        Kl, rhs0 = self._lyap.views(pfull)  # (N, nl): [K_ll; K_tl]
+        lu, piv, info = lapack.dgetrf(Kl[:nl])
+        if info != 0:  # singular: some λ_i + λ_j = 0, so A is not asymptotically stable
+            return self._unstable(gradient)
+        rhs = np.empty((vl.n, 2), order="F")
+        rhs[:, 0] = rhs0[:, 0]
+        rhs[:, 1] = vl.minus_identity
+        sol = self._block_solve(lu, piv, Kl[nl:], rhs)
+        _, not_pd = lapack.dpotrf(sol[vl.full, 1], overwrite_a=1)  # Cholesky of X: A stable?
+        dres, var, dvar_x, dvar_p = self._lyap_var.views(pfull, sol[:, 0])
+        var = var[:, 0].copy()
+        if not_pd != 0 or not np.isfinite(var).all():
+            return self._unstable(gradient)
+        self.last_path = "kronecker"
+        if not gradient:
+            return var, None
+        dp = self._block_solve(lu, piv, Kl[nl:], -dres)  # (N, npar)
+        return var, dvar_x + dvar_p @ dp
+
+    def _unstable(self, gradient):
+        """No stationary RMS: NaN variances (and gradient), so a solver steps back."""
+        self.last_path = "unstable"
+        nan = np.full((self.n_ch, self.npar), np.nan) if gradient else None
+        return np.full(self.n_ch, np.nan), nan
+
+    def _block_solve(self, lu, piv, Ktl, b):
+        """[K_ll 0; K_tl K_tt] y = b: y_l by the LU of K_ll, y_t by the constant K_tt⁻¹."""
+        nl = self._vech.n_lead
+        y = np.empty_like(b)
+        y[:nl] = lapack.dgetrs(lu, piv, b[:nl])[0]
+        y[nl:] = self._k_tt_inv @ (b[nl:] - Ktl @ y[:nl])
+        return y
+
+
+class _VechLyapunov:
+    """The unknowns of A P + P Aᵀ = -Q for a symmetric m x m P: its entries P_kl, k >= l.
+
+    ``rows``, ``cols``: the N = m (m + 1) / 2 unknowns, those with l < ``lead`` first, then
+    the rest (both indices >= ``lead``), each group in row-major lower-triangle order;
+    ``full`` maps each (i, j) of the m x m matrix to its unknown. ``selection()`` and
+    ``duplication()`` are E and D with vech(X) = E vec(X) and vec(P) = D vech(P), so the
+    operator on the unknowns is E (I ⊗ A + A ⊗ I) D. Where A is block lower triangular
+    with its trailing block (indices >= ``lead``) constant, that operator is block lower
+    triangular in this order, with a constant trailing block.
+    """
+
+    def __init__(self, m: int, lead: int) -> None:
+        self.m, self.lead = m, lead
+        ri, rj = np.tril_indices(m)
+        first = rj < lead
+        ri = np.concatenate([ri[first], ri[~first]])
+        rj = np.concatenate([rj[first], rj[~first]])
+        n = ri.size
+        full = np.empty((m, m), dtype=np.intp)
+        full[ri, rj] = np.arange(n)
+        full[rj, ri] = np.arange(n)
+        self.rows, self.cols, self.full, self.n = ri, rj, full, n
+        self.n_lead = int(first.sum())
+        self.minus_identity = -(ri == rj).astype(float)
+
+    def selection(self) -> ca.DM:
+        """E (N x m²): vech(X) = E vec(X), vec column-major."""
+        cols = (self.cols * self.m + self.rows).tolist()
+        sp = ca.Sparsity.triplet(self.n, self.m * self.m, list(range(self.n)), cols)
+        return ca.DM(sp, 1.0)
+
+    def duplication(self) -> ca.DM:
+        """D (m² x N): vec(P) = D vech(P) for a symmetric P, vec column-major."""
+        m = self.m
+        sp = ca.Sparsity.triplet(m * m, self.n, list(range(m * m)), self.full.T.ravel().tolist())
+        return ca.DM(sp, 1.0)
