@@ -334,7 +334,7 @@ from collections.abc import Sequence
 from .. import __version__
 from .._resources import memory_limit, memory_limit_kept, set_memory_limit
 from ..errors import SuspoptError
-from . import check, demo, design, identify, linearize, mpc, road, simulate
+from . import check, demo, design, export, identify, linearize, mpc, road, simulate
 from .config import (
     DEFAULT_VEHICLE,
     DESIGN_KEYS,
@@ -369,7 +369,7 @@ __all__ = [
 CLIError.__module__ = __name__  # documented here: the public name is suspopt.cli.CLIError
 
 #: The sub-commands, in the order ``suspopt --help`` lists them.
-_SUBCOMMANDS = (demo, check, linearize, simulate, identify, design, road, mpc)
+_SUBCOMMANDS = (demo, check, linearize, simulate, identify, design, road, mpc, export)
 
 
 def parser() -> Parser:

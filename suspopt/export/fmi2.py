@@ -164,7 +164,9 @@ def _checked_path(path) -> Path:
         )
     p = Path(os.fspath(path)).expanduser()
     if p.suffix.lower() != ".fmu":
-        raise ValueError(f"{_WHERE}: path must end in .fmu (an FMU is a zip archive); got {str(p)!r}.")
+        raise ValueError(
+            f"{_WHERE}: path must end in .fmu (an FMU is a zip archive); got {str(p)!r}."
+        )
     if p.is_dir():
         raise ValueError(f"{_WHERE}: path {str(p)!r} is a folder; give the FMU's file name.")
     folder = p.parent if str(p.parent) else Path(".")
@@ -621,7 +623,9 @@ def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
                 z.write(library, f"binaries/{folder_name}/{ident}{suffix}")
                 for name in sorted(files):
                     z.writestr(f"sources/{name}", files[name])
-                z.writestr("documentation/licenses/fmi2_headers.txt", _package_file("fmi2/LICENSE.txt"))
+                z.writestr(
+                    "documentation/licenses/fmi2_headers.txt", _package_file("fmi2/LICENSE.txt")
+                )
             os.replace(partial, target)
         except BaseException:
             Path(partial).unlink(missing_ok=True)

@@ -50,13 +50,23 @@ typedef struct {
     casadi_int* iw;
     casadi_real* work;
     char msg[FMU_MSG];
+    char out[2 * FMU_MSG];
 } Instance;
 
+/* The message formatted here and passed as the logger's format with every '%' doubled:
+   a logger that formats it (as FMI 2.0 asks) and one that prints it as it is both show
+   the text. */
 static void vsay(Instance* s, fmi2Status status, const char* fmt, va_list ap) {
+    size_t i, j = 0;
     if (s->cb.logger == NULL) return;
     vsnprintf(s->msg, sizeof s->msg, fmt, ap);
+    for (i = 0; s->msg[i] != '\0' && j + 2 < sizeof s->out; ++i) {
+        if (s->msg[i] == '%') s->out[j++] = '%';
+        s->out[j++] = s->msg[i];
+    }
+    s->out[j] = '\0';
     s->cb.logger(s->cb.componentEnvironment, s->name, status,
-                 status == fmi2Warning ? "logStatusWarning" : "logStatusError", "%s", s->msg);
+                 status == fmi2Warning ? "logStatusWarning" : "logStatusError", s->out);
 }
 
 static void say(Instance* s, fmi2Status status, const char* fmt, ...) {
