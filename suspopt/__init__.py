@@ -37,7 +37,7 @@ from .models import (
 from .simulate import Trajectory, simulate
 
 if TYPE_CHECKING:
-    from . import control, design, hysteresis, linear, mpc, road
+    from . import control, design, export, hysteresis, linear, mpc, road
     from .linear import StateSpace, invariant_points, linearize
 
 #: Sub-packages and names imported on first use (``so.linear``, ``so.StateSpace``), so
@@ -46,6 +46,7 @@ if TYPE_CHECKING:
 _LAZY = {
     "control": (".control", None),
     "design": (".design", None),
+    "export": (".export", None),
     "hysteresis": (".hysteresis", None),
     "linear": (".linear", None),
     "mpc": (".mpc", None),
@@ -84,6 +85,7 @@ __all__ = [
     "control",
     "dampers",
     "design",
+    "export",
     "hysteresis",
     "full_car",
     "half_car",

@@ -31,6 +31,7 @@ EXPECTED_PAGES = {
     "passive-design",
     "semi-active-control",
     "dask-sweeps",
+    "fmu-export",
 }
 
 FENCE = re.compile(r"^```([\w-]*)[^\n]*\n(.*?)^```[ \t]*$", re.S | re.M)

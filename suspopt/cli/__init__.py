@@ -92,6 +92,13 @@ Subcommands
     two), prints the comparison table and writes it to ``DIR/comparison.csv`` (default
     ``out/mpc``). ``--vehicle`` names a vehicle file (``examples/full_car_semi_active.toml``)
     instead of the mpc file's ``[vehicle]`` table.
+``suspopt export fmu FILE.toml --out FILE.fmu [--dt-s 1e-3] [--substeps 1]``
+    Writes the vehicle as an FMI 2.0 co-simulation FMU (:func:`suspopt.export.fmu`):
+    inputs the damper commands and road inputs, outputs every named output, every
+    parameter tunable with its unit and range, the step ``--dt-s`` [s] (> 0) fixed, RK4
+    with ``--substeps`` (an integer in [1, 1000]) steps per step, as ``suspopt
+    simulate`` takes them. Needs a C compiler; the FMU's ``sources/`` rebuild it
+    elsewhere.
 
 Global options
 --------------
@@ -306,7 +313,8 @@ command range, with the valve lags) must be resolvable by the closed loop's RK4 
 Where the code is
 -----------------
 One module per sub-command (:mod:`.demo`, :mod:`.check`, :mod:`.linearize`, :mod:`.simulate`,
-:mod:`.identify`, :mod:`.design`, :mod:`.road`, :mod:`.mpc`), each with ``add(sub)``
+:mod:`.identify`, :mod:`.design`, :mod:`.road`, :mod:`.mpc`, :mod:`.export`), each with
+``add(sub)``
 (its parser, flags and help) and ``run(args) -> int``. Input files are read and checked
 by the config layer, :mod:`suspopt.cli.config` (one module per file kind, declarative
 key tables, units and ranges from the models' ``ParamInfo``); flags by

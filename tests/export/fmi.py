@@ -72,7 +72,12 @@ class Slave:
         Y = np.empty((len(y_names), idx.size))
         w_vr = [self.vr[n] for n in w_names]
         for j, k in enumerate(idx):
-            self.set({**dict(zip(u_names, U[:, k])), **dict(zip(w_names, W[:, k]))})
+            self.set(
+                {
+                    **dict(zip(u_names, U[:, k], strict=True)),
+                    **dict(zip(w_names, W[:, k], strict=True)),
+                }
+            )
             if j + 1 < idx.size:
                 h = t[idx[j + 1]] - t[k]
                 slope = (W[:, idx[j + 1]] - W[:, k]) / h

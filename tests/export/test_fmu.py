@@ -172,7 +172,7 @@ def test_fmu_equals_simulate_at_the_samples(built, name):
     ref = suspopt.simulate(model, t, w=w, u=u or None, method="rk4", substeps=substeps)
     Y = _fmu_run(path, model, t, W, U)
     assert np.all(_relative_error(Y, ref.y) < 1e-8), dict(
-        zip(model.output_names, _relative_error(Y, ref.y))
+        zip(model.output_names, _relative_error(Y, ref.y), strict=True)
     )
     # the run is not trivial: every body and wheel moves, the nonlinear laws switch
     assert np.ptp(ref["body_acc"]) > 0.1
@@ -225,7 +225,7 @@ def test_a_parameter_tuned_between_steps(built):
         w_vr = [s.vr[n] for n in names]
         Y2 = np.empty((model.ny, t.size - mid))
         for j, k in enumerate(range(mid, t.size)):
-            s.set(dict(zip(names, W[:, k])))
+            s.set(dict(zip(names, W[:, k], strict=True)))
             if k + 1 < t.size:
                 s.slave.setRealInputDerivatives(
                     w_vr, [1] * len(w_vr), list((W[:, k + 1] - W[:, k]) / DT)
@@ -247,7 +247,7 @@ def test_a_step_of_two_dt_takes_two_steps(built):
     _, _, W, U = _inputs(model, t)
     W_lin = W.copy()
     W_lin[:, 1::2] = 0.5 * (W[:, :-1:2] + W[:, 2::2])
-    w = dict(zip(model.disturbance_names, W_lin))
+    w = dict(zip(model.disturbance_names, W_lin, strict=True))
     ref = suspopt.simulate(model, t, w=w, method="rk4", substeps=substeps)
     Y = _fmu_run(path, model, t, W, U, stride=2)
     assert np.all(_relative_error(Y, ref.y[:, ::2]) < 1e-8)
@@ -271,7 +271,7 @@ def test_a_parameter_outside_its_range_is_refused(built):
             s.set({"ms": 300.0, "c_bump": -1e-9})
         assert s.get(["ms", "c_bump"]).tolist() == [model.params["ms"], model.params["c_bump"]]
         assert ">= 0 [N s/m]" in s.log[-1][1]
-        s.set({"c_bump": 0.0})  # the bound is admitted (strict=False)
+        s.set({"c_bump": 0.0})  # the bound is admitted (strict=True)
         assert s.get(["c_bump"])[0] == 0.0
     finally:
         s.close()
