@@ -93,12 +93,12 @@ Subcommands
     ``out/mpc``). ``--vehicle`` names a vehicle file (``examples/full_car_semi_active.toml``)
     instead of the mpc file's ``[vehicle]`` table.
 ``suspopt export fmu FILE.toml --out FILE.fmu [--dt-s 1e-3] [--substeps 1]``
-    Writes the vehicle as an FMI 2.0 co-simulation FMU (:func:`suspopt.export.fmu`):
-    inputs the damper commands and road inputs, outputs every named output, every
-    parameter tunable with its unit and range, the step ``--dt-s`` [s] (> 0) fixed, RK4
-    with ``--substeps`` (an integer in [1, 1000]) steps per step, as ``suspopt
-    simulate`` takes them. Needs a C compiler; the FMU's ``sources/`` rebuild it
-    elsewhere.
+    Writes the vehicle as an FMI 2.0 FMU for co-simulation and model exchange
+    (:func:`suspopt.export.fmu`): inputs the damper commands and road inputs, outputs
+    every named output, every parameter tunable with its unit and range; in
+    co-simulation the step ``--dt-s`` [s] (> 0) fixed, RK4 with ``--substeps`` (an
+    integer in [1, 1000]) steps per step, as ``suspopt simulate`` takes them. Needs a C
+    compiler; the FMU's ``sources/`` rebuild it elsewhere.
 
 Global options
 --------------

@@ -1,4 +1,4 @@
-"""``suspopt export fmu``: a vehicle file's model as an FMI 2.0 co-simulation FMU.
+"""``suspopt export fmu``: a vehicle file's model as an FMI 2.0 FMU.
 
 The FMU is :func:`suspopt.export.fmu`'s (its docstring says what the FMU does: inputs,
 outputs, parameters, step, failure behaviour); this module checks the flags, builds the
@@ -31,7 +31,8 @@ EXPORT_FLAGS: Mapping[str, Key] = MappingProxyType(
 _METAVARS = {"--dt-s": "S", "--substeps": "N"}
 
 _EPILOG = (
-    "The FMU (FMI 2.0, co-simulation) takes suspopt simulate's RK4 step: inputs the "
+    "The FMU (FMI 2.0, co-simulation and model exchange) takes suspopt simulate's RK4 "
+    "step in co-simulation and gives the model's right-hand side in model exchange: inputs the "
     "damper commands (held over a step) and the road inputs zr[<wheel>] [m], "
     "zr_dot[<wheel>] [m/s] (linear over a step with their derivatives), outputs every "
     "named output, the states as local variables, every parameter tunable with its unit "
@@ -53,9 +54,10 @@ def add(sub) -> None:
     p = subparser(
         sub,
         "export",
-        help="a vehicle as an FMI 2.0 co-simulation FMU",
+        help="a vehicle as an FMI 2.0 FMU (co-simulation and model exchange)",
         description=(
-            "Export a vehicle file's model as an FMI 2.0 co-simulation FMU (suspopt export "
+            "Export a vehicle file's model as an FMI 2.0 FMU, co-simulation and model "
+            "exchange (suspopt export "
             "fmu FILE.toml --out FILE.fmu)."
         ),
         epilog=_EPILOG,
@@ -113,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
             with out.open(out_path, "wb") as fh:
                 fh.write(built.read_bytes())
         say(
-            f"{model.name} from {args.vehicle}: FMI 2.0 co-simulation FMU, step "
+            f"{model.name} from {args.vehicle}: FMI 2.0 FMU (co-simulation, model exchange), step "
             f"{f['--dt-s']:g} s ({f['--substeps']} RK4 step{'s' if f['--substeps'] > 1 else ''} "
             f"each); {model.nu} control and {model.nw} road inputs, {model.ny} outputs, "
             f"{model.nx} states, {len(model.param_names)} parameters"

@@ -1,4 +1,4 @@
-"""Vehicle models out of suspopt: an FMI 2.0 co-simulation FMU of any model (:func:`fmu`).
+"""Vehicle models out of suspopt: an FMI 2.0 FMU of any model (:func:`fmu`).
 
 Examples
 --------

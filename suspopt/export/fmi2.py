@@ -1,4 +1,4 @@
-"""Any vehicle model as an FMI 2.0 co-simulation FMU (:func:`fmu`).
+"""Any vehicle model as an FMI 2.0 FMU, co-simulation and model exchange (:func:`fmu`).
 
 The FMU is a zip archive of ``modelDescription.xml``, ``binaries/<platform>/<id>.so``
 (compiled here with the machine's C compiler), ``sources/`` (every C file and header the
@@ -231,7 +231,7 @@ def _quiet_unused(src: str) -> str:
     return "\n".join(out) + "\n"
 
 
-def _functions(model: Model, substeps: int) -> tuple[ca.Function, ca.Function]:
+def _functions(model: Model, substeps: int) -> tuple[ca.Function, ...]:
     step = rk4_step(model, substeps)
     x = ca.SX.sym("x", model.nx)
     w0, w1, h = ca.SX.sym("w0", model.nw), ca.SX.sym("w1", model.nw), ca.SX.sym("h")
@@ -239,11 +239,12 @@ def _functions(model: Model, substeps: int) -> tuple[ca.Function, ca.Function]:
         "fmu_step", [x, model.u, w0, w1, h, model.p], [step(x, model.u, w0, w1, h, model.p)]
     )
     fout = ca.Function("fmu_out", [model.x, model.u, model.w, model.p], [ca.densify(model.y)])
-    return fstep, fout
+    fode = ca.Function("fmu_ode", [model.x, model.u, model.w, model.p], [ca.densify(model.xdot)])
+    return fstep, fout, fode
 
 
 def _generated(model: Model, substeps: int) -> tuple[str, str]:
-    """(model.c, model.h): CasADi's C of the step and the outputs."""
+    """(model.c, model.h): CasADi's C of the step, the outputs and the right-hand side."""
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator("model.c", {"with_header": True})
         for f in _functions(model, substeps):
@@ -260,8 +261,14 @@ def _names(model: Model) -> list[str]:
         *model.disturbance_names,
         *model.output_names,
         *model.state_names,
+        *_derivative_names(model),
         *model.param_names,
     ]
+
+
+def _derivative_names(model: Model) -> list[str]:
+    """``der(<state>)``, the FMI convention for a state's derivative."""
+    return [f"der({n})" for n in model.state_names]
 
 
 def _config(model: Model, ident: str, guid: str, dt: float, substeps: int) -> str:
@@ -281,7 +288,7 @@ def _config(model: Model, ident: str, guid: str, dt: float, substeps: int) -> st
         f"#define FMU_SUBSTEPS {substeps} /* RK4 steps per FMU_DT, inside fmu_step */\n"
         f"#define FMU_NU {model.nu}\n#define FMU_NW {model.nw}\n#define FMU_NY {model.ny}\n"
         f"#define FMU_NX {model.nx}\n#define FMU_NP {len(model.param_names)}\n\n"
-        "/* every variable's name by value reference (u, w, y, x, p), then a spare entry */\n"
+        "/* every variable's name by value reference (u, w, y, x, der(x), p), then a spare */\n"
         + table("char* const", "fmu_names", [_c_string(n) for n in _names(model)], '""')
         + table("double", "fmu_param_start", [_c_double(v) for v in starts], "0.0")
         + table("double", "fmu_param_lower", [_c_double(i.lower) for i in info], "0.0")
@@ -341,8 +348,7 @@ def _description(model: Model, ident: str, dt: float, substeps: int, guid: str) 
             "numberOfEventIndicators": "0",
         },
     )
-    cs = ET.SubElement(
-        root,
+    cs = ET.Element(
         "CoSimulation",
         {
             "modelIdentifier": ident,
@@ -357,9 +363,24 @@ def _description(model: Model, ident: str, dt: float, substeps: int, guid: str) 
             "providesDirectionalDerivative": "false",
         },
     )
-    files = ET.SubElement(cs, "SourceFiles")
-    for name in ("model.c", "fmu.c"):
-        ET.SubElement(files, "File", {"name": name})
+    me = ET.SubElement(
+        root,
+        "ModelExchange",
+        {
+            "modelIdentifier": ident,
+            "completedIntegratorStepNotNeeded": "true",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "false",
+            "canGetAndSetFMUstate": "false",
+            "canSerializeFMUstate": "false",
+            "providesDirectionalDerivative": "false",
+        },
+    )
+    root.append(cs)  # after ModelExchange, as the schema orders them
+    for part in (me, cs):
+        files = ET.SubElement(part, "SourceFiles")
+        for name in ("model.c", "fmu.c"):
+            ET.SubElement(files, "File", {"name": name})
     defs = ET.SubElement(root, "UnitDefinitions")
     for u in units:
         el = ET.SubElement(defs, "Unit", {"name": u})
@@ -395,13 +416,20 @@ def _description(model: Model, ident: str, dt: float, substeps: int, guid: str) 
         outputs.append(vr + 1)
         el = variable(name, {"causality": "output", "variability": "continuous"}, "output")
         _real(el)
+    states = []
     for name in model.state_names:
+        states.append(vr + 1)
         el = variable(
             name,
             {"causality": "local", "variability": "continuous", "initial": "exact"},
             "state; settable before fmi2ExitInitializationMode (the initial state)",
         )
         _real(el, start="0.0")
+    rates = []
+    for name, index in zip(_derivative_names(model), states, strict=True):
+        rates.append(vr + 1)
+        el = variable(name, {"causality": "local", "variability": "continuous"}, "state derivative")
+        _real(el, derivative=str(index))
     for name, i in zip(model.param_names, info, strict=True):
         el = variable(
             name,
@@ -411,9 +439,13 @@ def _description(model: Model, ident: str, dt: float, substeps: int, guid: str) 
         lower = "" if (i.strict or i.lower == -math.inf) else repr(float(i.lower))
         _real(el, start=repr(float(model.params[name])), unit=i.unit, min=lower)
     ms = ET.SubElement(root, "ModelStructure")
-    for tag in ("Outputs", "InitialUnknowns"):
+    for tag, indices in (
+        ("Outputs", outputs),
+        ("Derivatives", rates),
+        ("InitialUnknowns", outputs + rates),
+    ):
         block = ET.SubElement(ms, tag)
-        for index in outputs:
+        for index in indices:
             ET.SubElement(block, "Unknown", {"index": str(index)})
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, "unicode") + "\n"
@@ -462,11 +494,13 @@ def _compile(cc: str, folder: Path, library: Path) -> None:
 
 
 def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
-    """Write ``model`` as an FMI 2.0 co-simulation FMU.
+    """Write ``model`` as an FMI 2.0 FMU for co-simulation and model exchange.
 
-    The FMU takes the steps :func:`suspopt.simulate` takes with ``method="rk4"`` and
-    ``substeps``, on a grid of step ``dt``: driven with the same inputs it gives the
-    same outputs at the sample points (to rounding).
+    For co-simulation the FMU takes the steps :func:`suspopt.simulate` takes with
+    ``method="rk4"`` and ``substeps``, on a grid of step ``dt``: driven with the same
+    inputs it gives the same outputs at the sample points (to rounding). For model
+    exchange it gives the model's own right-hand side (``model.ode``, the laws as they
+    are, non-smooth ones included) to the importer's integrator.
 
     What the FMU is, for whoever drives it:
 
@@ -475,7 +509,8 @@ def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
       (``zr`` [m], ``zr_dot`` [m/s], per wheel) as ``causality="input"``, start 0; every
       named output as ``causality="output"``; the states as ``causality="local"``,
       ``initial="exact"``, start 0 (static equilibrium), settable before
-      ``fmi2ExitInitializationMode`` (the initial state); every model parameter as
+      ``fmi2ExitInitializationMode`` (the initial state), then their derivatives
+      ``der(<state>)`` (readable in both interfaces); every model parameter as
       ``causality="parameter"``, ``variability="tunable"``, start its default,
       ``unit`` from ``ParamInfo`` (declared in ``UnitDefinitions``, with SI base units
       where the unit's symbols are known), description its meaning and admissible
@@ -501,12 +536,18 @@ def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
     - **Failure**: a non-finite state after a step is ``fmi2Error``, logged with the
       state and time; the FMU keeps the last finite state, enters its error state
       (only ``fmi2GetReal``, ``fmi2Reset`` and ``fmi2FreeInstance`` then work).
+    - **Model exchange**: the continuous states are the model's states, their
+      derivatives ``model.ode`` at the state, inputs and parameters last set; no event
+      indicators, no time events, nominal 1 for every state
+      (``completedIntegratorStepNotNeeded``). A non-finite state set or derivative
+      computed is ``fmi2Error``, logged. The co-simulation functions (``fmi2DoStep``,
+      ``fmi2SetRealInputDerivatives``) refuse a model-exchange instance, and the other
+      way round.
     - **Memory**: allocated in ``fmi2Instantiate`` only (through the environment's
-      ``allocateMemory``); no allocation in ``fmi2DoStep``; C99, no global state, any
-      number of instances.
-    - Not provided: model exchange (the FMU is co-simulation only), FMU state get/set,
-      directional derivatives, output derivatives. The closed loop (vehicle plus an
-      exported controller) is not exported here.
+      ``allocateMemory``); no allocation in ``fmi2DoStep`` or any later call; C99, no
+      global state, any number of instances.
+    - Not provided: FMU state get/set, directional derivatives, output derivatives.
+      The closed loop (vehicle plus an exported controller) is not exported here.
 
     The binary is built for this machine (``binaries/linux64`` on 64-bit Linux) with
     ``-std=c99 -Wall -Wextra -Werror``; ``sources/`` holds everything to rebuild it

@@ -1,12 +1,14 @@
-/* The FMI 2.0 co-simulation interface of a suspopt vehicle model, written by
-   suspopt.export.fmu. The same file serves every model: the model's sizes, names,
-   parameter defaults and ranges are in fmu_config.h, its step and outputs are CasADi's
+/* The FMI 2.0 interface (co-simulation and model exchange) of a suspopt vehicle model,
+   written by suspopt.export.fmu. The same file serves every model: the model's sizes,
+   names, parameter defaults and ranges are in fmu_config.h, its functions are CasADi's
    generated C in model.c (model.h): fmu_step(x, u, w0, w1, h, p) -> x_next, classical
    RK4 with FMU_SUBSTEPS steps per interval, the road inputs linear in between, the
-   control inputs held; fmu_out(x, u, w, p) -> y.
+   control inputs held (co-simulation); fmu_ode(x, u, w, p) -> x' (model exchange);
+   fmu_out(x, u, w, p) -> y.
 
    Value references: [0, NU) the control inputs u, [NU, NU+NW) the road inputs w, then
-   the outputs y, the states x and the parameters p, in the model's order.
+   the outputs y, the states x, their derivatives and the parameters p, in the model's
+   order.
 
    Behaviour (see suspopt.export.fmu's docstring): a doStep of k * FMU_DT takes k steps
    of FMU_DT; any other step size, a communication point that is not the FMU's time, a
@@ -27,7 +29,8 @@
 #define VR_W (VR_U + FMU_NU)
 #define VR_Y (VR_W + FMU_NW)
 #define VR_X (VR_Y + FMU_NY)
-#define VR_P (VR_X + FMU_NX)
+#define VR_DX (VR_X + FMU_NX)
+#define VR_P (VR_DX + FMU_NX)
 #define FMU_NV (VR_P + FMU_NP)
 #define FMU_MSG 1024
 
@@ -37,10 +40,11 @@ typedef struct {
     fmi2CallbackFunctions cb;
     char* name;
     Phase phase;
+    fmi2Type type;
     fmi2Boolean logging;
     double time;
     /* one spare slot each: no array has size zero (a model without control inputs) */
-    double x[FMU_NX + 1], xn[FMU_NX + 1];
+    double x[FMU_NX + 1], xn[FMU_NX + 1], dx[FMU_NX + 1];
     double u[FMU_NU + 1];
     double w[FMU_NW + 1], wd[FMU_NW + 1], w0[FMU_NW + 1], w1[FMU_NW + 1];
     double y[FMU_NY + 1];
@@ -106,9 +110,14 @@ static fmi2Status wrong_phase(Instance* s, const char* fn) {
     return fmi2Error;
 }
 
+static fmi2Status for_type(Instance* s, const char* fn) {
+    return err(s, "%s is not a function of this instance's interface (%s)", fn,
+               s->type == fmi2CoSimulation ? "co-simulation" : "model exchange");
+}
+
 static void defaults(Instance* s) {
     int i;
-    for (i = 0; i <= FMU_NX; ++i) s->x[i] = s->xn[i] = 0.0;
+    for (i = 0; i <= FMU_NX; ++i) s->x[i] = s->xn[i] = s->dx[i] = 0.0;
     for (i = 0; i <= FMU_NU; ++i) s->u[i] = 0.0;
     for (i = 0; i <= FMU_NW; ++i) s->w[i] = s->wd[i] = s->w0[i] = s->w1[i] = 0.0;
     for (i = 0; i <= FMU_NY; ++i) s->y[i] = 0.0;
@@ -125,6 +134,19 @@ static void outputs(Instance* s) {
     s->arg[3] = s->p;
     s->res[0] = s->y;
     fmu_out(s->arg, s->res, s->iw, s->work, 0);
+}
+
+static void derivatives(Instance* s) {
+    s->arg[0] = s->x;
+    s->arg[1] = s->u;
+    s->arg[2] = s->w;
+    s->arg[3] = s->p;
+    s->res[0] = s->dx;
+    fmu_ode(s->arg, s->res, s->iw, s->work, 0);
+}
+
+static casadi_int larger(casadi_int a, casadi_int b, casadi_int c) {
+    return a > b ? (a > c ? a : c) : (b > c ? b : c);
 }
 
 /* ------------------------------------------------------------------ common functions */
@@ -147,7 +169,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               const fmi2CallbackFunctions* functions, fmi2Boolean visible,
                               fmi2Boolean loggingOn) {
     Instance* s;
-    casadi_int a1, r1, i1, w1, a2, r2, i2, w2;
+    casadi_int a1, r1, i1, w1, a2, r2, i2, w2, a3, r3, i3, w3;
     size_t len;
     (void)fmuResourceLocation;
     (void)visible;
@@ -162,13 +184,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->name = (char*)functions->allocateMemory(len + 1, 1);
     fmu_step_work(&a1, &r1, &i1, &w1);
     fmu_out_work(&a2, &r2, &i2, &w2);
-    s->arg = (const casadi_real**)functions->allocateMemory(
-        (size_t)(a1 > a2 ? a1 : a2) + 1, sizeof(casadi_real*));
-    s->res = (casadi_real**)functions->allocateMemory((size_t)(r1 > r2 ? r1 : r2) + 1,
+    fmu_ode_work(&a3, &r3, &i3, &w3);
+    s->arg = (const casadi_real**)functions->allocateMemory((size_t)larger(a1, a2, a3) + 1,
+                                                            sizeof(casadi_real*));
+    s->res = (casadi_real**)functions->allocateMemory((size_t)larger(r1, r2, r3) + 1,
                                                       sizeof(casadi_real*));
-    s->iw = (casadi_int*)functions->allocateMemory((size_t)(i1 > i2 ? i1 : i2) + 1,
+    s->iw = (casadi_int*)functions->allocateMemory((size_t)larger(i1, i2, i3) + 1,
                                                    sizeof(casadi_int));
-    s->work = (casadi_real*)functions->allocateMemory((size_t)(w1 > w2 ? w1 : w2) + 1,
+    s->work = (casadi_real*)functions->allocateMemory((size_t)larger(w1, w2, w3) + 1,
                                                       sizeof(casadi_real));
     if (s->name == NULL || s->arg == NULL || s->res == NULL || s->iw == NULL || s->work == NULL) {
         fmi2FreeInstance(s);
@@ -176,9 +199,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     memcpy(s->name, instanceName != NULL ? instanceName : FMU_ID, len + 1);
     defaults(s);
-    if (fmuType != fmi2CoSimulation) {
-        say(s, fmi2Error, "fmi2Instantiate: this FMU is for co-simulation only (fmuType "
-            "fmi2CoSimulation); model exchange is not provided");
+    s->type = fmuType;
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        say(s, fmi2Error, "fmi2Instantiate: fmuType %d is neither fmi2ModelExchange nor "
+            "fmi2CoSimulation", (int)fmuType);
         fmi2FreeInstance(s);
         return NULL;
     }
@@ -257,7 +281,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                        fmi2Real value[]) {
     Instance* s = (Instance*)c;
     size_t i;
-    int computed = 0;
+    int computed = 0, rates = 0;
     if (s == NULL) return fmi2Error; /* also in the error state: the last finite state */
     if (nvr > 0 && (vr == NULL || value == NULL))
         return err(s, "%s: vr or value is NULL", "fmi2GetReal");
@@ -273,8 +297,12 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             if (!computed) outputs(s);
             computed = 1;
             value[i] = s->y[r - VR_Y];
-        } else if (r < VR_P) value[i] = s->x[r - VR_X];
-        else value[i] = s->p[r - VR_P];
+        } else if (r < VR_DX) value[i] = s->x[r - VR_X];
+        else if (r < VR_P) {
+            if (!rates) derivatives(s);
+            rates = 1;
+            value[i] = s->dx[r - VR_DX];
+        } else value[i] = s->p[r - VR_P];
     }
     return fmi2OK;
 }
@@ -297,7 +325,10 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (r >= VR_Y && r < VR_X)
             return err(s, "fmi2SetReal: %s is an output and cannot be set",
                         name_of(r));
-        if (r >= VR_X && r < VR_P && s->phase == STEP)
+        if (r >= VR_DX && r < VR_P)
+            return err(s, "fmi2SetReal: %s is a state derivative and cannot be set",
+                       name_of(r));
+        if (r >= VR_X && r < VR_DX && s->phase == STEP)
             return err(s, "fmi2SetReal: the state %s can be set only before "
                         "fmi2ExitInitializationMode (it is the initial state)",
                         name_of(r));
@@ -319,7 +350,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         else if (r < VR_Y) {
             s->w[r - VR_W] = value[i];
             s->wd[r - VR_W] = 0.0; /* a new value: held until a derivative is set */
-        } else if (r < VR_P) s->x[r - VR_X] = value[i];
+        } else if (r < VR_DX) s->x[r - VR_X] = value[i];
         else s->p[r - VR_P] = value[i];
     }
     return fmi2OK;
@@ -457,6 +488,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     size_t i;
     fmi2Status status = fmi2OK;
     if (!usable(s, "fmi2SetRealInputDerivatives")) return fmi2Error;
+    if (s->type != fmi2CoSimulation) return for_type(s, "fmi2SetRealInputDerivatives");
     if (nvr > 0 && (vr == NULL || order == NULL || value == NULL))
         return err(s, "%s: vr, order or value is NULL", "fmi2SetRealInputDerivatives");
     if (s->phase != INITIALIZATION && s->phase != STEP)
@@ -494,6 +526,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     int i;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!usable(s, "fmi2DoStep")) return fmi2Error;
+    if (s->type != fmi2CoSimulation) return for_type(s, "fmi2DoStep");
     if (s->phase != STEP) return wrong_phase(s, "fmi2DoStep");
     ratio = communicationStepSize / FMU_DT;
     k_real = floor(ratio + 0.5);
@@ -575,4 +608,142 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind kind, fmi2S
     (void)kind;
     (void)value;
     return not_provided(c, "fmi2GetStringStatus");
+}
+
+/* ------------------------------------------------------------------ model exchange */
+/* The model's own right-hand side (fmu_ode) at the state, inputs and parameters last set;
+   no events, no event indicators, every state of nominal size 1. */
+static int me_usable(Instance* s, const char* fn) {
+    if (!usable(s, fn)) return 0;
+    if (s->type != fmi2ModelExchange) {
+        for_type(s, fn);
+        return 0;
+    }
+    return 1;
+}
+
+static int running(Instance* s, const char* fn) {
+    if (s->phase == STEP) return 1;
+    wrong_phase(s, fn);
+    return 0;
+}
+
+static int sized(Instance* s, const char* fn, size_t n, size_t expected) {
+    if (n == expected) return 1;
+    say(s, fmi2Error, "%s: %lu values asked for; the model has %lu", fn, (unsigned long)n,
+        (unsigned long)expected);
+    return 0;
+}
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    Instance* s = (Instance*)c;
+    if (!me_usable(s, "fmi2EnterEventMode") || !running(s, "fmi2EnterEventMode"))
+        return fmi2Error;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo* eventInfo) {
+    Instance* s = (Instance*)c;
+    if (!me_usable(s, "fmi2NewDiscreteStates") || !running(s, "fmi2NewDiscreteStates"))
+        return fmi2Error;
+    if (eventInfo == NULL) return err(s, "fmi2NewDiscreteStates: eventInfo is NULL");
+    eventInfo->newDiscreteStatesNeeded = fmi2False;
+    eventInfo->terminateSimulation = fmi2False;
+    eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
+    eventInfo->valuesOfContinuousStatesChanged = fmi2False;
+    eventInfo->nextEventTimeDefined = fmi2False;
+    eventInfo->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    Instance* s = (Instance*)c;
+    if (!me_usable(s, "fmi2EnterContinuousTimeMode") ||
+        !running(s, "fmi2EnterContinuousTimeMode"))
+        return fmi2Error;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c,
+                                       fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean* enterEventMode,
+                                       fmi2Boolean* terminateSimulation) {
+    Instance* s = (Instance*)c;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!me_usable(s, "fmi2CompletedIntegratorStep") ||
+        !running(s, "fmi2CompletedIntegratorStep"))
+        return fmi2Error;
+    if (enterEventMode == NULL || terminateSimulation == NULL)
+        return err(s, "fmi2CompletedIntegratorStep: a result pointer is NULL");
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    Instance* s = (Instance*)c;
+    if (!me_usable(s, "fmi2SetTime")) return fmi2Error;
+    if (!isfinite(time)) return err(s, "fmi2SetTime: time = %.17g is not finite", time);
+    s->time = time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    Instance* s = (Instance*)c;
+    size_t i;
+    if (!me_usable(s, "fmi2SetContinuousStates")) return fmi2Error;
+    if (s->phase != INITIALIZATION && s->phase != STEP)
+        return wrong_phase(s, "fmi2SetContinuousStates");
+    if (!sized(s, "fmi2SetContinuousStates", nx, FMU_NX)) return fmi2Error;
+    if (nx > 0 && x == NULL) return err(s, "fmi2SetContinuousStates: x is NULL");
+    for (i = 0; i < nx; ++i)
+        if (!isfinite(x[i]))
+            return err(s, "fmi2SetContinuousStates: the state %s = %.17g is not finite",
+                       fmu_names[VR_X + i], x[i]);
+    for (i = 0; i < nx; ++i) s->x[i] = x[i];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    Instance* s = (Instance*)c;
+    size_t i;
+    if (!me_usable(s, "fmi2GetContinuousStates")) return fmi2Error;
+    if (!sized(s, "fmi2GetContinuousStates", nx, FMU_NX)) return fmi2Error;
+    if (nx > 0 && x == NULL) return err(s, "fmi2GetContinuousStates: x is NULL");
+    for (i = 0; i < nx; ++i) x[i] = s->x[i];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives_[], size_t nx) {
+    Instance* s = (Instance*)c;
+    size_t i;
+    if (!me_usable(s, "fmi2GetDerivatives")) return fmi2Error;
+    if (!sized(s, "fmi2GetDerivatives", nx, FMU_NX)) return fmi2Error;
+    if (nx > 0 && derivatives_ == NULL) return err(s, "fmi2GetDerivatives: derivatives is NULL");
+    derivatives(s);
+    for (i = 0; i < nx; ++i) {
+        if (!isfinite(s->dx[i]))
+            return err(s, "fmi2GetDerivatives: the derivative of %s is not finite (%g) at "
+                       "t = %.17g s", fmu_names[VR_X + i], s->dx[i], s->time);
+        derivatives_[i] = s->dx[i];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    Instance* s = (Instance*)c;
+    (void)eventIndicators;
+    if (!me_usable(s, "fmi2GetEventIndicators")) return fmi2Error;
+    return sized(s, "fmi2GetEventIndicators", ni, 0) ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    Instance* s = (Instance*)c;
+    size_t i;
+    if (!me_usable(s, "fmi2GetNominalsOfContinuousStates")) return fmi2Error;
+    if (!sized(s, "fmi2GetNominalsOfContinuousStates", nx, FMU_NX)) return fmi2Error;
+    if (nx > 0 && x_nominal == NULL)
+        return err(s, "fmi2GetNominalsOfContinuousStates: x_nominal is NULL");
+    for (i = 0; i < nx; ++i) x_nominal[i] = 1.0;
+    return fmi2OK;
 }

@@ -8,6 +8,7 @@ to the next sample (linear in between, as ``simulate`` takes it).
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 import shutil
@@ -137,9 +138,16 @@ def test_variables_parameters_and_units(built, name):
         *model.disturbance_names,
         *model.output_names,
         *model.state_names,
+        *[f"der({n})" for n in model.state_names],
         *model.param_names,
     ]
     assert [int(svs[n].get("valueReference")) for n in order] == list(range(len(order)))
+    for n in model.state_names:  # der(x) names its state by 1-based index
+        assert int(svs[f"der({n})"].find("Real").get("derivative")) == order.index(n) + 1
+    me = root.find("ModelExchange")
+    assert me.get("modelIdentifier") == ident
+    derivatives = [int(u.get("index")) for u in root.find("ModelStructure/Derivatives")]
+    assert derivatives == [order.index(f"der({n})") + 1 for n in model.state_names]
     for n in model.output_names:
         assert svs[n].get("causality") == "output"
     for n in (*model.input_names, *model.disturbance_names):
@@ -366,6 +374,81 @@ def test_fmpy_simulate_fmu_runs_it(built):
         fmpy.simulate_fmu(str(path), stop_time=0.01, output_interval=1.5 * DT)
 
 
+# ------------------------------------------------------------------ model exchange
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_model_exchange_derivatives_are_the_models(built, name):
+    """At random states and inputs, fmi2GetDerivatives and der(x) are model.ode
+    (CasADi's virtual machine); the outputs are model.out."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    model, _, path = built[name]
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    me = FMU2Model(
+        guid=md.guid,
+        unzipDirectory=extract(str(path)),
+        modelIdentifier=md.modelExchange.modelIdentifier,
+        instanceName="me",
+    )
+    me.instantiate()
+    try:
+        me.setupExperiment(startTime=0.0)
+        me.enterInitializationMode()
+        me.exitInitializationMode()
+        me.newDiscreteStates()
+        me.enterContinuousTimeMode()
+        rng = np.random.default_rng(7)
+        p = model.param_values()
+        dx = (ctypes.c_double * model.nx)()
+        inputs = [vr[n] for n in (*model.input_names, *model.disturbance_names)]
+        for _ in range(5):
+            x = rng.normal(scale=0.05, size=model.nx)
+            u = rng.uniform(300.0, 4000.0, size=model.nu)
+            w = rng.normal(scale=0.05, size=model.nw)
+            me.setTime(0.1)
+            me.setContinuousStates((ctypes.c_double * model.nx)(*x), model.nx)
+            if inputs:
+                me.setReal(inputs, [*u, *w])
+            me.getDerivatives(dx, model.nx)
+            ref = np.array(model.ode(x, u, w, p)).ravel()
+            assert np.allclose(np.array(dx), ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+            der = me.getReal([vr[f"der({n})"] for n in model.state_names])
+            assert np.allclose(der, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+            y = me.getReal([vr[n] for n in model.output_names])
+            yref = np.array(model.out(x, u, w, p)).ravel()
+            assert np.allclose(y, yref, rtol=1e-12, atol=1e-12 * np.abs(yref).max())
+        do_step = me.dll.fmi2DoStep  # a co-simulation function: FMU2Model has no wrapper
+        do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+        do_step.restype = ctypes.c_int
+        assert do_step(me.component, 0.0, DT, 1) == ERROR
+        with pytest.raises(FMICallException):
+            me.setContinuousStates((ctypes.c_double * model.nx)(*([math.nan] * model.nx)), model.nx)
+    finally:
+        me.freeInstance()
+
+
+def test_model_exchange_under_fmpys_cvode(car, tmp_path):
+    """FMPy's CVode on the FMU's right-hand side: the linear car's step response as
+    simulate's exact discretisation gives it."""
+    path = export.fmu(car, tmp_path / "car.fmu", dt=DT)
+    t = np.arange(301) * DT
+    res = fmpy.simulate_fmu(
+        str(path),
+        fmi_type="ModelExchange",
+        stop_time=t[-1],
+        output_interval=DT,
+        relative_tolerance=1e-10,
+        start_values={"zr": 0.01, "cs": 1200.0},
+    )
+    ref = suspopt.simulate(
+        car, t, w={"zr": 0.01, "zr_dot": 0.0}, params={"cs": 1200.0}, method="exact"
+    )
+    assert np.allclose(res["time"], t, rtol=0, atol=1e-12)
+    Y = np.array([res[n] for n in car.output_names])
+    assert np.all(_relative_error(Y, ref.y) < 1e-6)
+
+
 # ------------------------------------------------------------------ the C
 def _cc():
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
@@ -434,13 +517,13 @@ static double road(int i, double t) {  /* elevation or rate of wheel input i */
 
 int main(void) {
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    fmi2ValueReference vr[FMU_NU + FMU_NW + FMU_NY + FMU_NX + FMU_NP];
-    double value[FMU_NU + FMU_NW + FMU_NY + FMU_NX + FMU_NP], d[FMU_NW + 1];
+    fmi2ValueReference vr[FMU_NU + FMU_NW + FMU_NY + 2 * FMU_NX + FMU_NP];
+    double value[FMU_NU + FMU_NW + FMU_NY + 2 * FMU_NX + FMU_NP], d[FMU_NW + 1];
     fmi2Integer order[FMU_NW + 1];
-    const int nv = FMU_NU + FMU_NW + FMU_NY + FMU_NX + FMU_NP, steps = 300;
+    const int nv = FMU_NU + FMU_NW + FMU_NY + 2 * FMU_NX + FMU_NP, steps = 300;
     fmi2Component c;
     int i, k, round;
-    if (fmi2Instantiate("me", fmi2ModelExchange, FMU_GUID, "", &cb, 0, 0) != NULL) return 10;
+    if (fmi2Instantiate("bad", (fmi2Type)7, FMU_GUID, "", &cb, 0, 0) != NULL) return 10;
     if (fmi2Instantiate("guid", fmi2CoSimulation, "{0}", "", &cb, 0, 0) != NULL) return 11;
     c = fmi2Instantiate("harness", fmi2CoSimulation, FMU_GUID, "", &cb, 0, 1);
     if (c == NULL) return 12;
@@ -448,7 +531,7 @@ int main(void) {
         if (fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) != fmi2OK) return 13;
         if (fmi2EnterInitializationMode(c) != fmi2OK) return 14;
         if (fmi2ExitInitializationMode(c) != fmi2OK) return 15;
-        vr[0] = FMU_NU + FMU_NW + FMU_NY + FMU_NX; value[0] = -1.0;
+        vr[0] = FMU_NU + FMU_NW + FMU_NY + 2 * FMU_NX; value[0] = -1.0;
         if (fmi2SetReal(c, vr, 1, value) != fmi2Error) return 16;
         if (fmi2DoStep(c, 0.0, 1.5 * FMU_DT, 1) != fmi2Error) return 17;
         if (fmi2GetInteger(c, vr, 1, order) != fmi2Error) return 18;
@@ -466,6 +549,7 @@ int main(void) {
         }
         for (i = 0; i < nv; ++i) vr[i] = (fmi2ValueReference)i;
         if (fmi2GetReal(c, vr, (size_t)nv, value) != fmi2OK) return 22;
+        /* value now holds u, w, y, x, der(x), p at t = 0.3 s */
         if (round == 0) {
             for (i = 0; i < FMU_NY; ++i) printf("%.17g\n", value[FMU_NU + FMU_NW + i]);
             if (fmi2Terminate(c) != fmi2OK) return 23;
@@ -473,7 +557,27 @@ int main(void) {
         }
     }
     fmi2FreeInstance(c);
-    return errors == 8 ? 0 : 30;  /* 2 refused instantiations, 3 refusals per round */
+    /* model exchange: the derivatives at the state the co-simulation ended in */
+    c = fmi2Instantiate("me", fmi2ModelExchange, FMU_GUID, "", &cb, 0, 0);
+    if (c == NULL) return 25;
+    if (fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) != fmi2OK) return 26;
+    if (fmi2EnterInitializationMode(c) != fmi2OK) return 27;
+    if (fmi2ExitInitializationMode(c) != fmi2OK) return 28;
+    if (fmi2EnterContinuousTimeMode(c) != fmi2OK) return 29;
+    if (fmi2SetTime(c, 0.3) != fmi2OK) return 31;
+    if (fmi2SetContinuousStates(c, value + FMU_NU + FMU_NW + FMU_NY, FMU_NX) != fmi2OK) return 32;
+    for (i = 0; i < FMU_NW; ++i) {
+        vr[i] = FMU_NU + i;
+        d[i] = road(i, 0.3);
+    }
+    if (fmi2SetReal(c, vr, FMU_NW, d) != fmi2OK) return 33;
+    if (fmi2GetDerivatives(c, value, FMU_NX) != fmi2OK) return 34;
+    for (i = 0; i < FMU_NX; ++i) printf("%.17g\n", value[i]);
+    if (fmi2DoStep(c, 0.3, FMU_DT, 1) != fmi2Error) return 35;
+    if (fmi2GetDerivatives(c, value, FMU_NX + 1) != fmi2Error) return 36;
+    fmi2FreeInstance(c);
+    /* 2 refused instantiations, 3 refusals per round, 2 model-exchange refusals */
+    return errors == 10 ? 0 : 30;
 }
 """
 
@@ -536,9 +640,14 @@ def test_a_sanitizer_build_runs_clean_and_agrees(built, tmp_path):
         for n in model.disturbance_names
     }
     ref = suspopt.simulate(model, t, w=w, method="rk4", substeps=substeps)
-    y = np.array([float(v) for v in done.stdout.split()])
+    printed = np.array([float(v) for v in done.stdout.split()])
+    y, xdot = printed[: model.ny], printed[model.ny :]
     scale = np.maximum(np.max(np.abs(ref.y), axis=1), 1e-300)
     assert np.all(np.abs(y - ref.y[:, -1]) / scale < 1e-8)
+    # model exchange: the right-hand side at the state and road the run ended in
+    x_end, w_end = ref.x[:, -1], ref.w[:, -1]
+    f = np.array(model.ode(x_end, np.zeros(model.nu), w_end, model.param_values())).ravel()
+    assert np.allclose(xdot, f, rtol=1e-7, atol=1e-7 * np.abs(f).max())
 
 
 # ------------------------------------------------------------------ the Python side
