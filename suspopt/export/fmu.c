@@ -104,7 +104,8 @@ static int usable(Instance* s, const char* fn) {
 }
 
 static fmi2Status wrong_phase(Instance* s, const char* fn) {
-    static const char* const phases[] = {"instantiated", "initialization mode", "step mode",
+    static const char* const phases[] = {"instantiated", "initialization mode",
+                                         "step (or event and continuous-time) mode",
                                          "terminated", "error"};
     say(s, fmi2Error, "%s is not allowed in %s", fn, phases[s->phase]);
     return fmi2Error;

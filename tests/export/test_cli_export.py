@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import shutil
+import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from suspopt.cli import main
 from suspopt.cli.config.vehicle import read_vehicle_file
@@ -106,3 +109,38 @@ def test_a_failed_compile_is_one_line_and_keeps_the_old_file(tmp_path, capsys, m
     assert out.read_bytes() == b"earlier" and sorted(p.name for p in tmp_path.iterdir()) == [
         "car.fmu"
     ]
+
+
+_BAD_DT = st.one_of(
+    st.floats(max_value=0.0).map(repr),
+    st.sampled_from(["nan", "inf", "-inf", "", "abc", "1e-3s", "[1]", "true"]),
+)
+_BAD_SUBSTEPS = st.one_of(
+    st.integers(max_value=0).map(str),
+    st.integers(min_value=1001).map(str),
+    st.sampled_from(["1.5", "2.0", "1e3", "", "x", "nan", "true"]),
+)
+
+
+@settings(max_examples=60, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    flag_value=st.one_of(
+        _BAD_DT.map(lambda v: ("--dt-s", v)), _BAD_SUBSTEPS.map(lambda v: ("--substeps", v))
+    )
+)
+def test_any_bad_flag_value_is_one_line_naming_it(flag_value, capsys):
+    flag, value = flag_value
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "car.fmu"
+        code, stdout, err = run(
+            capsys,
+            "export",
+            "fmu",
+            str(EXAMPLES / "quarter_car.toml"),
+            "--out",
+            str(out),
+            f"{flag}={value}",
+        )
+        assert code == 2 and stdout == ""
+        assert one_line(err).startswith(f"suspopt export: error: {flag} = "), err
+        assert list(Path(tmp).iterdir()) == []
