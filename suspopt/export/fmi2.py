@@ -4,8 +4,9 @@ The FMU is a zip archive of ``modelDescription.xml``, ``binaries/<platform>/<id>
 (compiled here with the machine's C compiler), ``sources/`` (every C file and header the
 binary was built from, so that it can be rebuilt for another target) and
 ``documentation/licenses/`` (the licence of the FMI headers). The C is CasADi's code of
-the model's RK4 step (:func:`suspopt._integrators.rk4_step`, the step
-:func:`suspopt.simulate` takes with ``method="rk4"``) and of its outputs, under one
+the model's RK4 step (``suspopt._integrators.rk4_step``, the step
+:func:`suspopt.simulate` takes with ``method="rk4"``), of its outputs and of its
+right-hand side (``model.ode``, for model exchange), under one
 hand-written FMI 2.0 layer (``fmu.c``, package data beside this module) that is the same
 for every model; the model's sizes, names, defaults and ranges go into a generated
 ``fmu_config.h``.
