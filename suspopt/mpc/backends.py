@@ -116,7 +116,7 @@ __all__ = [
 ]
 
 #: The back ends of :class:`~suspopt.mpc.SemiActiveMPC`, the default first.
-QP_BACKENDS = ("daqp", "osqp", "cvxpy")
+QP_BACKENDS = ("daqp", "osqp", "cvxpy", "hpipm")  # hpipm: suspopt.mpc.structured
 
 #: The C source of the compiled step (beside this module, shipped with the package).
 _DRIVER = Path(__file__).with_name("daqp_driver.c")

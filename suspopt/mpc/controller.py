@@ -8,17 +8,21 @@ travel limit, road preview over the horizon) and requests the first force.
 
 Back ends (:mod:`suspopt.mpc.backends`, where their measured times are tabulated):
 ``"daqp"`` (the default: exact, one compiled call a step: vectors, solve, forces),
-``"osqp"`` (ADMM to 1e-3, vectors updated, warm-started) and ``"cvxpy"`` (the same QP
-with cvxpy Parameters).
+``"osqp"`` (ADMM to 1e-3, vectors updated, warm-started), ``"cvxpy"`` (the same QP
+with cvxpy Parameters) and ``"hpipm"`` (:mod:`suspopt.mpc.structured`: HPIPM's Riccati
+interior point on the sparse form, exact, its step time about linear in the horizon).
 
 Formulations: the condensed QP (:mod:`suspopt.mpc.qp`, the states eliminated, solved by
 the back end) or the same QP in sparse, stage-wise form (:mod:`suspopt.mpc.sparse`, the
 states kept, solved by OSQP with certified polishing, its step time about linear in the
-horizon); ``formulation="auto"`` keeps the exact condensed form with the exact back end
-(daqp) at every horizon, and with ``backend="osqp"`` (ADMM at its tolerance either way)
-takes the sparse form when the condensed QP would have more than :data:`SPARSE_ABOVE`
-decision variables (the crossover measured on the full car, in
-:mod:`suspopt.mpc.backends`): the sparse form's polish is certified exact on only a
+horizon; or by HPIPM, exact, with ``backend="hpipm"``); ``formulation="auto"`` with the
+daqp back end keeps the exact condensed form up to
+:data:`~suspopt.mpc.structured.HPIPM_ABOVE` condensed decision variables and above it
+takes the sparse form solved by HPIPM (exact too; the crossover measured on the full
+car, N ≈ 50, in :mod:`suspopt.mpc.structured`); with ``backend="osqp"`` (ADMM at its
+tolerance either way) it takes the sparse form when the condensed QP would have more
+than :data:`SPARSE_ABOVE` decision variables (the crossover measured on the full car, in
+:mod:`suspopt.mpc.backends`): the sparse form's OSQP polish is certified exact on only a
 share of the steps, so it is never chosen in place of an exact solve.
 
 Fallback (the loop shared with the nonlinear MPC,
@@ -53,6 +57,7 @@ from .backends import (
 from .predictive import HorizonSettings, PredictiveController, PredictivePolicy
 from .qp import CondensedQP
 from .sparse import SparseQP
+from .structured import HpipmBackend, hpipm_preferred
 
 __all__ = [
     "SPARSE_ABOVE",
@@ -157,21 +162,25 @@ class MPCConfig(HorizonSettings):
         without it the road ahead is taken as level at its current height (default True).
     terminal : bool
         Whether to add the LQR cost-to-go at the end of the horizon (default True).
-    backend : {"daqp", "osqp", "cvxpy"}
+    backend : {"daqp", "osqp", "cvxpy", "hpipm"}
         QP back end (default ``"daqp"``: exact, the fastest measured; see
         :mod:`suspopt.mpc.backends`). daqp needs a positive definite Hessian:
         ``travel_weight > 0`` and, with ``band="affine"``, ``band_weight > 0``.
+        ``"hpipm"`` solves the sparse form (:mod:`suspopt.mpc.structured`; exact, linear
+        in the horizon), so it takes ``formulation="auto"`` or ``"sparse"``.
     formulation : {"auto", "condensed", "sparse"}
         The QP's form (default ``"auto"``): ``"condensed"`` eliminates the states (the
         forces and slacks are the variables, the dense Hessian factorised once, solved
         by ``backend``); ``"sparse"`` keeps the predicted states as variables with the
         prediction as equality rows (:mod:`suspopt.mpc.sparse`: the same QP, block
         banded, its step time linear in the horizon), solved by OSQP with solution
-        polishing whatever ``backend`` says; ``"auto"`` is the condensed form, except with
-        ``backend="osqp"`` when the condensed QP would have more than
-        :data:`SPARSE_ABOVE` decision variables (:func:`sparse_preferred`, the measured
-        crossover): then the sparse one (the exact daqp back end is never traded for
-        OSQP's tolerance).
+        polishing (by HPIPM with ``backend="hpipm"``); ``"auto"`` is the condensed form,
+        except with ``backend="daqp"`` above
+        :data:`~suspopt.mpc.structured.HPIPM_ABOVE` condensed decision variables (the
+        sparse form by HPIPM, exact: :func:`~suspopt.mpc.structured.hpipm_preferred`),
+        with ``backend="osqp"`` above :data:`SPARSE_ABOVE` (:func:`sparse_preferred`, the
+        measured crossover; the exact daqp back end is never traded for OSQP's tolerance)
+        and with ``backend="hpipm"`` (the sparse form).
     passive_c : float, optional
         Coefficient of the last-resort fallback [N s/m] (default (c_min + c_max) / 2 of
         each damper); binding raises ``ValueError`` if it lies outside a coefficient
@@ -208,6 +217,12 @@ class MPCConfig(HorizonSettings):
         object.__setattr__(
             self, "formulation", one_of(w, "formulation", self.formulation, FORMULATIONS)
         )
+        if self.backend == "hpipm" and self.formulation == "condensed":
+            raise ValueError(
+                f"{w}: backend='hpipm' solves the sparse, stage-wise form (a Riccati "
+                "interior point); got formulation='condensed'. Use formulation='sparse' "
+                "or 'auto'."
+            )
         if self.backend == "daqp":
             for name, zero in (
                 ("travel_weight", self.travel_weight == 0.0),
@@ -314,19 +329,38 @@ class SemiActiveMPC(PredictiveController):
     def label(self) -> str:
         """``MPC (daqp, N=20, preview)``; the sparse form: ``MPC (sparse/osqp, N=80, ...)``."""
         c = self.config
-        solver = "sparse/osqp" if self.formulation == "sparse" else c.backend
+        solver = f"sparse/{self.solver}" if self.formulation == "sparse" else c.backend
         return f"MPC ({solver}, N={c.horizon}{', preview' if c.preview else ''})"
 
     @cached_property
     def formulation(self) -> str:
         """The QP's form used: ``"condensed"`` or ``"sparse"`` (``"auto"`` resolved)."""
         c = self.config
+        if c.backend == "hpipm":
+            return "sparse"
         if c.formulation != "auto":
             return c.formulation
         nd = self.plant.n_channels
         nt = sum(1 for n in self.plant.model.output_names if n.partition("[")[0] == "susp_defl")
         n_c = c.horizon * (nd * (2 if c.band == "affine" else 1) + nt)
+        if c.backend == "daqp" and hpipm_preferred(n_c):
+            return "sparse"  # solved by HPIPM (exact), see ``solver``
         return "sparse" if c.backend == "osqp" and sparse_preferred(n_c) else "condensed"
+
+    @cached_property
+    def solver(self) -> str:
+        """What solves the QP: ``config.backend``; the sparse form: ``"hpipm"`` or ``"osqp"``.
+
+        The sparse form is solved by HPIPM with ``backend="hpipm"`` and where
+        ``formulation="auto"`` chose it for the daqp back end (both exact), else by OSQP
+        with certified polishing.
+        """
+        c = self.config
+        if self.formulation != "sparse":
+            return c.backend
+        if c.backend == "hpipm" or (c.backend == "daqp" and c.formulation == "auto"):
+            return "hpipm"
+        return "osqp"
 
     @cached_property
     def qp(self) -> CondensedQP | SparseQP:
@@ -401,8 +435,10 @@ class _MPCPolicy(PredictivePolicy):
         self.c_passive = (
             0.5 * (self.c_min + self.c_max) if c_pas is None else np.full(plant.n_channels, c_pas)
         )
-        backend = {"daqp": DaqpBackend, "osqp": OSQPBackend, "cvxpy": CvxpyBackend}[cfg.backend]
-        if isinstance(qp, SparseQP):
+        backend = {"daqp": DaqpBackend, "osqp": OSQPBackend, "cvxpy": CvxpyBackend}.get(cfg.backend)
+        if isinstance(qp, SparseQP) and mpc.solver == "hpipm":
+            self.backend = HpipmBackend(qp)
+        elif isinstance(qp, SparseQP):
             self.backend = SparseOSQPBackend(qp, cfg.sparse_osqp_settings())
         else:
             self.backend = backend(qp, cfg.osqp_settings())

@@ -1,0 +1,523 @@
+"""HPIPM on the MPC's stage-wise QP: an exact interior point whose cost grows linearly in N.
+
+HPIPM (the high-performance interior point of acados; its library and BLASFEO ship with
+CasADi, ``casadi/libhpipm.so``) solves QPs in optimal-control form, stage k = 0 ... N
+with controls u_k and states x_k::
+
+    min  Σ_k ½ [u_k; x_k]ᵀ [R_k S_k; S_kᵀ Q_k] [u_k; x_k] + r_kᵀ u_k + q_kᵀ x_k
+    s.t. x_{k+1} = A_k x_k + B_k u_k + b_k,   lbu_k <= u_k[idxbu_k] <= ubu_k,
+         lg_k <= C_k x_k + D_k u_k <= ug_k,
+
+each interior-point iteration a Riccati recursion over the stages: O(N) work. The
+sparse QP of :mod:`suspopt.mpc.sparse` is put in that form without changing it:
+u_k = [F_k, e_k, s_k] (forces, band slacks, travel slacks), x_k the predicted state
+(x_0 is not a variable: nx_0 = 0 and b_0 carries Φ x_0), the rows of one variable
+become its bounds, the band rows (the affine band: F_k, e_k and v_k from x_k) stage k's
+general rows, and the travel rows at x_{k+1}, which also hold s_k, are written in
+stage k's variables by the prediction, x_{k+1} = Φ x_k + Γ F_k + b_k (so their bounds
+move by the row's b_k part each step). A row bound of ±1e30 is absent (HPIPM's masks),
+so no artificial bound enters. Per step only the vectors (q, r, b and the bounds)
+change; they are copied into HPIPM with its per-stage setters, through ``ctypes`` (no
+compiler needed), and HPIPM runs to 1e-10 on every residual (mode "speed").
+
+Measured (full car of ``benchmarks/mpc_step.py``, closed-loop steps on ISO C at 20 m/s,
+dt = 5 ms, methods interleaved in one process on a loaded two-core machine: ratios
+matter more than absolute times; first-force error against the condensed daqp QP's
+exact optimum of the same step)::
+
+    N                                   10      20      40      80     log-log slope
+    HPIPM, CasADi's library [ms]        0.99    2.46    4.69    11.1   1.16
+      iterations (median)               10      11      13      14
+      first force error (relative)      < 3e-7 at every step
+    HPIPM, acados's AVX2 build [ms]     0.50    1.05    2.40    5.34   1.14
+    condensed daqp, whole step [ms]     0.066   0.32    2.15    33.7   2.9
+    sparse OSQP, whole step [ms]        1.53    3.44    7.77    18.1   1.2 (inexact)
+    casadi.conic("hpipm") [ms]          2.3     3.8     8.6     -      (see below)
+
+(HPIPM rows: the solver call; the vectors add 0.05-0.3 ms in numpy.) HPIPM is exact
+and about linear in N; its iteration (about 10 µs per stage with CasADi's BLASFEO,
+which is built without AVX, half that with a BLASFEO built for the machine) makes it
+slower than the condensed daqp QP up to N ≈ 50 on the full car and faster beyond
+(3x at N = 80). ``MPCConfig(formulation="auto")`` therefore takes this back end on the
+sparse form above :data:`HPIPM_ABOVE` condensed decision variables (see
+:func:`hpipm_preferred`). CasADi's own ``conic("hpipm")`` plugin reaches the same
+answers but boxes every variable (infinite bounds replaced by ``inf``: 1e8 stalls the
+iteration at 1e-9, 1e4 converges), allocates HPIPM's workspace each call and takes 0.5
+ms or more of overhead a call, so it is not used.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+from .sparse import SparseQP
+
+__all__ = ["HPIPM_ABOVE", "HPIPM_STATUS", "HpipmBackend", "hpipm_library", "hpipm_preferred"]
+
+#: ``formulation="auto"`` with the daqp back end takes HPIPM on the sparse form when the
+#: condensed QP would have more decision variables than this (N (nd + nt) with the box
+#: band): the crossover with the condensed daqp QP measured on the full car (N ≈ 50,
+#: four dampers and four travel rows; see the module docstring).
+HPIPM_ABOVE = 400
+
+#: HPIPM's exit flags (``d_ocp_qp_ipm_get_status``).
+HPIPM_STATUS = {
+    0: "optimal",
+    1: "iteration limit",
+    2: "minimum step length",
+    3: "NaN in the computation",
+    4: "inconsistent equality constraints",
+}
+
+#: HPIPM's mode (enum hpipm_mode: speed_abs, speed, balance, robust), tolerance on every
+#: residual and iteration limit.
+MODE_SPEED = 1
+TOL = 1e-10
+ITER_MAX = 100
+
+_BIG = 1e29  # a bound at or beyond it (the QP's ±1e30) is absent
+_LIB: list = []  # HPIPM of this process once loaded: [CDLL or None]
+
+
+def hpipm_library():
+    """CasADi's HPIPM library loaded through ``ctypes``, or None where it is missing.
+
+    Returns
+    -------
+    ctypes.CDLL or None
+        The library with the functions used typed (once per process).
+
+    Examples
+    --------
+    >>> lib = hpipm_library()
+    >>> lib is None or callable(lib.d_ocp_qp_ipm_solve)
+    True
+    """
+    if not _LIB:
+        _LIB.append(_load())
+    return _LIB[0]
+
+
+def _load():
+    try:
+        import casadi
+    except ImportError:  # pragma: no cover - casadi is a dependency
+        return None
+    root = Path(casadi.__file__).parent
+    try:
+        ctypes.CDLL(str(root / "libblasfeo.so"), mode=ctypes.RTLD_GLOBAL)
+        lib = ctypes.CDLL(str(root / "libhpipm.so"))
+    except OSError:
+        return None
+    vp, i, sz = ctypes.c_void_p, ctypes.c_int, ctypes.c_size_t
+    typed = {
+        "d_ocp_qp_dim_strsize": (sz, []),
+        "d_ocp_qp_dim_memsize": (sz, [i]),
+        "d_ocp_qp_dim_create": (None, [i, vp, vp]),
+        "d_ocp_qp_strsize": (sz, []),
+        "d_ocp_qp_memsize": (sz, [vp]),
+        "d_ocp_qp_create": (None, [vp, vp, vp]),
+        "d_ocp_qp_sol_strsize": (sz, []),
+        "d_ocp_qp_sol_memsize": (sz, [vp]),
+        "d_ocp_qp_sol_create": (None, [vp, vp, vp]),
+        "d_ocp_qp_ipm_arg_strsize": (sz, []),
+        "d_ocp_qp_ipm_arg_memsize": (sz, [vp]),
+        "d_ocp_qp_ipm_arg_create": (None, [vp, vp, vp]),
+        "d_ocp_qp_ipm_arg_set_default": (None, [i, vp]),
+        "d_ocp_qp_ipm_ws_strsize": (sz, []),
+        "d_ocp_qp_ipm_ws_memsize": (sz, [vp, vp]),
+        "d_ocp_qp_ipm_ws_create": (None, [vp, vp, vp, vp]),
+        "d_ocp_qp_ipm_solve": (None, [vp, vp, vp, vp]),
+        "d_ocp_qp_ipm_get_status": (None, [vp, vp]),
+        "d_ocp_qp_ipm_get_iter": (None, [vp, vp]),
+        "d_ocp_qp_sol_get_u": (None, [i, vp, vp]),
+        "d_ocp_qp_sol_get_x": (None, [i, vp, vp]),
+    }
+    for f in ("nx", "nu", "nbx", "nbu", "ng"):
+        typed[f"d_ocp_qp_dim_set_{f}"] = (None, [i, i, vp])
+    for f in ("tol_stat", "tol_eq", "tol_ineq", "tol_comp", "iter_max", "warm_start"):
+        typed[f"d_ocp_qp_ipm_arg_set_{f}"] = (None, [vp, vp])
+    for f in ("A", "B", "b", "Q", "S", "R", "q", "r", "C", "D", "idxbu"):
+        typed[f"d_ocp_qp_set_{f}"] = (None, [i, vp, vp])
+    for f in ("lbu", "ubu", "lg", "ug"):
+        typed[f"d_ocp_qp_set_{f}"] = (None, [i, vp, vp])
+        typed[f"d_ocp_qp_set_{f}_mask"] = (None, [i, vp, vp])
+    try:
+        for name, (res, args) in typed.items():
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = res, args
+    except AttributeError:  # another HPIPM without these functions
+        return None
+    return lib
+
+
+def hpipm_preferred(n_condensed: int) -> bool:
+    """Whether ``formulation="auto"`` takes HPIPM on the sparse form (the daqp back end).
+
+    Parameters
+    ----------
+    n_condensed : int
+        Number of decision variables of the condensed QP (forces and slacks).
+
+    Returns
+    -------
+    bool
+        ``n_condensed > HPIPM_ABOVE`` and HPIPM loads.
+
+    Examples
+    --------
+    >>> hpipm_preferred(20 * (4 + 4))
+    False
+    """
+    return int(n_condensed) > HPIPM_ABOVE and hpipm_library() is not None
+
+
+class _Buffer:
+    """Memory for one HPIPM object: its struct and its own memory, kept alive together."""
+
+    def __init__(self, strsize: int, memsize: int) -> None:
+        self.struct = ctypes.create_string_buffer(max(int(strsize), 1))
+        self.mem = ctypes.create_string_buffer(max(int(memsize), 1))
+
+
+def _ptr(a: np.ndarray, offset: int = 0):
+    return ctypes.c_void_p(a.ctypes.data + 8 * int(offset))
+
+
+class HpipmBackend:
+    """HPIPM on a :class:`~suspopt.mpc.sparse.SparseQP` (see the module docstring).
+
+    ``step(theta, F_nom, z_prev)`` returns ``(z, ok, status, seconds)`` like every back
+    end of :mod:`suspopt.mpc.backends`: ``z`` the sparse QP's scaled solution; the
+    interior point starts afresh each step (``z_prev`` is not used). ``iterations``
+    holds the last step's count.
+
+    Parameters
+    ----------
+    qp : SparseQP
+        The QP.
+    settings : dict, optional
+        Not used (HPIPM runs to 1e-10); accepted so that every back end is built alike.
+
+    Raises
+    ------
+    ImportError
+        CasADi's HPIPM library is not found.
+    """
+
+    def __init__(self, qp: SparseQP, settings: dict | None = None) -> None:
+        lib = hpipm_library()
+        if lib is None:
+            raise ImportError(
+                "SemiActiveMPC: backend='hpipm' needs HPIPM's library as CasADi ships it "
+                "(libhpipm.so and libblasfeo.so beside the casadi package); not found."
+            )
+        self.lib, self.qp = lib, qp
+        self.theta = np.zeros(qp.nx + (qp.N + 1) * qp.nw)
+        self.F_nom = np.zeros(qp.N * qp.nd)
+        self.iterations = 0
+        self._layout(qp)
+        self._setup()
+        self.reset()
+
+    # -------------------------------------------------------------- the stage form
+    def _layout(self, qp: SparseQP) -> None:
+        """Stage order of the variables and rows, the stage matrices, the index maps."""
+        N, nd, nt, nx = qp.N, qp.nd, qp.nt, qp.nx
+        nf, ne = N * nd, qp.n_e
+        nu = nd + (nd if ne else 0) + nt
+        # y (the sparse QP's variables) in stage order v = [u_0, x_1, u_1, ..., x_N]
+        perm = []
+        for k in range(N):
+            if k > 0:
+                perm.extend(qp.n_c + (k - 1) * nx + np.arange(nx))
+            perm.extend(k * nd + np.arange(nd))
+            if ne:
+                perm.extend(nf + k * nd + np.arange(nd))
+            perm.extend(nf + ne + k * nt + np.arange(nt))
+        perm.extend(qp.n_c + (N - 1) * nx + np.arange(nx))
+        perm = np.array(perm)
+        ny = qp.n_z
+        pos = np.empty(ny, dtype=int)  # position in v of each variable of y
+        pos[perm] = np.arange(ny)
+        self.nxs = np.array([0] + [nx] * N)
+        self.nus = np.array([nu] * N + [0])
+        self.x_off = np.array([0] + [nu + (k - 1) * (nx + nu) for k in range(1, N + 1)])
+        self.u_off = self.x_off + self.nxs
+        stage_of = np.empty(ny, dtype=int)  # stage of each position in v
+        for k in range(N + 1):
+            stage_of[self.x_off[k] : self.u_off[k] + self.nus[k]] = k
+        A = qp.A.tocsr()
+        m_eq = N * nx
+        m_in = A.shape[0] - m_eq
+        Ain = A[:m_in]
+        M = A[m_in:]  # x_{k+1} - Φ x_k - Γ F_k = rhs_k (scaled), rows of x_{k+1}
+        # rows of one variable: its bounds (the first such row; any other is general)
+        box_rows, box_var, box_a, gen = [], [], [], []
+        seen = set()
+        for r in range(m_in):
+            lo, hi = Ain.indptr[r], Ain.indptr[r + 1]
+            j = int(Ain.indices[lo]) if hi - lo == 1 else -1
+            if j >= 0 and Ain.data[lo] > 0 and j not in seen:
+                seen.add(j)
+                box_rows.append(r)
+                box_var.append(pos[j])
+                box_a.append(Ain.data[lo])
+            else:
+                gen.append(r)
+        box_var = np.array(box_var, dtype=int)
+        if box_var.size and np.any(stage_of[box_var] == N):
+            raise ValueError("SemiActiveMPC: HPIPM's stage form has no bounds on x_N.")
+        order = np.lexsort((box_var, stage_of[box_var])) if box_var.size else np.zeros(0, int)
+        self.box_rows = np.array(box_rows, dtype=int)[order]
+        self.box_a = np.array(box_a)[order]
+        box_var = box_var[order]
+        self.nbu = np.bincount(stage_of[box_var], minlength=N + 1)
+        self.idxbu = np.ascontiguousarray(box_var - self.u_off[stage_of[box_var]], dtype=np.int32)
+        # general rows in v; a row on two stages (x_{k+1} and u_k) has x_{k+1} replaced
+        G = Ain[gen][:, perm].tocsr()
+        Mv = M[:, perm].tocsr()
+        rows, stages, shift_rows = [], [], []
+        for i in range(G.shape[0]):
+            g = G[i].toarray().ravel()
+            st = stage_of[np.flatnonzero(g)]
+            k = int(st.min())
+            if st.max() != k:
+                if st.max() != k + 1:
+                    raise ValueError("SemiActiveMPC: a QP row spans more than two stages.")
+                xs = slice(self.x_off[k + 1], self.x_off[k + 1] + nx)
+                c = g[xs].copy()
+                Mk = Mv[k * nx : (k + 1) * nx].toarray()
+                g[xs] = 0.0
+                Mk[:, xs] = 0.0
+                g = g - c @ Mk  # c x_{k+1} = c (rhs_k - Mk v)
+                shift = np.zeros(m_eq)
+                shift[k * nx : (k + 1) * nx] = c
+                if np.any(stage_of[np.flatnonzero(np.abs(g) > 0)] != k):
+                    raise ValueError("SemiActiveMPC: a travel row could not be staged.")
+            else:
+                shift = np.zeros(m_eq)
+            rows.append(g)
+            stages.append(k)
+            shift_rows.append(shift)
+        stages = np.array(stages, dtype=int)
+        gorder = np.argsort(stages, kind="stable")
+        self.gen_rows = np.array(gen, dtype=int)[gorder]
+        Lg = np.array(rows).reshape(-1, ny)[gorder]
+        self.gen_shift = sp.csr_matrix(np.array(shift_rows).reshape(-1, m_eq)[gorder])
+        self.ngs = np.bincount(stages, minlength=N + 1)
+        self.g_off = np.concatenate([[0], np.cumsum(self.ngs)])
+        self.b_off = np.concatenate([[0], np.cumsum(self.nbu)])
+        self.perm, self.m_in, self.N, self.nx, self.nu = perm, m_in, N, nx, nu
+        # stage matrices (column-major for HPIPM)
+        P = qp.P.tocsc()[perm][:, perm].toarray()
+        Mv = Mv.toarray()
+
+        def fo(a):
+            return np.asfortranarray(a, dtype=np.float64)
+
+        def cols(k, which):
+            if which == "x":
+                return slice(self.x_off[k], self.x_off[k] + self.nxs[k])
+            return slice(self.u_off[k], self.u_off[k] + self.nus[k])
+
+        mats = {}
+        for k in range(N + 1):
+            xk, uk = cols(k, "x"), cols(k, "u")
+            if k < N:
+                rk = slice(k * nx, (k + 1) * nx)
+                if k > 0:
+                    mats["A", k] = fo(-Mv[rk, xk])
+                mats["B", k] = fo(-Mv[rk, uk])
+            if self.nxs[k]:
+                mats["Q", k] = fo(P[xk, xk])
+            if self.nus[k]:
+                mats["R", k] = fo(P[uk, uk])
+                if self.nxs[k]:
+                    mats["S", k] = fo(P[uk, xk])
+            if self.ngs[k]:
+                gk = slice(self.g_off[k], self.g_off[k + 1])
+                if self.nxs[k]:
+                    mats["C", k] = fo(Lg[gk, xk])
+                if self.nus[k]:
+                    mats["D", k] = fo(Lg[gk, uk])
+        self._mats = mats
+
+    def _setup(self) -> None:
+        """HPIPM's dimensions, QP, solution, arguments and workspace, the matrices set."""
+        lib, N = self.lib, self.N
+        dim = _Buffer(lib.d_ocp_qp_dim_strsize(), lib.d_ocp_qp_dim_memsize(N))
+        lib.d_ocp_qp_dim_create(N, dim.struct, dim.mem)
+        for k in range(N + 1):
+            lib.d_ocp_qp_dim_set_nx(k, int(self.nxs[k]), dim.struct)
+            lib.d_ocp_qp_dim_set_nu(k, int(self.nus[k]), dim.struct)
+            lib.d_ocp_qp_dim_set_nbx(k, 0, dim.struct)
+            lib.d_ocp_qp_dim_set_nbu(k, int(self.nbu[k]), dim.struct)
+            lib.d_ocp_qp_dim_set_ng(k, int(self.ngs[k]), dim.struct)
+        d = dim.struct
+        qp = _Buffer(lib.d_ocp_qp_strsize(), lib.d_ocp_qp_memsize(d))
+        lib.d_ocp_qp_create(d, qp.struct, qp.mem)
+        sol = _Buffer(lib.d_ocp_qp_sol_strsize(), lib.d_ocp_qp_sol_memsize(d))
+        lib.d_ocp_qp_sol_create(d, sol.struct, sol.mem)
+        arg = _Buffer(lib.d_ocp_qp_ipm_arg_strsize(), lib.d_ocp_qp_ipm_arg_memsize(d))
+        lib.d_ocp_qp_ipm_arg_create(d, arg.struct, arg.mem)
+        lib.d_ocp_qp_ipm_arg_set_default(MODE_SPEED, arg.struct)
+        tol = ctypes.c_double(TOL)
+        for f in ("tol_stat", "tol_eq", "tol_ineq", "tol_comp"):
+            getattr(lib, f"d_ocp_qp_ipm_arg_set_{f}")(ctypes.byref(tol), arg.struct)
+        it, cold = ctypes.c_int(ITER_MAX), ctypes.c_int(0)
+        lib.d_ocp_qp_ipm_arg_set_iter_max(ctypes.byref(it), arg.struct)
+        lib.d_ocp_qp_ipm_arg_set_warm_start(ctypes.byref(cold), arg.struct)
+        ws = _Buffer(lib.d_ocp_qp_ipm_ws_strsize(), lib.d_ocp_qp_ipm_ws_memsize(d, arg.struct))
+        lib.d_ocp_qp_ipm_ws_create(d, arg.struct, ws.struct, ws.mem)
+        self._objs = (dim, qp, sol, arg, ws)
+        self._qp, self._sol, self._arg, self._ws = qp.struct, sol.struct, arg.struct, ws.struct
+        for (name, k), a in self._mats.items():
+            getattr(lib, f"d_ocp_qp_set_{name}")(k, _ptr(a), self._qp)
+        for k in range(N + 1):
+            if self.nbu[k]:
+                lib.d_ocp_qp_set_idxbu(
+                    k, ctypes.c_void_p(self.idxbu.ctypes.data + 4 * int(self.b_off[k])), self._qp
+                )
+        # per-step buffers, stage after stage, and the pointers into them
+        n_v = self.perm.size
+        nb, ng = int(self.b_off[-1]), int(self.g_off[-1])
+        self._g = np.zeros(n_v)
+        self._b = np.zeros(N * self.nx)
+        self._v = np.zeros(n_v)
+        self._bounds = {n: np.zeros(nb) for n in ("lbu", "ubu")}
+        self._bounds.update({n: np.zeros(ng) for n in ("lg", "ug")})
+        self._masks = {n: np.ones_like(a) for n, a in self._bounds.items()}
+        self._mask_set = None
+        self._status, self._iter = ctypes.c_int(0), ctypes.c_int(0)
+        calls = []
+        for k in range(N + 1):
+            if k < N:
+                calls.append((lib.d_ocp_qp_set_b, k, _ptr(self._b, k * self.nx)))
+            if self.nxs[k]:
+                calls.append((lib.d_ocp_qp_set_q, k, _ptr(self._g, self.x_off[k])))
+            if self.nus[k]:
+                calls.append((lib.d_ocp_qp_set_r, k, _ptr(self._g, self.u_off[k])))
+            for name, off in (("lbu", self.b_off), ("ubu", self.b_off)):
+                if self.nbu[k]:
+                    calls.append(
+                        (getattr(lib, f"d_ocp_qp_set_{name}"), k, _ptr(self._bounds[name], off[k]))
+                    )
+            for name in ("lg", "ug"):
+                if self.ngs[k]:
+                    calls.append(
+                        (
+                            getattr(lib, f"d_ocp_qp_set_{name}"),
+                            k,
+                            _ptr(self._bounds[name], self.g_off[k]),
+                        )
+                    )
+        self._set_calls = calls
+        gets = []
+        for k in range(N + 1):
+            if self.nus[k]:
+                gets.append((lib.d_ocp_qp_sol_get_u, k, _ptr(self._v, self.u_off[k])))
+            if self.nxs[k]:
+                gets.append((lib.d_ocp_qp_sol_get_x, k, _ptr(self._v, self.x_off[k])))
+        self._get_calls = gets
+
+    def reset(self) -> None:
+        """Nothing to forget: each step's interior point starts afresh."""
+        self.iterations = 0
+
+    # -------------------------------------------------------------- the step
+    def step(self, theta: np.ndarray, F_nom: np.ndarray, z_prev):
+        """One step: the sparse QP's vectors (:meth:`SparseQP.vectors`), then HPIPM.
+
+        Parameters
+        ----------
+        theta : ndarray
+            The prediction's start and the road samples over the horizon,
+            ``[x0; w_0 .. w_N]`` (SI units).
+        F_nom : ndarray
+            The nominal forces F_0 ... F_{N-1} [N] (the previous plan shifted).
+        z_prev : ndarray or None
+            Not used (an interior point is not warm-started).
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)``: the scaled solution (None on a failure),
+            whether HPIPM converged, its status and its time [s].
+        """
+        q, lo, up = self.qp.vectors(theta, F_nom)
+        return self.solve(q, lo, up)
+
+    def _fill(self, name: str, v: np.ndarray, absent: np.ndarray) -> None:
+        self._bounds[name][:] = np.where(absent, 0.0, v)
+        self._masks[name][:] = ~absent
+
+    def solve(self, q: np.ndarray, lo: np.ndarray, up: np.ndarray):
+        """The sparse QP with vectors ``q, lo, up`` (:meth:`SparseQP.vectors`) by HPIPM.
+
+        Parameters
+        ----------
+        q : ndarray
+            Linear cost of the scaled sparse QP.
+        lo, up : ndarray
+            Bounds of the rows of its ``A`` (±1e30: none).
+
+        Returns
+        -------
+        tuple
+            ``(z, ok, status, seconds)`` as for :meth:`step`.
+        """
+        lib, qp_s = self.lib, self._qp
+        np.take(q, self.perm, out=self._g)
+        rhs = lo[self.m_in :]
+        self._b[:] = rhs
+        blo, bup = lo[self.box_rows], up[self.box_rows]
+        self._fill("lbu", blo / self.box_a, blo <= -_BIG)
+        self._fill("ubu", bup / self.box_a, bup >= _BIG)
+        shift = self.gen_shift @ rhs
+        glo, gup = lo[self.gen_rows], up[self.gen_rows]
+        self._fill("lg", glo - shift, glo <= -_BIG)
+        self._fill("ug", gup - shift, gup >= _BIG)
+        for fn, k, p in self._set_calls:
+            fn(k, p, qp_s)
+        self._set_masks()
+        t0 = time.perf_counter()
+        lib.d_ocp_qp_ipm_solve(qp_s, self._sol, self._arg, self._ws)
+        seconds = time.perf_counter() - t0
+        lib.d_ocp_qp_ipm_get_status(self._ws, ctypes.byref(self._status))
+        lib.d_ocp_qp_ipm_get_iter(self._ws, ctypes.byref(self._iter))
+        self.iterations = self._iter.value
+        flag = self._status.value
+        status = HPIPM_STATUS.get(flag, str(flag))
+        if flag != 0:
+            return None, False, status, seconds
+        for fn, k, p in self._get_calls:
+            fn(k, self._sol, p)
+        z = np.empty_like(self._v)
+        z[self.perm] = self._v
+        return z, bool(np.isfinite(z).all()), status, seconds
+
+    def _set_masks(self) -> None:
+        """HPIPM's masks (1: the bound holds, 0: absent) for the stages whose masks changed."""
+        old = self._mask_set
+        if old is not None and all(np.array_equal(old[n], m) for n, m in self._masks.items()):
+            return  # the usual case: the same bounds present as in the last step
+        new = {n: m.copy() for n, m in self._masks.items()}
+        for name, off, counts in (
+            ("lbu", self.b_off, self.nbu),
+            ("ubu", self.b_off, self.nbu),
+            ("lg", self.g_off, self.ngs),
+            ("ug", self.g_off, self.ngs),
+        ):
+            setter = getattr(self.lib, f"d_ocp_qp_set_{name}_mask")
+            m = new[name]
+            for k in np.flatnonzero(counts):
+                s = slice(off[k], off[k + 1])
+                if old is None or not np.array_equal(old[name][s], m[s]):
+                    setter(int(k), _ptr(m, off[k]), self._qp)
+        self._mask_set = new
