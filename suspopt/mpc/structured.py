@@ -18,7 +18,8 @@ stage k's variables by the prediction, x_{k+1} = Φ x_k + Γ F_k + b_k (so their
 move by the row's b_k part each step). A row bound of ±1e30 is absent (HPIPM's masks),
 so no artificial bound enters. Per step only the vectors (q, r, b and the bounds)
 change; they are copied into HPIPM with its per-stage setters, through ``ctypes`` (no
-compiler needed), and HPIPM runs to 1e-10 on every residual (mode "speed").
+compiler needed), and HPIPM runs to 1e-10 on the constraints' and the complementarity
+residuals and to 1e-8 on stationarity (mode "balance").
 
 Measured (full car of ``benchmarks/mpc_step.py``, closed-loop steps on ISO C at 20 m/s,
 dt = 5 ms, methods interleaved in one process on a loaded two-core machine: ratios
@@ -74,10 +75,13 @@ HPIPM_STATUS = {
     4: "inconsistent equality constraints",
 }
 
-#: HPIPM's mode (enum hpipm_mode: speed_abs, speed, balance, robust), tolerance on every
-#: residual and iteration limit.
-MODE_SPEED = 1
+#: HPIPM's mode (enum hpipm_mode: speed_abs, speed, balance, robust), its tolerances on
+#: the residuals (equalities, inequalities, complementarity; stationarity, whose scale
+#: is the cost's gradient: up to 1e4 on the travel slacks, where 1e-10 is below rounding
+#: and the iteration stalls at 1e-10 to 6e-10) and its iteration limit.
+MODE = 2  # balance: "speed" stalled on some affine-band QPs that this solves in 16 iterations
 TOL = 1e-10
+TOL_STAT = 1e-8
 ITER_MAX = 100
 
 _BIG = 1e29  # a bound at or beyond it (the QP's ±1e30) is absent
@@ -202,7 +206,8 @@ class HpipmBackend:
     qp : SparseQP
         The QP.
     settings : dict, optional
-        Not used (HPIPM runs to 1e-10); accepted so that every back end is built alike.
+        Not used (HPIPM's tolerances are fixed: :data:`TOL`, :data:`TOL_STAT`);
+        accepted so that every back end is built alike.
 
     Raises
     ------
@@ -366,10 +371,9 @@ class HpipmBackend:
         lib.d_ocp_qp_sol_create(d, sol.struct, sol.mem)
         arg = _Buffer(lib.d_ocp_qp_ipm_arg_strsize(), lib.d_ocp_qp_ipm_arg_memsize(d))
         lib.d_ocp_qp_ipm_arg_create(d, arg.struct, arg.mem)
-        lib.d_ocp_qp_ipm_arg_set_default(MODE_SPEED, arg.struct)
-        tol = ctypes.c_double(TOL)
-        for f in ("tol_stat", "tol_eq", "tol_ineq", "tol_comp"):
-            getattr(lib, f"d_ocp_qp_ipm_arg_set_{f}")(ctypes.byref(tol), arg.struct)
+        lib.d_ocp_qp_ipm_arg_set_default(MODE, arg.struct)
+        for f, v in (("tol_stat", TOL_STAT), ("tol_eq", TOL), ("tol_ineq", TOL), ("tol_comp", TOL)):
+            getattr(lib, f"d_ocp_qp_ipm_arg_set_{f}")(ctypes.byref(ctypes.c_double(v)), arg.struct)
         it, cold = ctypes.c_int(ITER_MAX), ctypes.c_int(0)
         lib.d_ocp_qp_ipm_arg_set_iter_max(ctypes.byref(it), arg.struct)
         lib.d_ocp_qp_ipm_arg_set_warm_start(ctypes.byref(cold), arg.struct)
