@@ -22,8 +22,9 @@ Tables:
    (the QP data the controller built at that step, solved by Clarabel's interior point
    to 1e-10).
 2. The horizon scan: the full car's QP MPC at N = 10, 20, 40, 80, the default
-   configuration and ``formulation="condensed"`` / ``"sparse"``, and the least-squares
-   slope of log(median step time) against log(N) of each.
+   configuration, ``formulation="condensed"`` / ``"sparse"`` and ``backend="hpipm"``
+   (HPIPM on the sparse form), and the least-squares slope of log(median step time)
+   against log(N) of each.
 3. NMPC (:class:`suspopt.mpc.NonlinearMPC`, RTI), the default configuration against
    ``NMPCConfig(qp_solver="osqp")``, and acados on the same problem
    (``benchmarks/_acados_anchor.py``: RTI, full-condensing HPIPM, Gauss-Newton) when it
@@ -135,6 +136,13 @@ SPEED = 20.0
 DT = 0.005
 TAU = 0.01  # s: valve lag of the NMPC tables (as in the examples)
 HORIZONS = (10, 20, 40, 80)
+#: The horizon scan's methods: MPCConfig keywords of each.
+HORIZON_METHODS = {
+    "default": {},
+    "condensed": {"formulation": "condensed"},
+    "sparse": {"formulation": "sparse"},
+    "hpipm": {"backend": "hpipm"},
+}
 
 
 # ---------------------------------------------------------------------------- vehicles
@@ -438,8 +446,7 @@ def horizon_table(seconds, out):
     plant = Plant(car)
     pols, labels, skipped = {}, {}, set()
     for N in HORIZONS:
-        for form in ("default", "condensed", "sparse"):
-            kw = {} if form == "default" else {"formulation": form}
+        for form, kw in HORIZON_METHODS.items():
             mpc, why = build(
                 lambda N=N, kw=kw: SemiActiveMPC(car, config=MPCConfig(dt=DT, horizon=N, **kw))
             )
@@ -456,7 +463,7 @@ def horizon_table(seconds, out):
     for key in pols:
         out.append(fmt_row(labels[key], *stats(times[key]), base))
     out.extend(sorted(skipped))
-    for form in ("default", "condensed", "sparse"):
+    for form in HORIZON_METHODS:
         Ns = [N for N in HORIZONS if (N, form) in pols]
         if len(Ns) < 2:
             continue
