@@ -5,10 +5,11 @@ force-input linearisation, keeps the forces inside the semi-active band linearis
 along the predicted relative velocity, softly limits suspension travel, uses the road
 ahead when it is known, and solves one QP per step: exactly with daqp by default (one
 compiled call a step: vectors, solve, projection), or with OSQP (matrices built once,
-vectors updated, warm-started) or through cvxpy (DPP); :data:`QP_BACKENDS` lists them
-(:mod:`suspopt.mpc.backends`). :class:`NonlinearMPC` plans the dampers' own commands on
-the nonlinear model (multiple shooting; real-time iteration on the condensed QP with
-daqp by default, or IPOPT). Both are controllers of :mod:`suspopt.control`:
+vectors updated, warm-started), through cvxpy (DPP) or, on the sparse stage-wise form,
+exactly with HPIPM (:mod:`suspopt.mpc.structured`, linear in the horizon, taken by
+default on long horizons); :data:`QP_BACKENDS` lists them (:mod:`suspopt.mpc.backends`).
+:class:`NonlinearMPC` plans the dampers' own commands on the nonlinear model (multiple
+shooting; real-time iteration on the condensed QP with daqp by default, or IPOPT). Both are controllers of :mod:`suspopt.control`:
 ``suspopt.control.evaluate`` runs them in closed loop.
 """
 

@@ -19,7 +19,7 @@ horizon; or by HPIPM, exact, with ``backend="hpipm"``); ``formulation="auto"`` w
 daqp back end keeps the exact condensed form up to
 :data:`~suspopt.mpc.structured.HPIPM_ABOVE` condensed decision variables and above it
 takes the sparse form solved by HPIPM (exact too; the crossover measured on the full
-car, N ≈ 50, in :mod:`suspopt.mpc.structured`); with ``backend="osqp"`` (ADMM at its
+car, N = 56, in :mod:`suspopt.mpc.structured`); with ``backend="osqp"`` (ADMM at its
 tolerance either way) it takes the sparse form when the condensed QP would have more
 than :data:`SPARSE_ABOVE` decision variables (the crossover measured on the full car, in
 :mod:`suspopt.mpc.backends`): the sparse form's OSQP polish is certified exact on only a

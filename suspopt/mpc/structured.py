@@ -21,30 +21,30 @@ change; they are copied into HPIPM with its per-stage setters, through ``ctypes`
 compiler needed), and HPIPM runs to 1e-10 on the constraints' and the complementarity
 residuals and to 1e-8 on stationarity (mode "balance").
 
-Measured (full car of ``benchmarks/mpc_step.py``, closed-loop steps on ISO C at 20 m/s,
-dt = 5 ms, methods interleaved in one process on a loaded two-core machine: ratios
-matter more than absolute times; first-force error against the condensed daqp QP's
-exact optimum of the same step)::
+Measured (full car of ``benchmarks/mpc_step.py``, 400 closed-loop steps on ISO C at
+20 m/s, dt = 5 ms, methods interleaved in one process on a loaded two-core machine:
+ratios matter more than absolute times). Median of the whole controller step [ms]::
 
-    N                                   10      20      40      80     log-log slope
-    HPIPM, CasADi's library [ms]        0.99    2.46    4.69    11.1   1.16
-      iterations (median)               10      11      13      14
-      first force error (relative)      < 3e-7 at every step
-    HPIPM, acados's AVX2 build [ms]     0.50    1.05    2.40    5.34   1.14
-    condensed daqp, whole step [ms]     0.066   0.32    2.15    33.7   2.9
-    sparse OSQP, whole step [ms]        1.53    3.44    7.77    18.1   1.2 (inexact)
-    casadi.conic("hpipm") [ms]          2.3     3.8     8.6     -      (see below)
+    N                               10      20      40      56      80    slope 10..80
+    HPIPM (backend="hpipm")         1.66    3.10    7.41    11.1    17.3   1.14
+    condensed daqp (the default)    0.108   0.272   2.29    10.9    38.0   2.85
+    sparse OSQP, polished           1.55    3.47    9.99    16.7    25.0   1.36
 
-(HPIPM rows: the solver call; the vectors add 0.05-0.3 ms in numpy.) HPIPM is exact
-and about linear in N; its iteration (about 10 µs per stage with CasADi's BLASFEO,
-which is built without AVX, half that with a BLASFEO built for the machine) makes it
-slower than the condensed daqp QP up to N ≈ 50 on the full car and faster beyond
-(3x at N = 80). ``MPCConfig(formulation="auto")`` therefore takes this back end on the
-sparse form above :data:`HPIPM_ABOVE` condensed decision variables (see
-:func:`hpipm_preferred`). CasADi's own ``conic("hpipm")`` plugin reaches the same
+HPIPM took 10-17 iterations a step (more with N), never failed, and its first force
+was within 3e-7 (relative) of the condensed daqp QP's exact optimum at every step of
+the scan; OSQP's is exact only where its polish is certified. Of HPIPM's step, the
+solver call is 1.0, 2.5, 4.7, 11 ms at N = 10, 20, 40, 80 ("speed" mode, another run);
+the rest is numpy (the sparse QP's vectors, about 0.1 ms) and the per-stage ``ctypes``
+calls (about 1 µs each, 7 per stage). Its iteration costs about 10 µs per stage with
+CasADi's BLASFEO, which is built without AVX: the same calls into acados's HPIPM and
+BLASFEO (an AVX2 build) took 0.50, 1.05, 2.40, 5.34 ms, half. So HPIPM is exact and
+about linear in N but slower than the condensed daqp QP up to N = 56 on the full car
+and faster beyond (2.2x at N = 80); ``MPCConfig(formulation="auto")`` therefore takes
+this back end on the sparse form above :data:`HPIPM_ABOVE` condensed decision variables
+(:func:`hpipm_preferred`). CasADi's own ``conic("hpipm")`` plugin reaches the same
 answers but boxes every variable (infinite bounds replaced by ``inf``: 1e8 stalls the
-iteration at 1e-9, 1e4 converges), allocates HPIPM's workspace each call and takes 0.5
-ms or more of overhead a call, so it is not used.
+iteration at 1e-9, 1e4 converges) and allocates HPIPM's workspace each call: 2.3, 3.8,
+8.6, 17.3 ms a call at N = 10 ... 80, so it is not used.
 """
 
 from __future__ import annotations
@@ -62,9 +62,9 @@ __all__ = ["HPIPM_ABOVE", "HPIPM_STATUS", "HpipmBackend", "hpipm_library", "hpip
 
 #: ``formulation="auto"`` with the daqp back end takes HPIPM on the sparse form when the
 #: condensed QP would have more decision variables than this (N (nd + nt) with the box
-#: band): the crossover with the condensed daqp QP measured on the full car (N ≈ 50,
-#: four dampers and four travel rows; see the module docstring).
-HPIPM_ABOVE = 400
+#: band): the crossover with the condensed daqp QP measured on the full car (equal step
+#: times at N = 56 with four dampers and four travel rows; see the module docstring).
+HPIPM_ABOVE = 448
 
 #: HPIPM's exit flags (``d_ocp_qp_ipm_get_status``).
 HPIPM_STATUS = {

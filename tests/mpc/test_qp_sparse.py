@@ -16,6 +16,7 @@ from suspopt.mpc import MPCConfig, SemiActiveMPC
 from suspopt.mpc.controller import SPARSE_ABOVE, sparse_preferred
 from suspopt.mpc.qp import CondensedQP, nominal_forces
 from suspopt.mpc.sparse import SparseQP
+from suspopt.mpc.structured import HPIPM_ABOVE, HpipmBackend, hpipm_library
 from suspopt.road import iso8608, two_tracks
 
 from .test_qp_exact import CURVE_CAR, FULL, QUARTER, REL, _Wrap, reference
@@ -171,7 +172,8 @@ def test_closed_loop_first_force_is_the_exact_qp_optimum_when_polished(case, opt
 )
 def test_auto_takes_the_form_the_rule_says(car, N, band):
     """With OSQP, "auto" is sparse above SPARSE_ABOVE condensed variables; with the exact
-    default back end (daqp) it stays condensed at every horizon."""
+    default back end (daqp) it stays condensed up to HPIPM_ABOVE, above it the sparse form
+    solved by HPIPM (exact too)."""
     cfg = dict(horizon=N, band=band, travel_weight=1e4, band_weight=1.0)
     auto = SemiActiveMPC(car, config=MPCConfig(**cfg, backend="osqp"))
     n_c = SemiActiveMPC(car, config=MPCConfig(**cfg, formulation="condensed")).qp
@@ -181,7 +183,11 @@ def test_auto_takes_the_form_the_rule_says(car, N, band):
     assert isinstance(auto.qp, SparseQP if want == "sparse" else CondensedQP)
     assert ("sparse/osqp" in auto.label) == (want == "sparse")
     exact = SemiActiveMPC(car, config=MPCConfig(**cfg))
-    assert exact.formulation == "condensed" and "daqp" in exact.label
+    if n_c.n_z > HPIPM_ABOVE and hpipm_library() is not None:
+        assert exact.formulation == "sparse" and "sparse/hpipm" in exact.label
+        assert isinstance(exact.policy().backend, HpipmBackend)
+    else:
+        assert exact.formulation == "condensed" and "daqp" in exact.label
 
 
 @pytest.mark.parametrize("bad", ["Sparse", "dense", "", None, 3])
