@@ -9,8 +9,9 @@ vectors updated, warm-started), through cvxpy (DPP) or, on the sparse stage-wise
 exactly with HPIPM (:mod:`suspopt.mpc.structured`, linear in the horizon, taken by
 default on long horizons); :data:`QP_BACKENDS` lists them (:mod:`suspopt.mpc.backends`).
 :class:`NonlinearMPC` plans the dampers' own commands on the nonlinear model (multiple
-shooting; real-time iteration on the condensed QP with daqp by default, or IPOPT). Both are controllers of :mod:`suspopt.control`:
-``suspopt.control.evaluate`` runs them in closed loop.
+shooting; real-time iteration on the condensed QP with daqp by default, or IPOPT). Both
+are controllers of :mod:`suspopt.control`: ``suspopt.control.evaluate`` runs them in
+closed loop.
 """
 
 from .backends import QP_BACKENDS
