@@ -284,73 +284,78 @@ class HpipmBackend:
         box_var = box_var[order]
         self.nbu = np.bincount(stage_of[box_var], minlength=N + 1)
         self.idxbu = np.ascontiguousarray(box_var - self.u_off[stage_of[box_var]], dtype=np.int32)
-        # general rows in v; a row on two stages (x_{k+1} and u_k) has x_{k+1} replaced
-        G = Ain[gen][:, perm].tocsr()
+        # the stage blocks: stage k's columns of v are x_k then u_k, contiguous
+        width = self.nxs + self.nus
+
+        def cols(k):
+            return slice(self.x_off[k], self.x_off[k] + width[k])
+
         Mv = M[:, perm].tocsr()
-        rows, stages, shift_rows = [], [], []
+        Mk = [Mv[k * nx : (k + 1) * nx][:, cols(k)].toarray() for k in range(N)]
+        # general rows, each in its stage's columns; a row on x_{k+1} and u_k (a travel
+        # row) has x_{k+1} replaced by the prediction, c x_{k+1} = c (rhs_k - Mk [x_k; u_k])
+        G = Ain[gen][:, perm].tocsr()
+        rows, stages, sh_r, sh_c, sh_v = [], [], [], [], []
         for i in range(G.shape[0]):
-            g = G[i].toarray().ravel()
-            st = stage_of[np.flatnonzero(g)]
+            idx = G.indices[G.indptr[i] : G.indptr[i + 1]]
+            val = G.data[G.indptr[i] : G.indptr[i + 1]]
+            st = stage_of[idx]
             k = int(st.min())
-            if st.max() != k:
-                if st.max() != k + 1:
-                    raise ValueError("SemiActiveMPC: a QP row spans more than two stages.")
-                xs = slice(self.x_off[k + 1], self.x_off[k + 1] + nx)
-                c = g[xs].copy()
-                Mk = Mv[k * nx : (k + 1) * nx].toarray()
-                g[xs] = 0.0
-                Mk[:, xs] = 0.0
-                g = g - c @ Mk  # c x_{k+1} = c (rhs_k - Mk v)
-                shift = np.zeros(m_eq)
-                shift[k * nx : (k + 1) * nx] = c
-                if np.any(stage_of[np.flatnonzero(np.abs(g) > 0)] != k):
-                    raise ValueError("SemiActiveMPC: a travel row could not be staged.")
-            else:
-                shift = np.zeros(m_eq)
-            rows.append(g)
+            local = np.zeros(width[k])
+            here = st == k
+            local[idx[here] - self.x_off[k]] = val[here]
+            if not here.all():
+                nxt = idx[~here] - self.x_off[k + 1]
+                if np.any(st[~here] != k + 1) or np.any(nxt >= nx):
+                    raise ValueError("SemiActiveMPC: a QP row could not be put in stage form.")
+                c = np.zeros(nx)
+                c[nxt] = val[~here]
+                local -= c @ Mk[k]
+                sh_r.extend([i] * nx)
+                sh_c.extend(k * nx + np.arange(nx))
+                sh_v.extend(c)
+            rows.append(local)
             stages.append(k)
-            shift_rows.append(shift)
         stages = np.array(stages, dtype=int)
         gorder = np.argsort(stages, kind="stable")
+        rank = np.empty_like(gorder)
+        rank[gorder] = np.arange(gorder.size)
         self.gen_rows = np.array(gen, dtype=int)[gorder]
-        Lg = np.array(rows).reshape(-1, ny)[gorder]
-        self.gen_shift = sp.csr_matrix(np.array(shift_rows).reshape(-1, m_eq)[gorder])
+        self.gen_shift = sp.csr_matrix(
+            (sh_v, (rank[np.array(sh_r, dtype=int)], sh_c)), shape=(len(gen), m_eq)
+        )
         self.ngs = np.bincount(stages, minlength=N + 1)
         self.g_off = np.concatenate([[0], np.cumsum(self.ngs)])
         self.b_off = np.concatenate([[0], np.cumsum(self.nbu)])
         self.perm, self.m_in, self.N, self.nx, self.nu = perm, m_in, N, nx, nu
-        # stage matrices (column-major for HPIPM)
-        P = qp.P.tocsc()[perm][:, perm].toarray()
-        Mv = Mv.toarray()
+        # stage matrices (column-major for HPIPM); the Hessian is block diagonal by stage
+        P = qp.P.tocsr()[perm][:, perm].tocsr()
+        Pk = [P[cols(k)][:, cols(k)].toarray() for k in range(N + 1)]
+        if not np.isclose(sum(np.abs(b).sum() for b in Pk), np.abs(P).sum(), rtol=1e-12):
+            raise ValueError("SemiActiveMPC: the QP's cost couples two stages.")
 
         def fo(a):
             return np.asfortranarray(a, dtype=np.float64)
 
-        def cols(k, which):
-            if which == "x":
-                return slice(self.x_off[k], self.x_off[k] + self.nxs[k])
-            return slice(self.u_off[k], self.u_off[k] + self.nus[k])
-
         mats = {}
         for k in range(N + 1):
-            xk, uk = cols(k, "x"), cols(k, "u")
+            n_x = self.nxs[k]
             if k < N:
-                rk = slice(k * nx, (k + 1) * nx)
-                if k > 0:
-                    mats["A", k] = fo(-Mv[rk, xk])
-                mats["B", k] = fo(-Mv[rk, uk])
-            if self.nxs[k]:
-                mats["Q", k] = fo(P[xk, xk])
+                if n_x:
+                    mats["A", k] = fo(-Mk[k][:, :n_x])
+                mats["B", k] = fo(-Mk[k][:, n_x:])
+            if n_x:
+                mats["Q", k] = fo(Pk[k][:n_x, :n_x])
             if self.nus[k]:
-                mats["R", k] = fo(P[uk, uk])
-                if self.nxs[k]:
-                    mats["S", k] = fo(P[uk, xk])
+                mats["R", k] = fo(Pk[k][n_x:, n_x:])
+                if n_x:
+                    mats["S", k] = fo(Pk[k][n_x:, :n_x])
             if self.ngs[k]:
-                gk = slice(self.g_off[k], self.g_off[k + 1])
-                if self.nxs[k]:
-                    mats["C", k] = fo(Lg[gk, xk])
+                Lk = np.array([rows[j] for j in gorder[self.g_off[k] : self.g_off[k + 1]]])
+                if n_x:
+                    mats["C", k] = fo(Lk[:, :n_x])
                 if self.nus[k]:
-                    mats["D", k] = fo(Lg[gk, uk])
+                    mats["D", k] = fo(Lk[:, n_x:])
         self._mats = mats
 
     def _setup(self) -> None:
