@@ -206,7 +206,7 @@ class HpipmBackend:
     qp : SparseQP
         The QP.
     settings : dict, optional
-        Not used (HPIPM's tolerances are fixed: :data:`TOL`, :data:`TOL_STAT`);
+        Not used (HPIPM's tolerances are fixed: ``TOL``, ``TOL_STAT``);
         accepted so that every back end is built alike.
 
     Raises
