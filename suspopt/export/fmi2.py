@@ -208,28 +208,13 @@ def _compiler() -> str:
 
 
 # ------------------------------------------------------------------ the C
-def _quiet_unused(src: str) -> str:
-    """CasADi's generated C with every parameter of every function marked used.
-
-    CasADi gives each generated function the full (arg, res, iw, w, mem) signature
-    whether it reads them or not; a ``(void)name;`` per parameter lets the file build
-    with ``-Wall -Wextra -Werror`` without switching any warning off.
-    """
-    head = re.compile(r"^(?:[A-Za-z_][\w ]*[\w\*]\s*\**)\b([A-Za-z_]\w*)\(([^()]*)\) \{$")
-    out = []
-    for line in src.splitlines():
-        out.append(line)
-        m = head.match(line)
-        if m is None or line.startswith(("if", "for", "while", "switch")):
-            continue
-        names = []
-        for param in m.group(2).split(","):
-            param = param.strip()
-            if param and param != "void":
-                names.append(re.findall(r"[A-Za-z_]\w*", param)[-1])
-        if names:
-            out.append("  " + " ".join(f"(void){n};" for n in names))
-    return "\n".join(out) + "\n"
+#: Put at the top of CasADi's generated C: CasADi gives each generated function the full
+#: (arg, res, iw, w, mem) signature whether it reads them or not, so that one warning is
+#: off for that file (the FMI layer ``fmu.c`` builds with every warning of CFLAGS).
+_GENERATED_PRAGMA = (
+    "/* CasADi's generated functions take (arg, res, iw, w, mem) whether they use them or not */\n"
+    '#pragma GCC diagnostic ignored "-Wunused-parameter"\n'
+)
 
 
 def _functions(model: Model, substeps: int) -> tuple[ca.Function, ...]:
@@ -253,7 +238,7 @@ def _generated(model: Model, substeps: int) -> tuple[str, str]:
         cg.generate(tmp + os.sep)
         src = Path(tmp, "model.c").read_text()
         header = Path(tmp, "model.h").read_text()
-    return _quiet_unused(src), header
+    return _GENERATED_PRAGMA + src, header
 
 
 def _names(model: Model) -> list[str]:
