@@ -76,25 +76,27 @@ fresh factorisation of the guessed active set's KKT system, 30 refinement steps)
 0.9 of 1.5 ms of OSQP's time at N = 10 and 16 of 46 ms at N = 80. The two cross between
 N = 40 and N = 80 (N = 60: 18.5 ms condensed, 16.8 ms sparse in another run). Since
 the sparse form's answer is certified exact on only 3-18 % of the steps (the rest is
-ADMM's answer at 1e-3), ``formulation="auto"`` keeps the exact condensed daqp QP at every
-horizon (the "auto" row above took the sparse form above 480 condensed variables, N > 60
-on the full car, for a 1.2x gain at N = 80 where neither meets a 5 ms sample); with
-``backend="osqp"``, whose condensed step is ADMM at 1e-3 too and grows like N^2.8 (1.31,
-10.6, 117 ms at N = 20, 40, 80 above), "auto" takes the sparse form above those 480
-variables (:data:`~suspopt.mpc.controller.SPARSE_ABOVE`; N > 60 on the full car with
-four dampers and four travel rows, N > 240 on the quarter car). No sparse solver
-measured here is within 10x of daqp at short horizons, so the default's slope from N =
-10 to 80 stays near 3. Measured on the same closed-loop
-QPs and not offered: piqp 0.7 (a sparse proximal interior point, 11-14 iterations a
+ADMM's answer at 1e-3), ``formulation="auto"`` never takes it in place of the exact daqp
+QP: with daqp, "auto" keeps the condensed QP up to
+:data:`~suspopt.mpc.structured.HPIPM_ABOVE` condensed variables and takes the exact
+HPIPM back end on the sparse form above (:mod:`suspopt.mpc.structured`, a Riccati
+interior point, linear in N; its horizon scan is there); with ``backend="osqp"``, whose
+condensed step is ADMM at 1e-3 too and grows like N^2.8 (1.31, 10.6, 117 ms at N = 20,
+40, 80 above), "auto" takes the sparse form above 480 variables
+(:data:`~suspopt.mpc.controller.SPARSE_ABOVE`; N > 60 on the full car with four dampers
+and four travel rows, N > 240 on the quarter car). No sparse solver measured here is
+within 10x of daqp at short horizons, so the default's slope from N = 10 to 80 stays
+above 2 (2.4 with HPIPM at N = 80). Measured on the same closed-loop QPs and not
+offered: piqp 0.7 (a sparse proximal interior point, 11-14 iterations a
 step): 2.1, 4.1, 14.7, 25.9 ms at N = 10 ... 80, first force within 1e-7 to 3e-5
 relative of the optimum at eps 1e-8; Clarabel (interior point, set up each step): 15,
 25, 57, 172 ms; OSQP with tighter tolerances (1e-5, 1e-4): polishing succeeded on more
 steps (about half at 1e-5, with OSQP's own test before the certificate) but ADMM's
-iterations grow with N (slope 1.8-1.9). An earlier sparse form with CasADi's ``hpipm``
-conic (a Riccati interior point) did not reach residuals below 1e-8 in 200 iterations,
-at 1e-7 it stopped 1e-5 (relative) off the optimum, a step took about 8 ms at N = 10 on
-the full car through CasADi's interface, and the conic wrapped in an MX Function crashed
-CasADi 3.8.2.
+iterations grow with N (slope 1.8-1.9). CasADi's ``hpipm`` conic on the sparse form (a
+Riccati interior point) did not reach residuals below 1e-8 in 200 iterations (its
+bounds on every variable), at 1e-7 it stopped 1e-5 (relative) off the optimum and took
+about 8 ms at N = 10 on the full car; HPIPM called through its own C interface is exact
+and faster (:mod:`suspopt.mpc.structured`).
 """
 
 from __future__ import annotations
