@@ -571,6 +571,7 @@ class _Driver:
         self._z = np.zeros(tr.nz)
         self._theta = np.zeros(tr.theta.numel())
         self._info = np.zeros(2, dtype=np.int32)
+        self._pointers = (self._z.ctypes.data, self._theta.ctypes.data, self._info.ctypes.data)
         nv, n_in = tr.nu * tr.N + tr.nt * tr.N, len(lbg)
         self._qp = (
             np.zeros((nv, nv)),
@@ -593,17 +594,16 @@ class _Driver:
     def _inputs(self, z, theta):
         self._z[:] = z
         self._theta[:] = theta
-        return self._z.ctypes.data, self._theta.ctypes.data
+        return self._pointers
 
     def qp(self, z, theta):
-        zp, tp = self._inputs(z, theta)
+        zp, tp, _ = self._inputs(z, theta)
         if self._c.rti_qp(self._ptr, zp, tp, *[a.ctypes.data for a in self._qp]):
             raise FloatingPointError("NonlinearMPC: a stage linearisation failed.")
         return self._qp
 
     def step(self, z0, theta):
-        zp, tp = self._inputs(z0, theta)
-        flag = int(self._c.rti_step(self._ptr, zp, tp, self._info.ctypes.data))
+        flag = int(self._c.rti_step(self._ptr, *self._inputs(z0, theta)))
         steps = int(self._info[0])
         if flag not in (1, 2):
             status = _status(flag) if flag != -100 else "the linearisation was not finite"
