@@ -34,9 +34,23 @@ with the states eliminated, so both take the same step when both solve it exactl
 
 Measured (``benchmarks/mpc_step.py --only nmpc``: 2000 closed-loop steps on ISO C at
 20 m/s, N = 20 at 5 ms, valve lag on, the methods interleaved step by step; wall time of
-each controller call; acados 0.2.2 with full-condensing HPIPM on the same problem):
+each controller call; acados 0.2.2 with full-condensing HPIPM on the same problem),
+near idle (load average 1: the table's own process):
 
-@TABLE@
+==========  ===============  ===============  ===============  ========================
+vehicle     this (one call)  RTI + OSQP       acados, end to   closed-loop cost
+            median / p99     median / p99     end (its C time) this / OSQP / acados
+==========  ===============  ===============  ===============  ========================
+quarter     0.165 / 0.30 ms  1.53 / 3.9 ms    1.33 (0.27) ms   1.4980 / 1.4980 / 1.4982
+full car    0.887 / 1.47 ms  26.3 / 131 ms    2.72 (1.54) ms   1.1336 / 1.1342 / 1.1338
+half truck  0.861 / 1.82 ms  13.9 / 89 ms     --               2.5769 / 2.5805
+==========  ===============  ===============  ===============  ========================
+
+The quarter car has 5 states and 1 damper, the full car 18 and 4, the half truck 17 and
+3. acados's warm start is shifted by one stage as this one's, set stage by stage through
+its Python interface; its build took 2.0 s and 3.9 s. Run alone (not interleaved with
+the other methods, whose calls evict this one's data from the caches) the full car takes
+0.77 ms median, 1.44 ms p99, 1.77 ms at most over 2000 steps.
 
 Where the full car's time goes (near idle, median per sample): the stage
 linearisations 0.04 ms, the condensing 0.2 ms, daqp 0.35 ms (about 37 iterations from
@@ -44,10 +58,12 @@ the shifted working set, 200 from an empty one; its set-up, the factorisation of
 80 x 80 Hessian, about half of it), the Python around the call about 0.1 ms. Before
 this driver the condensing was an MX Function (sparse block products, about 1 ms on
 the full car) and daqp was called through its Python package. Cold build (code
-generation and gcc, near idle): 0.6 s (quarter car) to 1.3 s (full car), most of it gcc
+generation and gcc, bind included, near idle): 0.8 s (quarter car, half truck) and
+1.0-1.2 s (full car, 2.7 s before, when the MX condensing was compiled), most of it gcc
 on the full car's stage linearisation (about 9000 instructions, -Og: -O0 compiles in
-half the time but the stage runs 5x slower; -Og as fast as -O1 in 3/4 of its
-compile time); 0.05-0.2 s from the cache in a new process.
+half the time but the stage runs 5x slower; -Og as fast as -O1 in 3/4 of its compile
+time), beside the driver's; 0.04 s (quarter car) and 0.1 s (full car) from the cache in
+a new process.
 
 References
 ----------

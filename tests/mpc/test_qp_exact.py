@@ -87,7 +87,8 @@ class _Recorder:
         nd = qp.nd
         F_nom = nominal_forces(pol.F_plan, qp.N, nd)
         cmd = pol(t, y, x, w)
-        self.steps.append((qp.vectors(theta, F_nom), pol.F_plan[:nd].copy(), cmd.copy(), y.copy()))
+        plan = None if pol.last_fallback else pol.F_plan[:nd].copy()  # None: no QP answer
+        self.steps.append((qp.vectors(theta, F_nom), plan, cmd.copy(), y.copy()))
         self.fallbacks = pol.fallbacks
         return cmd
 

@@ -15,60 +15,20 @@ from hypothesis import strategies as st
 
 from suspopt.control import Plant, evaluate
 from suspopt.mpc import QP_BACKENDS, MPCConfig, SemiActiveMPC, structured
-from suspopt.mpc.qp import CondensedQP, nominal_forces
+from suspopt.mpc.qp import CondensedQP
 from suspopt.mpc.sparse import SparseQP
 from suspopt.mpc.structured import HPIPM_ABOVE, HpipmBackend, hpipm_library
 from suspopt.road import iso8608, two_tracks
 
-from .test_qp_exact import CASES, FULL, QUARTER, REL, reference
+from .test_qp_exact import CASES, FULL, QUARTER, REL, _closed_loop, _Recorder, _Wrap, reference
 
 pytestmark = pytest.mark.skipif(hpipm_library() is None, reason="CasADi ships no HPIPM here")
-
-
-class Recorder:
-    """Wraps a policy: records each step's QP vectors (numpy), planned first force, command."""
-
-    def __init__(self, pol):
-        self.pol, self.steps = pol, []
-        self.kind, self.dt, self.preview_steps = pol.kind, pol.dt, pol.preview_steps
-        self.fallbacks, self.last_fallback = 0, False
-
-    def reset(self):
-        self.pol.reset()
-
-    def __call__(self, t, y, x, w):
-        pol, qp = self.pol, self.pol.qp
-        N, nd = qp.N, qp.nd
-        theta = np.concatenate([x[pol.ix], w[pol.iw, : N + 1].T.ravel()])
-        F_nom = nominal_forces(pol.F_plan, N, nd)
-        cmd = pol(t, y, x, w)
-        plan = None if pol.last_fallback else pol.F_plan[:nd].copy()
-        self.steps.append((qp.vectors(theta, F_nom), plan, cmd.copy(), y.copy()))
-        self.fallbacks = pol.fallbacks
-        return cmd
-
-
-class Bound:
-    label = "recorded"
-
-    def __init__(self, pol):
-        self.pol = pol
-
-    def bind(self, plant):
-        return self.pol
-
-
-def closed_loop(car, road, cfg, seconds):
-    pol = SemiActiveMPC(car, config=cfg).bind(Plant(car))
-    rec = Recorder(pol)
-    evaluate(car, Bound(rec), road=road, speed_mps=20.0, duration_s=seconds)
-    return pol, rec
 
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_applied_first_force_is_the_exact_qp_optimum_in_closed_loop(case):
     car, road, kw = CASES[case]
-    pol, rec = closed_loop(car, road(), MPCConfig(horizon=20, backend="hpipm", **kw), 0.15)
+    pol, rec = _closed_loop(car, road(), MPCConfig(horizon=20, backend="hpipm", **kw), 0.15)
     assert isinstance(pol.backend, HpipmBackend) and isinstance(pol.qp, SparseQP)
     assert rec.fallbacks == 0 and len(rec.steps) == 30
     plant = Plant(car)
@@ -159,9 +119,9 @@ def test_a_failed_solve_falls_back_to_the_shifted_plan_within_the_band(monkeypat
     good = SemiActiveMPC(QUARTER, config=cfg).bind(Plant(QUARTER))
     monkeypatch.setattr(structured, "ITER_MAX", 1)
     pol = SemiActiveMPC(QUARTER, config=cfg).bind(Plant(QUARTER))
-    rec = Recorder(pol)
+    rec = _Recorder(pol)
     evaluate(
-        QUARTER, Bound(rec), road=iso8608("C", 40.0, 0.05, seed=3), speed_mps=20.0, duration_s=0.05
+        QUARTER, _Wrap(rec), road=iso8608("C", 40.0, 0.05, seed=3), speed_mps=20.0, duration_s=0.05
     )
     assert pol.fallbacks == len(rec.steps) == 10
     assert pol.last_status == "iteration limit"
@@ -187,7 +147,7 @@ def test_without_hpipm_auto_keeps_the_condensed_form(monkeypatch):
 
 def test_solve_times_and_iterations_are_reported():
     cfg = MPCConfig(horizon=10, backend="hpipm")
-    pol, rec = closed_loop(FULL, two_tracks("C", 40.0, 0.05, seed=3), cfg, 0.05)
+    pol, rec = _closed_loop(FULL, two_tracks("C", 40.0, 0.05, seed=3), cfg, 0.05)
     assert len(pol.solve_times) == len(rec.steps) == 10
     assert all(0.0 < t < 1.0 for t in pol.solve_times)
     assert 1 <= pol.backend.iterations <= structured.ITER_MAX
