@@ -40,72 +40,77 @@ Benchmarks are not tests.
 Run: ``python benchmarks/mpc_step.py`` (``--quick``: about a minute, fewer steps);
 ``pip install -e '.[bench]'`` for do-mpc, acados as in ``benchmarks/_acados_anchor.py``.
 
-Measured with the daqp QP back end, the condensed RTI and the sparse form in main, a full
-run (2000 steps each, about 15 min; acados installed beside the environment as in
-``benchmarks/README.md``) on a 2-core machine whose other core ran the test suite for
-part of the run (load average about 2: absolute times above an idle machine's, ratios
-measured side by side):
+Measured with the one-call RTI sample, the HPIPM back end and the daqp QP back end in
+main, the tables run one after another (``--only qp``, ``--only horizon``, ``--only
+nmpc``; 2000 steps each; acados installed beside the environment as in
+``benchmarks/README.md``) on a 2-core machine otherwise idle (load average about 1: the
+benchmark itself); the do-mpc rows are from an earlier full run under load (about 2):
 
     QP MPC, quarter car, 2000 steps; |dF0|: first force - exact QP optimum
       method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
-      MPC (daqp, N=20, preview) [default]           0.023    0.126   1.00  9.3e-05 (500 steps)
-      MPC (daqp, N=20, preview) [daqp]              0.022    0.109   0.93  9.3e-05 (500 steps)
-      MPC (osqp, N=20, preview) [osqp]              0.170    4.330   7.24  1.16 (500 steps)
+      MPC (daqp, N=20, preview) [default]           0.018    0.062   1.00  9.3e-05 (500 steps)
+      MPC (daqp, N=20, preview) [daqp]              0.016    0.060   0.92  9.3e-05 (500 steps)
+      MPC (osqp, N=20, preview) [osqp]              0.117    0.301   6.64  1.16 (500 steps)
     QP MPC, full car, 2000 steps; |dF0|: first force - exact QP optimum
       method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
-      MPC (daqp, N=20, preview) [default]           0.341    1.087   1.00  0.005 (500 steps)
-      MPC (daqp, N=20, preview) [daqp]              0.333    4.413   0.97  0.005 (500 steps)
-      MPC (osqp, N=20, preview) [osqp]              1.976    8.065   5.79  150 (500 steps)
+      MPC (daqp, N=20, preview) [default]           0.253    0.408   1.00  0.005 (500 steps)
+      MPC (daqp, N=20, preview) [daqp]              0.244    0.401   0.97  0.005 (500 steps)
+      MPC (osqp, N=20, preview) [osqp]              1.330    3.016   5.27  150 (500 steps)
     QP MPC, half truck, 2000 steps; |dF0|: first force - exact QP optimum
       method                                     med [ms] p99 [ms]  /dflt  |dF0| [N]
-      MPC (daqp, N=20, preview) [default]           0.115    0.516   1.00  0.0765 (500 steps)
-      MPC (daqp, N=20, preview) [daqp]              0.110    0.497   0.96  0.0765 (500 steps)
-      MPC (osqp, N=20, preview) [osqp]              0.582    2.398   5.06  2.01e+03 (500 steps)
+      MPC (daqp, N=20, preview) [default]           0.108    0.424   1.00  0.0765 (500 steps)
+      MPC (daqp, N=20, preview) [daqp]              0.105    0.398   0.97  0.0765 (500 steps)
+      MPC (osqp, N=20, preview) [osqp]              0.526    2.082   4.88  2.01e+03 (500 steps)
     QP MPC horizon scan, full car, 2000 steps: the default config and each formulation
       method                                     med [ms] p99 [ms]  /dflt
-      MPC (daqp, N=10, preview) [default]           0.146    0.249   0.40
-      MPC (daqp, N=10, preview) [condensed]         0.095    0.194   0.26
-      MPC (sparse/osqp, N=10, preview) [sparse]     2.443    7.347   6.67
-      MPC (daqp, N=20, preview) [default]           0.366    0.720   1.00
-      MPC (daqp, N=20, preview) [condensed]         0.334    0.686   0.91
-      MPC (sparse/osqp, N=20, preview) [sparse]     4.399   12.906  12.01
-      MPC (daqp, N=40, preview) [default]           3.158    9.471   8.62
-      MPC (daqp, N=40, preview) [condensed]         3.163    9.566   8.63
-      MPC (sparse/osqp, N=40, preview) [sparse]    10.318   38.500  28.16
-      MPC (daqp, N=80, preview) [default]          40.682   95.563 111.05
-      MPC (daqp, N=80, preview) [condensed]        41.087   96.928 112.15
-      MPC (sparse/osqp, N=80, preview) [sparse]    27.834   91.181  75.98
-      [default] log-log slope of the median step time against N: 2.75
-      [condensed] log-log slope of the median step time against N: 2.95
-      [sparse] log-log slope of the median step time against N: 1.18
+      MPC (daqp, N=10, preview) [default]           0.103    0.166   0.38
+      MPC (daqp, N=10, preview) [condensed]         0.074    0.129   0.27
+      MPC (sparse/osqp, N=10, preview) [sparse]     1.706    3.285   6.31
+      MPC (sparse/hpipm, N=10, preview) [hpipm]     1.535    2.829   5.68
+      MPC (daqp, N=20, preview) [default]           0.270    0.464   1.00
+      MPC (daqp, N=20, preview) [condensed]         0.255    0.444   0.94
+      MPC (sparse/osqp, N=20, preview) [sparse]     3.061    6.331  11.32
+      MPC (sparse/hpipm, N=20, preview) [hpipm]     2.991    5.807  11.06
+      MPC (daqp, N=40, preview) [default]           2.318    4.416   8.57
+      MPC (daqp, N=40, preview) [condensed]         2.312    4.458   8.55
+      MPC (sparse/osqp, N=40, preview) [sparse]     7.473   23.462  27.64
+      MPC (sparse/hpipm, N=40, preview) [hpipm]     6.741   12.603  24.93
+      MPC (sparse/hpipm, N=80, preview) [default]   14.950   27.843  55.28
+      MPC (daqp, N=80, preview) [condensed]        31.846   46.627 117.76
+      MPC (sparse/osqp, N=80, preview) [sparse]    19.932   53.685  73.71
+      MPC (sparse/hpipm, N=80, preview) [hpipm]    15.031   28.264  55.58
+      [default] log-log slope of the median step time against N: 2.47
+      [condensed] log-log slope of the median step time against N: 2.94
+      [sparse] log-log slope of the median step time against N: 1.19
+      [hpipm] log-log slope of the median step time against N: 1.10
     NMPC (RTI), quarter car, valve lag 10 ms, 2000 steps; cost: 10 s closed loop
       method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
-      NMPC (rti/daqp, N=20, preview) [default]      0.795    5.509   1.00   1.4980 1.0000   0
-      NMPC (rti/osqp, N=20, preview) [osqp]         2.832   12.338   3.56   1.4980 1.0000   0
-      acados RTI/HPIPM, N=20 [acados]               2.668    8.051   3.36   1.4982 1.0001   0
-          its own C time (time_tot)                 0.534    4.848   0.67
-      acados RTI/HPIPM, N=20 [acados, no shift]     1.079    5.896   1.36   1.5775 1.0531   0
-          its own C time (time_tot)                 0.479    4.751   0.60
-      [acados] code generation and gcc build: 3.6 s
-      [acados, no shift] code generation and gcc build: 3.2 s
+      NMPC (rti/daqp, N=20, preview) [default]      0.165    0.303   1.00   1.4980 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]         1.530    3.949   9.25   1.4980 1.0000   0
+      acados RTI/HPIPM, N=20 [acados]               1.330    2.113   8.04   1.4982 1.0001   0
+          its own C time (time_tot)                 0.267    0.481   1.61
+      acados RTI/HPIPM, N=20 [acados, no shift]     0.587    0.911   3.55   1.5775 1.0531   0
+          its own C time (time_tot)                 0.265    0.436   1.60
+      [acados] code generation and gcc build: 2.0 s
+      [acados, no shift] code generation and gcc build: 2.1 s
       [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
       [acados, no shift]: acados's own warm start (the last solution)
     NMPC (RTI), full car, valve lag 10 ms, 2000 steps; cost: 10 s closed loop
       method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
-      NMPC (rti/daqp, N=20, preview) [default]      2.656    7.862   1.00   1.1336 1.0000   0
-      NMPC (rti/osqp, N=20, preview) [osqp]        33.585  186.904  12.64   1.1342 1.0005   0
-      acados RTI/HPIPM, N=20 [acados]               3.962   12.774   1.49   1.1338 1.0001   0
-          its own C time (time_tot)                 2.176    7.355   0.82
-      acados RTI/HPIPM, N=20 [acados, no shift]     2.949    8.772   1.11   1.1942 1.0534   0
-          its own C time (time_tot)                 2.399    7.694   0.90
-      [acados] code generation and gcc build: 6.9 s
-      [acados, no shift] code generation and gcc build: 6.2 s
+      NMPC (rti/daqp, N=20, preview) [default]      0.887    1.474   1.00   1.1336 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]        26.279  131.290  29.64   1.1342 1.0005   0
+      acados RTI/HPIPM, N=20 [acados]               2.724    4.012   3.07   1.1338 1.0001   0
+          its own C time (time_tot)                 1.538    2.759   1.73
+      acados RTI/HPIPM, N=20 [acados, no shift]     2.209    3.386   2.49   1.1942 1.0534   0
+          its own C time (time_tot)                 1.848    2.999   2.08
+      [acados] code generation and gcc build: 3.9 s
+      [acados, no shift] code generation and gcc build: 4.1 s
       [acados]: warm start shifted by one stage as suspopt's (get/set per stage)
       [acados, no shift]: acados's own warm start (the last solution)
     NMPC (RTI), half truck, valve lag 10 ms, 2000 steps; cost: 10 s closed loop
       method                                     med [ms] p99 [ms]  /dflt     cost  /dflt  fb
-      NMPC (rti/daqp, N=20, preview) [default]      2.290    3.292   1.00   2.5769 1.0000   0
-      NMPC (rti/osqp, N=20, preview) [osqp]        19.185  129.953   8.38   2.5805 1.0014   0
+      NMPC (rti/daqp, N=20, preview) [default]      0.861    1.823   1.00   2.5769 1.0000   0
+      NMPC (rti/osqp, N=20, preview) [osqp]        13.900   89.266  16.14   2.5805 1.0014   0
     do-mpc, quarter car QP problem (200 steps)
       method                                     med [ms] p99 [ms]  /dflt
       MPC (daqp, N=20, preview) [default]           0.024    0.059   1.00
