@@ -37,8 +37,8 @@ are the stable figures), ``--repeats 9 --cold 5 --symbolic``:
 On the idle machine (load 0.3-0.7, ``--repeats 9 --cold 3``): quarter car 7.3 ms warm
 (worst 8 ms), 0.03 s cold, SLSQP-FD 34 ms, ratio 4.6; full car 37.4 ms warm (worst
 54 ms), 0.07 s cold, SLSQP-FD 395 ms, ratio 10.6; the same optima. (A run just before,
-with the machine's clock slower for the whole run, SLSQP-FD 56 ms on the quarter car:
-12.3 ms and 32.3 ms warm, ratios 4.6 and 10.2.)
+right after other benchmarks, load 1.0: 12.3 ms and 32.3 ms warm against SLSQP-FD's 56
+and 330 ms, ratios 4.6 and 10.2: every method slower alike.)
 
 Two more runs without ``--symbolic`` (load 2.6-3.1): quarter car 8.3 and 9.1 ms warm
 (worst 9 and 11 ms), 0.04 s cold, ratio 4.7 both; full car 87.2 and 95.0 ms warm,
