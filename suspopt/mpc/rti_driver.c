@@ -27,14 +27,14 @@ typedef struct {
   /* the condensed QP */
   double *T, *t, *J, *c, *H, *q, *Ac, *lo, *up;
   /* the reduced problem handed to daqp */
-  double *Hk, *fk, *Ak, *bu, *bl, *x, *lam, *v, *rows;
+  double *Hk, *fk, *Ak, *bu, *bl, *x, *lam, *v;
   int *sense, *cols, *idx, *kept, *kept_prev, have_prev;
   /* the generated functions' work */
   const double **arg;
   double **res;
   casadi_int *iw;
   double *w;
-  int last_flag, last_iter, qp_iters;
+  int qp_iters; /* daqp's iterations of the last QP */
 } RtiWork;
 
 static double *rti_alloc(long n) { return (double *) calloc(n > 0 ? n : 1, sizeof(double)); }
@@ -46,9 +46,10 @@ CASADI_SYMBOL_EXPORT void rti_free(void *p) {
   double *d[] = {s->xscale, s->lbg, s->ubg, s->lbz, s->ubz, s->f, s->A, s->B, s->r, s->Rx,
                  s->Ru, s->g, s->Gx, s->Gu, s->Gx1, s->Gs, s->rN, s->RN, s->T, s->t, s->J,
                  s->c, s->H, s->q, s->Ac, s->lo, s->up, s->Hk, s->fk, s->Ak, s->bu, s->bl,
-                 s->x, s->lam, s->v, s->rows, s->w};
+                 s->x, s->lam, s->v, s->w};
   for (unsigned i = 0; i < sizeof(d) / sizeof(d[0]); ++i) free(d[i]);
-  free(s->row_slack); free(s->sense); free(s->cols); free(s->idx); free(s->kept); free(s->kept_prev);
+  free(s->row_slack); free(s->sense); free(s->cols); free(s->idx); free(s->kept);
+  free(s->kept_prev);
   free((void *) s->arg); free(s->res); free(s->iw);
   free(s);
 }
@@ -94,11 +95,11 @@ CASADI_SYMBOL_EXPORT void *rti_new(const int *ints, const double *dbl, const dou
   s->lo = rti_alloc(nv + nin); s->up = rti_alloc(nv + nin);
   s->Hk = rti_alloc(nv * nv); s->fk = rti_alloc(nv); s->Ak = rti_alloc(nin * nv);
   s->bu = rti_alloc(nv + nin); s->bl = rti_alloc(nv + nin); s->x = rti_alloc(nv);
-  s->lam = rti_alloc(nv + nin); s->v = rti_alloc(nv); s->rows = rti_alloc(nin);
+  s->lam = rti_alloc(nv + nin); s->v = rti_alloc(nv);
   s->sense = rti_alloci(nv + nin); s->cols = rti_alloci(nv);
   s->idx = rti_alloci(nv); s->kept = rti_alloci(nin);
   s->kept_prev = rti_alloci(nin);
-  casadi_int sz[4][4];
+  casadi_int sz[2][4] = {{0}};
   int fail = nmpc_stage_work(&sz[0][0], &sz[0][1], &sz[0][2], &sz[0][3])
              || nmpc_terminal_work(&sz[1][0], &sz[1][1], &sz[1][2], &sz[1][3]);
   casadi_int na = 0, nres = 0, niw = 0, nw = 0;
@@ -115,10 +116,10 @@ CASADI_SYMBOL_EXPORT void *rti_new(const int *ints, const double *dbl, const dou
   double *all[] = {s->xscale, s->lbg, s->ubg, s->lbz, s->ubz, s->f, s->A, s->B, s->r,
                    s->Rx, s->Ru, s->g, s->Gx, s->Gu, s->Gx1, s->Gs, s->rN, s->RN, s->T,
                    s->t, s->J, s->c, s->H, s->q, s->Ac, s->lo, s->up, s->Hk, s->fk, s->Ak,
-                   s->bu, s->bl, s->x, s->lam, s->v, s->rows, s->w};
+                   s->bu, s->bl, s->x, s->lam, s->v, s->w};
   for (unsigned i = 0; i < sizeof(all) / sizeof(all[0]); ++i) fail |= !all[i];
-  fail |= !s->row_slack || !s->sense || !s->cols || !s->idx || !s->kept || !s->kept_prev || !s->arg
-          || !s->res || !s->iw;
+  fail |= !s->row_slack || !s->sense || !s->cols || !s->idx || !s->kept || !s->kept_prev
+          || !s->arg || !s->res || !s->iw;
   if (fail) { rti_free(s); return NULL; }
   memcpy(s->xscale, xscale, nx * sizeof(double));
   if (nin) {
@@ -274,7 +275,9 @@ static void rti_condense(RtiWork *s, const double *z, const double *theta) {
   }
 }
 
-static double rti_clip(double b) { return b >= RTI_BIG ? DAQP_INF : (b <= -RTI_BIG ? -DAQP_INF : b); }
+static double rti_clip(double b) {
+  return b >= RTI_BIG ? DAQP_INF : (b <= -RTI_BIG ? -DAQP_INF : b);
+}
 
 /* The condensed QP's exact solution (see CondensedRTI.solve_qp): the rows far from their
    bounds left out with the slacks they alone involve held at their lower bound, the
@@ -316,7 +319,10 @@ static int rti_solve_qp(RtiWork *s) {
       else if (fabs(s->bl[i]) < RTI_START_TOL) s->sense[i] = ACTIVE + LOWER;
       else s->sense[i] = 0;
     }
-    DAQPProblem qp = {n, m, n, s->Hk, s->fk, s->Ak, s->bu, s->bl, s->sense};
+    DAQPProblem qp;
+    memset(&qp, 0, sizeof(qp));
+    qp.n = n; qp.m = m; qp.ms = n; qp.H = s->Hk; qp.f = s->fk; qp.A = s->Ak;
+    qp.bupper = s->bu; qp.blower = s->bl; qp.sense = s->sense;
     DAQPResult res;
     memset(&res, 0, sizeof(res));
     res.x = s->x; res.lam = s->lam;
