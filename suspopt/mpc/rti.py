@@ -37,14 +37,14 @@ Measured (``benchmarks/mpc_step.py --only nmpc``: 2000 closed-loop steps on ISO 
 each controller call; acados 0.2.2 with full-condensing HPIPM on the same problem),
 near idle (load average 1: the table's own process):
 
-==========  ===============  ===============  ===============  ========================
-vehicle     this (one call)  RTI + OSQP       acados, end to   closed-loop cost
-            median / p99     median / p99     end (its C time) this / OSQP / acados
-==========  ===============  ===============  ===============  ========================
-quarter     0.165 / 0.30 ms  1.53 / 3.9 ms    1.33 (0.27) ms   1.4980 / 1.4980 / 1.4982
-full car    0.887 / 1.47 ms  26.3 / 131 ms    2.72 (1.54) ms   1.1336 / 1.1342 / 1.1338
-half truck  0.861 / 1.82 ms  13.9 / 89 ms     --               2.5769 / 2.5805
-==========  ===============  ===============  ===============  ========================
+==========  ===============  ===============  ================  ========================
+vehicle     this (one call)  RTI + OSQP       acados, end to    closed-loop cost
+            median / p99     median / p99     end (its C time)  this / OSQP / acados
+==========  ===============  ===============  ================  ========================
+quarter     0.165 / 0.30 ms  1.53 / 3.9 ms    1.33 (0.27) ms    1.4980 / 1.4980 / 1.4982
+full car    0.887 / 1.47 ms  26.3 / 131 ms    2.72 (1.54) ms    1.1336 / 1.1342 / 1.1338
+half truck  0.861 / 1.82 ms  13.9 / 89 ms     --                2.5769 / 2.5805
+==========  ===============  ===============  ================  ========================
 
 The quarter car has 5 states and 1 damper, the full car 18 and 4, the half truck 17 and
 3. acados's warm start is shifted by one stage as this one's, set stage by stage through

@@ -441,7 +441,7 @@ class HpipmBackend:
 
     # -------------------------------------------------------------- the step
     def step(self, theta: np.ndarray, F_nom: np.ndarray, z_prev):
-        """One step: the sparse QP's vectors (:meth:`SparseQP.vectors`), then HPIPM.
+        """One step: the sparse QP's vectors (:meth:`~suspopt.mpc.qp.QPForm.vectors`), then HPIPM.
 
         Parameters
         ----------
@@ -467,7 +467,9 @@ class HpipmBackend:
         self._masks[name][:] = ~absent
 
     def solve(self, q: np.ndarray, lo: np.ndarray, up: np.ndarray):
-        """The sparse QP with vectors ``q, lo, up`` (:meth:`SparseQP.vectors`) by HPIPM.
+        """The sparse QP of the vectors ``q, lo, up`` by HPIPM.
+
+        The vectors are :meth:`~suspopt.mpc.qp.QPForm.vectors`'s.
 
         Parameters
         ----------
