@@ -536,8 +536,9 @@ def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
       The closed loop (vehicle plus an exported controller) is not exported here.
 
     The binary is built for this machine (``binaries/linux64`` on 64-bit Linux) with
-    ``-std=c99 -Wall -Wextra -Werror``; ``sources/`` holds everything to rebuild it
-    (``model.c``, ``fmu.c`` and their headers, listed in ``SourceFiles``).
+    ``-std=c99 -Wall -Wextra -Werror`` (CasADi's generated ``model.c`` with its
+    unused-parameter warning off by a pragma at its top); ``sources/`` holds everything to
+    rebuild it (``model.c``, ``fmu.c`` and their headers, listed in ``SourceFiles``).
 
     Parameters
     ----------
