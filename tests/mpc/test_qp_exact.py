@@ -41,9 +41,11 @@ REL = 1e-6
 def reference(qp, q, lo, up):
     """The QP's solution by another solver, tight: Clarabel (an interior point), then, where
     OSQP's polishing (the KKT system of the active set Clarabel's solution shows) succeeds
-    at 1e-10, its polished solution (Clarabel alone stops about 1e-6 N off the optimum)."""
+    at 1e-10 within 4000 iterations from it, its polished solution (Clarabel alone stops
+    about 1e-6 N off the optimum). P goes to cvxpy sparse (dense, canonicalising it took
+    3 s a call on the full car's sparse QP)."""
     z = cp.Variable(qp.n_z)
-    P = cp.psd_wrap(qp.P.toarray())
+    P = cp.psd_wrap(qp.P)
     A = qp.A.tocsr()
     has_lo, has_up = lo > -1e29, up < 1e29  # only the finite sides (1e30: no bound)
     cons = [A[has_lo] @ z >= lo[has_lo], A[has_up] @ z <= up[has_up]]
@@ -59,7 +61,7 @@ def reference(qp, q, lo, up):
         up,
         eps_abs=1e-10,
         eps_rel=1e-10,
-        max_iter=100000,
+        max_iter=4000,  # from the interior point's answer: polished soon or not at all
         polishing=True,
         verbose=False,
     )
