@@ -112,6 +112,7 @@ from .qp import V_GRID, CondensedQP, QPForm
 
 __all__ = [
     "QP_BACKENDS",
+    "QPBackend",
     "CvxpyBackend",
     "DaqpBackend",
     "OSQPBackend",
@@ -224,11 +225,16 @@ def _bounds_and_rows(A: np.ndarray, n: int, rows: np.ndarray):
     return bound_row, bound_a, np.array(general, dtype=np.int32)
 
 
-class _Backend(abc.ABC):
+class QPBackend(abc.ABC):
     """The shared step: vectors in numpy, warm start from the shifted solution, solve.
 
     A back end supplies :meth:`solve` (and may replace :meth:`step` by a faster path);
     both docstrings are written here once and inherited.
+
+    Parameters
+    ----------
+    qp : QPForm
+        The QP (condensed or sparse form) the back end solves.
     """
 
     def __init__(self, qp: QPForm) -> None:
@@ -276,11 +282,11 @@ class _Backend(abc.ABC):
         Returns
         -------
         tuple
-            ``(z, ok, status, seconds)`` as for :meth:`step`.
+            ``(z, ok, status, seconds)`` as for ``step``.
         """
 
 
-class OSQPBackend(_Backend):
+class OSQPBackend(QPBackend):
     """OSQP with the QP's matrices set up once; per step: vectors, warm start, solve.
 
     ``PRIVATE_FAST_PATH``: call the extension object behind ``osqp.OSQP`` directly when it
@@ -325,7 +331,7 @@ class OSQPBackend(_Backend):
         fast = all(hasattr(core, a) for a in ("update_data_vec", "warm_start", "solve"))
         self._core = core if (fast and self.PRIVATE_FAST_PATH) else None
 
-    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is _Backend.solve's
+    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is QPBackend.solve's
         self._used = True
         core = self._core
         if core is not None:
@@ -395,7 +401,7 @@ class SparseOSQPBackend(OSQPBackend):
             and np.all(np.abs(Az[upper] - ub[upper]) <= tol[upper])
         )
 
-    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is _Backend.solve's
+    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is QPBackend.solve's
         z, ok, status, seconds = super().solve(q, lb, ub, z_warm)
         info = self.last_info
         self.steps += 1
@@ -405,7 +411,7 @@ class SparseOSQPBackend(OSQPBackend):
         return z, ok, status, seconds + float(getattr(info, "polish_time", 0.0) or 0.0)
 
 
-class CvxpyBackend(_Backend):
+class CvxpyBackend(QPBackend):
     """The same QP with cvxpy Parameters (DPP), solved by OSQP through cvxpy.
 
     Parameters
@@ -453,7 +459,7 @@ class CvxpyBackend(_Backend):
         self._fresh = True
         self.z.value = None
 
-    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is _Backend.solve's
+    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is QPBackend.solve's
         cp = self.cp
         self.q.value = q
         self.l.value = np.clip(lb, -self.BIG, self.BIG)
@@ -485,7 +491,7 @@ DAQP_STATUS = {
 }
 
 
-class DaqpBackend(_Backend):
+class DaqpBackend(QPBackend):
     """daqp, exact: the compiled one-call step, or the ``daqp`` package per step.
 
     See the module docstring. ``compiled`` says which. Compiled, :meth:`step` is one
@@ -726,7 +732,7 @@ class DaqpBackend(_Backend):
         )
         return q, lo, up
 
-    def step(self, theta, F_nom, z_prev):  # noqa: D102 - the docstring is _Backend.step's
+    def step(self, theta, F_nom, z_prev):  # noqa: D102 - the docstring is QPBackend.step's
         if self._h is None:
             return super().step(theta, F_nom, z_prev)
         if theta is not self.theta:
@@ -739,7 +745,7 @@ class DaqpBackend(_Backend):
             self.full_solves += 1
         return self._z.copy(), flag > 0, DAQP_STATUS.get(flag, str(flag)), float(info[0])
 
-    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is _Backend.solve's
+    def solve(self, q, lb, ub, z_warm):  # noqa: D102 - the docstring is QPBackend.solve's
         br, ba, gen, Ag = self._py
         has = br >= 0
         r = np.where(has, br, 0)

@@ -56,6 +56,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from .backends import QPBackend
 from .sparse import SparseQP
 
 __all__ = ["HPIPM_ABOVE", "HPIPM_STATUS", "HpipmBackend", "hpipm_library", "hpipm_preferred"]
@@ -193,12 +194,12 @@ def _ptr(a: np.ndarray, offset: int = 0):
     return ctypes.c_void_p(a.ctypes.data + 8 * int(offset))
 
 
-class HpipmBackend:
+class HpipmBackend(QPBackend):
     """HPIPM on a :class:`~suspopt.mpc.sparse.SparseQP` (see the module docstring).
 
-    ``step(theta, F_nom, z_prev)`` returns ``(z, ok, status, seconds)`` like every back
-    end of :mod:`suspopt.mpc.backends`: ``z`` the sparse QP's scaled solution; the
-    interior point starts afresh each step (``z_prev`` is not used). ``iterations``
+    ``step(theta, F_nom, z_prev)`` is the back ends' shared one
+    (:class:`~suspopt.mpc.backends.QPBackend`): ``z`` the sparse QP's scaled solution; the
+    interior point starts afresh each step (the warm start is not used). ``iterations``
     holds the last step's count.
 
     Parameters
@@ -222,9 +223,8 @@ class HpipmBackend:
                 "SemiActiveMPC: backend='hpipm' needs HPIPM's library as CasADi ships it "
                 "(libhpipm.so and libblasfeo.so beside the casadi package); not found."
             )
-        self.lib, self.qp = lib, qp
-        self.theta = np.zeros(qp.nx + (qp.N + 1) * qp.nw)
-        self.F_nom = np.zeros(qp.N * qp.nd)
+        super().__init__(qp)
+        self.lib = lib
         self.iterations = 0
         self._layout(qp)
         self._setup()
@@ -440,33 +440,11 @@ class HpipmBackend:
         self.iterations = 0
 
     # -------------------------------------------------------------- the step
-    def step(self, theta: np.ndarray, F_nom: np.ndarray, z_prev):
-        """One step: the sparse QP's vectors (:meth:`~suspopt.mpc.qp.QPForm.vectors`), then HPIPM.
-
-        Parameters
-        ----------
-        theta : ndarray
-            The prediction's start and the road samples over the horizon,
-            ``[x0; w_0 .. w_N]`` (SI units).
-        F_nom : ndarray
-            The nominal forces F_0 ... F_{N-1} [N] (the previous plan shifted).
-        z_prev : ndarray or None
-            Not used (an interior point is not warm-started).
-
-        Returns
-        -------
-        tuple
-            ``(z, ok, status, seconds)``: the scaled solution (None on a failure),
-            whether HPIPM converged, its status and its time [s].
-        """
-        q, lo, up = self.qp.vectors(theta, F_nom)
-        return self.solve(q, lo, up)
-
     def _fill(self, name: str, v: np.ndarray, absent: np.ndarray) -> None:
         self._bounds[name][:] = np.where(absent, 0.0, v)
         self._masks[name][:] = ~absent
 
-    def solve(self, q: np.ndarray, lo: np.ndarray, up: np.ndarray):
+    def solve(self, q: np.ndarray, lo: np.ndarray, up: np.ndarray, z_warm=None):
         """The sparse QP of the vectors ``q, lo, up`` by HPIPM.
 
         The vectors are :meth:`~suspopt.mpc.qp.QPForm.vectors`'s.
@@ -477,11 +455,13 @@ class HpipmBackend:
             Linear cost of the scaled sparse QP.
         lo, up : ndarray
             Bounds of the rows of its ``A`` (±1e30: none).
+        z_warm : ndarray or None
+            Not used (the interior point starts afresh).
 
         Returns
         -------
         tuple
-            ``(z, ok, status, seconds)`` as for :meth:`step`.
+            ``(z, ok, status, seconds)`` as for ``step``.
         """
         lib, qp_s = self.lib, self._qp
         np.take(q, self.perm, out=self._g)

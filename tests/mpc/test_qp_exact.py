@@ -129,12 +129,8 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
-def test_applied_first_force_is_the_exact_qp_optimum_in_closed_loop(case):
-    car, road, kw = CASES[case]
-    pol, rec = _closed_loop(car, road(), MPCConfig(horizon=20, **kw), 0.15)
-    assert pol._fast is not None and pol.backend.compiled  # the compiled whole step ran
-    assert rec.fallbacks == 0 and len(rec.steps) == 30
+def check_recorded_steps(car, pol, rec):
+    """Every recorded first force is the reference optimum's, every command its projection."""
     plant = Plant(car)
     isoft = plant.index([c.soft for c in plant.channels])
     ihard = plant.index([c.hard for c in plant.channels])
@@ -145,6 +141,15 @@ def test_applied_first_force_is_the_exact_qp_optimum_in_closed_loop(case):
         band_lo = np.minimum(y[isoft], y[ihard])
         band_hi = np.maximum(y[isoft], y[ihard])
         np.testing.assert_allclose(cmd, np.clip(F_ref, band_lo, band_hi), rtol=0, atol=REL * scale)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_applied_first_force_is_the_exact_qp_optimum_in_closed_loop(case):
+    car, road, kw = CASES[case]
+    pol, rec = _closed_loop(car, road(), MPCConfig(horizon=20, **kw), 0.15)
+    assert pol._fast is not None and pol.backend.compiled  # the compiled whole step ran
+    assert rec.fallbacks == 0 and len(rec.steps) == 30
+    check_recorded_steps(car, pol, rec)
     if "travel limit" in case:  # the whole QP (travel slacks) was needed on some steps
         assert pol.backend.full_solves > 0
     elif case == "quarter car":

@@ -20,7 +20,17 @@ from suspopt.mpc.sparse import SparseQP
 from suspopt.mpc.structured import HPIPM_ABOVE, HpipmBackend, hpipm_library
 from suspopt.road import iso8608, two_tracks
 
-from .test_qp_exact import CASES, FULL, QUARTER, REL, _closed_loop, _Recorder, _Wrap, reference
+from .test_qp_exact import (
+    CASES,
+    FULL,
+    QUARTER,
+    REL,
+    _closed_loop,
+    _Recorder,
+    _Wrap,
+    check_recorded_steps,
+    reference,
+)
 
 pytestmark = pytest.mark.skipif(hpipm_library() is None, reason="CasADi ships no HPIPM here")
 
@@ -31,16 +41,7 @@ def test_applied_first_force_is_the_exact_qp_optimum_in_closed_loop(case):
     pol, rec = _closed_loop(car, road(), MPCConfig(horizon=20, backend="hpipm", **kw), 0.15)
     assert isinstance(pol.backend, HpipmBackend) and isinstance(pol.qp, SparseQP)
     assert rec.fallbacks == 0 and len(rec.steps) == 30
-    plant = Plant(car)
-    isoft = plant.index([c.soft for c in plant.channels])
-    ihard = plant.index([c.hard for c in plant.channels])
-    for (q, lo, up), F0, cmd, y in rec.steps:
-        F_ref = pol.qp.forces(reference(pol.qp, q, lo, up))[: pol.qp.nd]
-        scale = max(np.abs(F_ref).max(), 1.0)
-        np.testing.assert_allclose(F0, F_ref, rtol=0, atol=REL * scale)
-        band_lo = np.minimum(y[isoft], y[ihard])
-        band_hi = np.maximum(y[isoft], y[ihard])
-        np.testing.assert_allclose(cmd, np.clip(F_ref, band_lo, band_hi), rtol=0, atol=REL * scale)
+    check_recorded_steps(car, pol, rec)
 
 
 @settings(max_examples=20, deadline=None)
