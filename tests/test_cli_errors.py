@@ -686,6 +686,10 @@ def test_closed_stdout_pipe_on_help():
     assert p.returncode in (0, 141) and err == "", err
 
 
+def _sigint_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_during_a_run(tmp_path):
     """SIGINT once the run is writing: exit 130, one line, no file, no temporary file."""
     folder = tmp_path / "o"
@@ -698,6 +702,10 @@ def test_ctrl_c_during_a_run(tmp_path):
         "--out",
         str(folder / "s.csv"),
         stdout=subprocess.PIPE,
+        # a Ctrl-C from a terminal reaches a foreground job, whose SIGINT is at its
+        # default; a job started in the background of a non-interactive shell (as a
+        # CI runner may start this suite) inherits SIGINT ignored, and Python keeps it so
+        preexec_fn=_sigint_default,
     )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and p.poll() is None:
