@@ -50,9 +50,10 @@ and its application to improve the semi-active suspension behaviour, Mechatronic
 
 from __future__ import annotations
 
-import abc
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 import scipy.linalg
 
@@ -67,6 +68,7 @@ __all__ = [
     "Controller",
     "Groundhook",
     "Hybrid",
+    "Law",
     "Passive",
     "Policy",
     "PowerDriven",
@@ -130,11 +132,95 @@ class Policy:
         return self._fn(t, y, x, w)
 
 
+@dataclass(frozen=True, eq=False)
+class Law:
+    """A memoryless law of the plant's signals, stated once as a CasADi Function.
+
+    The one definition of a classic law: :meth:`policy` evaluates it in the closed loop,
+    :func:`suspopt.export.controller` generates its C.
+
+    Attributes
+    ----------
+    kind : {"coefficient", "force", "level"}
+        What the commands are (:class:`Policy`).
+    function : casadi.Function
+        ``cmd = function(y, x, w)``: the measurement vector (:attr:`Plant.measurement_names`),
+        the plant state and the road inputs at the sample, to one command per channel.
+        An output-feedback law depends on ``y`` only.
+    """
+
+    kind: str
+    function: ca.Function
+
+    @classmethod
+    def of(cls, kind: str, plant: Plant, expr: Callable[[ca.SX, ca.SX, ca.SX], ca.SX]) -> Law:
+        """The law ``expr(y, x, w)`` of ``plant``'s symbols.
+
+        Parameters
+        ----------
+        kind : {"coefficient", "force", "level"}
+            What the commands are.
+        plant : Plant
+            The vehicle (sizes of ``y``, ``x`` and ``w``).
+        expr : callable
+            ``expr(y, x, w) -> casadi.SX`` with one entry per channel.
+
+        Returns
+        -------
+        Law
+        """
+        m = plant.model
+        y = ca.SX.sym("y", len(plant.measurement_names))
+        x = ca.SX.sym("x", m.nx)
+        w = ca.SX.sym("w", m.nw)
+        cmd = ca.densify(ca.SX(expr(y, x, w)))
+        return cls(kind, ca.Function("law", [y, x, w], [cmd], ["y", "x", "w"], ["cmd"]))
+
+    def policy(self, dt: float) -> Policy:
+        """The law as the policy the closed loop calls every ``dt`` seconds.
+
+        Parameters
+        ----------
+        dt : float
+            Sample time [s].
+
+        Returns
+        -------
+        Policy
+            ``policy(t, y, x, w)`` evaluates :attr:`function` at ``y``, ``x`` and the
+            road now (``w[:, 0]``).
+        """
+        fn = self.function
+        buf, trigger = fn.buffer()
+        args = [np.zeros(fn.numel_in(i)) for i in range(3)]
+        out = np.zeros(fn.numel_out(0))
+        for i, a in enumerate(args):
+            buf.set_arg(i, memoryview(a))
+        buf.set_res(0, memoryview(out))
+        yb, xb, wb = args
+        ins = fn.sx_in()
+        cmd = fn(*ins)
+        ry, rx, rw = (ca.depends_on(cmd, a) for a in ins)  # what it reads
+
+        def law(t, y, x, w, _keep=(fn, buf)):  # the buffer points into the Function
+            if ry:
+                yb[:] = y
+            if rx:
+                xb[:] = x
+            if rw:
+                wb[:] = w[:, 0]
+            trigger()
+            return out.copy()
+
+        return Policy(self.kind, dt, law)
+
+
 @dataclass(frozen=True, kw_only=True)
-class Controller(abc.ABC):
+class Controller:
     """Base class of the controllers: settings only, validated, immutable.
 
-    Subclasses define ``dt`` (sample time [s]) and :meth:`bind`.
+    Subclasses define ``dt`` (sample time [s]) and :meth:`law` (a memoryless law) or
+    :meth:`bind`.
     """
 
     _KIND = "force"
@@ -149,9 +235,26 @@ class Controller(abc.ABC):
         """A short name for tables and legends (the class name and its key setting)."""
         return type(self).__name__
 
-    @abc.abstractmethod
+    def law(self, plant: Plant) -> Law | None:
+        """The controller as one memoryless law of the plant's signals, or None.
+
+        The classic laws state themselves here, once: the closed loop evaluates the
+        :class:`Law` and :func:`suspopt.export.controller` generates its C. A controller
+        with memory or a solver (the MPC) returns None and defines :meth:`bind`.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle whose semi-active dampers the law commands.
+
+        Returns
+        -------
+        Law or None
+        """
+        return None
+
     def bind(self, plant: Plant) -> Policy:
-        """A policy for ``plant``.
+        """A policy for ``plant``: the :meth:`law` evaluated every ``dt`` seconds.
 
         Parameters
         ----------
@@ -163,6 +266,40 @@ class Controller(abc.ABC):
         Policy
             Commands of the kind :attr:`kind`, one per channel, every ``dt`` seconds.
         """
+        law = self.law(plant)
+        if law is None:
+            raise NotImplementedError(f"{type(self).__name__} defines neither law nor bind.")
+        return law.policy(self.dt)
+
+    def export_code(self, plant: Plant):
+        """The controller as the code of a C package (:func:`suspopt.export.controller`).
+
+        The base exports :meth:`law` (law, command map and projection in CasADi's C); a
+        controller with memory or a solver defines its own.
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle.
+
+        Returns
+        -------
+        suspopt.export.controller.ControllerCode
+
+        Raises
+        ------
+        ValueError
+            The controller has no law and no export of its own.
+        """
+        from ..export.controller import law_code
+
+        law = self.law(plant)
+        if law is None:
+            raise ValueError(
+                f"export.controller: {type(self).__name__} has no memoryless law to export "
+                "and no export of its own."
+            )
+        return law_code(law, plant, self.dt, self.label)
 
     def _check_dt(self) -> None:
         object.__setattr__(self, "dt", positive(type(self).__name__, "dt", self.dt, unit="s"))
@@ -202,8 +339,8 @@ class Passive(Controller):
         """``Passive(c=...)``."""
         return f"Passive(c={self.c:g})"
 
-    def bind(self, plant: Plant) -> Policy:
-        """A policy returning ``c`` for every channel.
+    def law(self, plant: Plant) -> Law:
+        """``c`` for every channel.
 
         Parameters
         ----------
@@ -212,7 +349,7 @@ class Passive(Controller):
 
         Returns
         -------
-        Policy
+        Law
             Coefficient commands [N s/m], ``c`` for every channel.
 
         Raises
@@ -222,13 +359,18 @@ class Passive(Controller):
             cannot be set there, and clipping would run another car than the one asked for.
         """
         plant.check_coefficient("Passive", "c", self.c)
-        cmd = np.full(plant.n_channels, self.c)
-        return Policy(self.kind, self.dt, lambda t, y, x, w: cmd)
+        cmd = ca.DM(np.full(plant.n_channels, self.c))
+        return Law.of(self.kind, plant, lambda y, x, w: cmd)
 
 
-def _velocity_law(where: str, plant: Plant, *bases: str) -> tuple[np.ndarray, ...]:
-    idx = [plant.signal(b, where=where) for b in bases]
-    return (plant.velocity_index, *idx)
+def _velocity_law(where: str, plant: Plant, *bases: str) -> tuple[list[int], ...]:
+    idx = [plant.signal(b, where=where).tolist() for b in bases]
+    return (plant.velocity_index.tolist(), *idx)
+
+
+def _on(condition: ca.SX) -> ca.SX:
+    """1 (hard) where ``condition`` holds, else 0 (soft)."""
+    return ca.if_else(condition, 1.0, 0.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -277,8 +419,8 @@ class Skyhook(Controller):
         """``Skyhook on-off`` or ``Skyhook(c_sky=...)``."""
         return "Skyhook on-off" if self.mode == "on_off" else f"Skyhook(c_sky={self.c_sky:g})"
 
-    def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``damper_vel`` and ``sprung_vel``.
+    def law(self, plant: Plant) -> Law:
+        """The law of ``damper_vel`` and ``sprung_vel``.
 
         Parameters
         ----------
@@ -288,7 +430,7 @@ class Skyhook(Controller):
 
         Returns
         -------
-        Policy
+        Law
             Levels (0 soft, 1 hard) for ``"on_off"``, force requests [N] for
             ``"continuous"``.
 
@@ -300,12 +442,8 @@ class Skyhook(Controller):
         iv, isv = _velocity_law("Skyhook", plant, "sprung_vel")
         c = self.c_sky
         if self.mode == "on_off":
-
-            def law(t, y, x, w):
-                return np.where(y[isv] * y[iv] > 0, 1.0, 0.0)
-
-            return Policy("level", self.dt, law)
-        return Policy("force", self.dt, lambda t, y, x, w: -c * y[isv])
+            return Law.of("level", plant, lambda y, x, w: _on(y[isv] * y[iv] > 0))
+        return Law.of("force", plant, lambda y, x, w: -c * y[isv])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -354,8 +492,8 @@ class Groundhook(Controller):
             return "Groundhook on-off"
         return f"Groundhook(c_ground={self.c_ground:g})"
 
-    def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``damper_vel`` and ``unsprung_vel``.
+    def law(self, plant: Plant) -> Law:
+        """The law of ``damper_vel`` and ``unsprung_vel``.
 
         Parameters
         ----------
@@ -365,7 +503,7 @@ class Groundhook(Controller):
 
         Returns
         -------
-        Policy
+        Law
             Levels (0 soft, 1 hard) for ``"on_off"``, force requests [N] for
             ``"continuous"``.
 
@@ -377,10 +515,8 @@ class Groundhook(Controller):
         iv, iuv = _velocity_law("Groundhook", plant, "unsprung_vel")
         c = self.c_ground
         if self.mode == "on_off":
-            return Policy(
-                "level", self.dt, lambda t, y, x, w: np.where(y[iuv] * y[iv] < 0, 1.0, 0.0)
-            )
-        return Policy("force", self.dt, lambda t, y, x, w: c * y[iuv])
+            return Law.of("level", plant, lambda y, x, w: _on(y[iuv] * y[iv] < 0))
+        return Law.of("force", plant, lambda y, x, w: c * y[iuv])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -429,8 +565,8 @@ class Hybrid(Controller):
         """``Hybrid(alpha=...)``."""
         return f"Hybrid(alpha={self.alpha:g})"
 
-    def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``damper_vel``, ``sprung_vel`` and ``unsprung_vel``.
+    def law(self, plant: Plant) -> Law:
+        """The law of ``damper_vel``, ``sprung_vel`` and ``unsprung_vel``.
 
         Parameters
         ----------
@@ -440,7 +576,7 @@ class Hybrid(Controller):
 
         Returns
         -------
-        Policy
+        Law
             Force requests [N].
 
         Raises
@@ -451,13 +587,13 @@ class Hybrid(Controller):
         iv, isv, iuv = _velocity_law("Hybrid", plant, "sprung_vel", "unsprung_vel")
         a, cs, cg = self.alpha, self.c_sky, self.c_ground
 
-        def law(t, y, x, w):
+        def law(y, x, w):
             v, vs, vu = y[iv], y[isv], y[iuv]
-            sky = np.where(vs * v > 0, -cs * vs, 0.0)
-            ground = np.where(vu * v < 0, cg * vu, 0.0)
+            sky = ca.if_else(vs * v > 0, -cs * vs, 0.0)
+            ground = ca.if_else(vu * v < 0, cg * vu, 0.0)
             return a * sky + (1.0 - a) * ground
 
-        return Policy("force", self.dt, law)
+        return Law.of("force", plant, law)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -486,8 +622,8 @@ class ADD(Controller):
     def __post_init__(self) -> None:
         self._check_dt()
 
-    def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``damper_vel`` and ``sprung_acc``.
+    def law(self, plant: Plant) -> Law:
+        """The law of ``damper_vel`` and ``sprung_acc``.
 
         Parameters
         ----------
@@ -497,7 +633,7 @@ class ADD(Controller):
 
         Returns
         -------
-        Policy
+        Law
             Levels: 1 (hard) when a_s v > 0, else 0 (soft).
 
         Raises
@@ -506,11 +642,7 @@ class ADD(Controller):
             The plant does not measure a signal the law reads.
         """
         iv, ia = _velocity_law("ADD", plant, "sprung_acc")
-
-        def law(t, y, x, w):
-            return np.where(y[ia] * y[iv] > 0, 1.0, 0.0)
-
-        return Policy("level", self.dt, law)
+        return Law.of("level", plant, lambda y, x, w: _on(y[ia] * y[iv] > 0))
 
 
 #: The suspension-spring parameter at each corner, by builder: quarter car, half and full
@@ -617,8 +749,8 @@ class PowerDriven(Controller):
             out[i] = plant.values[hit]
         return out
 
-    def bind(self, plant: Plant) -> Policy:
-        """A policy reading ``susp_defl`` and requesting the spring-cancelling force.
+    def law(self, plant: Plant) -> Law:
+        """The law of ``susp_defl``: the spring-cancelling force.
 
         Parameters
         ----------
@@ -628,7 +760,7 @@ class PowerDriven(Controller):
 
         Returns
         -------
-        Policy
+        Law
             Force requests F = k x [N].
 
         Raises
@@ -638,9 +770,9 @@ class PowerDriven(Controller):
         ValueError
             No stiffness for a damper (see :meth:`stiffness`).
         """
-        k = self.stiffness(plant)
-        idx = plant.signal("susp_defl", where="PowerDriven")
-        return Policy("force", self.dt, lambda t, y, x, w: k * y[idx])
+        k = ca.DM(self.stiffness(plant))
+        idx = plant.signal("susp_defl", where="PowerDriven").tolist()
+        return Law.of("force", plant, lambda y, x, w: k * y[idx])
 
 
 def lqr_design(plant: Plant, weights: Weights, dt: float, *, model=None):
@@ -733,8 +865,8 @@ class ClippedLQR(Controller):
         """``Clipped LQR``."""
         return "Clipped LQR"
 
-    def bind(self, plant: Plant) -> Policy:
-        """A policy with the gain of :func:`lqr_design`.
+    def law(self, plant: Plant) -> Law:
+        """The law with the gain of :func:`lqr_design`.
 
         Parameters
         ----------
@@ -744,16 +876,12 @@ class ClippedLQR(Controller):
 
         Returns
         -------
-        Policy
+        Law
             Force requests F = -K (x - S zr) [N].
         """
         K, _ = lqr_design(plant, self.weights, self.dt)
         S = plant.road_static_gain()
-        keep = np.array([plant.model.state_names.index(s) for s in plant.mechanical_states])
-        izr = np.array([i for i, _ in plant.road_pairs()])
-        KS = K @ S
-
-        def law(t, y, x, w):
-            return -(K @ x[keep]) + KS @ w[izr, 0]
-
-        return Policy("force", self.dt, law)
+        keep = [plant.model.state_names.index(s) for s in plant.mechanical_states]
+        izr = [i for i, _ in plant.road_pairs()]
+        K_, KS = ca.DM(K), ca.DM(K @ S)
+        return Law.of("force", plant, lambda y, x, w: -K_ @ x[keep] + KS @ w[izr])

@@ -292,6 +292,56 @@ class Plant:
         """
         return self.index([f"{base}{_suffix(c)}" for c in self.channels], where=where)
 
+    def describe(self, name: str) -> tuple[str, str]:
+        """(unit, meaning) of the measured signal ``name``.
+
+        ``("", "model output")`` where the plant knows neither. The plant knows its dampers' signals (the relative velocity in m/s, the realised,
+        requested, soft and hard forces in N) and its derived sensors (``sprung_vel``,
+        ``unsprung_vel`` in m/s, ``sprung_acc`` in m/s^2).
+
+        Parameters
+        ----------
+        name : str
+            An entry of :attr:`measurement_names`.
+
+        Returns
+        -------
+        tuple of str
+
+        Examples
+        --------
+        >>> from suspopt.models import quarter_car
+        >>> from suspopt.models.semiactive import SemiActive
+        >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+        ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+        >>> Plant(car).describe("sprung_acc")
+        ('m/s^2', 'absolute acceleration of the body above the damper')
+        """
+        for ch in self.channels:
+            at = f" at {ch.corner}" if ch.corner else ""
+            own = {
+                ch.velocity: ("m/s", f"relative velocity of the damper{at}, > 0 in extension"),
+                ch.force: ("N", f"force of the damper{at} on the body"),
+                ch.requested: ("N", f"force requested of the damper{at}"),
+                ch.soft: ("N", f"force of the damper{at} at the soft end of its band"),
+                ch.hard: ("N", f"force of the damper{at} at the hard end of its band"),
+                f"sprung_vel{_suffix(ch)}": (
+                    "m/s",
+                    f"absolute velocity of the body above the damper{at}",
+                ),
+                f"unsprung_vel{_suffix(ch)}": (
+                    "m/s",
+                    f"absolute velocity of the wheel below the damper{at}",
+                ),
+                f"sprung_acc{_suffix(ch)}": (
+                    "m/s^2",
+                    f"absolute acceleration of the body above the damper{at}",
+                ),
+            }
+            if name in own and (name in self.measurement_names):
+                return own[name]
+        return "", "model output"
+
     @property
     def velocity_index(self) -> np.ndarray:
         """Positions of the channels' relative velocities in the measurement vector."""

@@ -238,6 +238,33 @@ class ActuatorChannel:
         name = f"semi_active[{self.input}].{self.command}"
         return f"{name}.lower", f"{name}.upper"
 
+    def admissible(self, u, soft, hard) -> ca.SX:
+        """The input ``u`` projected onto its admissible set, as a CasADi expression.
+
+        A ranged input is clipped to [``lower``, ``upper``]; a force request to the band
+        between the soft and the hard force at the present state.
+
+        Parameters
+        ----------
+        u : casadi.SX or float
+            The input (a channel's command, in its ``unit``).
+        soft, hard : casadi.SX or float
+            The band's ends at the present state [N] (``damper_force_soft``,
+            ``damper_force_hard``); read for a force request only.
+
+        Returns
+        -------
+        casadi.SX
+            The nearest admissible input, an expression of ``u``, the band and the
+            parameters.
+        """
+        u = ca.SX(u)
+        if self.lower is None:
+            lo, hi = ca.fmin(soft, hard), ca.fmax(soft, hard)
+        else:
+            lo, hi = ca.SX(self.lower), ca.SX(self.upper)
+        return ca.fmin(ca.fmax(u, lo), hi)
+
     @property
     def coefficient_band(self) -> bool:
         """Whether the band is -c v for c in [c_min, c_max] (roles ``c_min``, ``c_max``)."""

@@ -31,7 +31,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..linear.statespace import StateSpace
     from .channels import ActuatorChannel
 
-__all__ = ["Constraint", "Model", "ParamInfo", "checked_param"]
+__all__ = ["ROAD_SIGNALS", "Constraint", "Model", "ParamInfo", "checked_param", "road_signal"]
 
 
 @dataclass(frozen=True)
@@ -631,6 +631,23 @@ class Model:
             :meth:`linearize`).
         """
         return self.linearize().plot(ax, input=input, output=output, f_hz=f_hz, **line_kwargs)
+
+
+#: The road inputs the vehicle builders declare, by name without the wheel: (unit, meaning).
+ROAD_SIGNALS = {"zr": ("m", "road elevation"), "zr_dot": ("m/s", "road elevation rate")}
+
+
+def road_signal(name: str) -> tuple[str, str]:
+    """(unit, meaning) of a road input (``zr``, ``zr_dot[FL]``, ...).
+
+    ``("", "road input")`` for a name the builders do not declare.
+
+    Examples
+    --------
+    >>> road_signal("zr_dot[RL]")
+    ('m/s', 'road elevation rate')
+    """
+    return ROAD_SIGNALS.get(name.partition("[")[0], ("", "road input"))
 
 
 def _channel_row(ch: ActuatorChannel) -> list:
