@@ -295,9 +295,10 @@ class Plant:
     def describe(self, name: str) -> tuple[str, str]:
         """(unit, meaning) of the measured signal ``name``.
 
-        ``("", "model output")`` where the plant knows neither. The plant knows its dampers' signals (the relative velocity in m/s, the realised,
-        requested, soft and hard forces in N) and its derived sensors (``sprung_vel``,
-        ``unsprung_vel`` in m/s, ``sprung_acc`` in m/s^2).
+        ``("", "model output")`` where the plant knows neither. It knows its dampers'
+        signals (the relative velocity in m/s, the realised, requested, soft and hard
+        forces in N) and its derived sensors (``sprung_vel``, ``unsprung_vel`` in m/s,
+        ``sprung_acc`` in m/s^2).
 
         Parameters
         ----------
