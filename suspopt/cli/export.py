@@ -1,22 +1,32 @@
-"""``suspopt export fmu``: a vehicle file's model as an FMI 2.0 FMU.
+"""``suspopt export fmu`` and ``suspopt export controller``: a model as an FMU, a controller as C.
 
-The FMU is :func:`suspopt.export.fmu`'s (its docstring says what the FMU does: inputs,
-outputs, parameters, step, failure behaviour); this module checks the flags, builds the
-vehicle and writes the file whole through :class:`~suspopt.cli.io.Outputs`.
+``export fmu VEHICLE.toml --out FILE.fmu``: the FMU is :func:`suspopt.export.fmu`'s (its
+docstring says what the FMU does: inputs, outputs, parameters, step, failure behaviour);
+this module checks the flags, builds the vehicle and writes the file whole through
+:class:`~suspopt.cli.io.Outputs`.
+
+``export controller MPC.toml --out DIR [--controller NAME] [--prefix P]``: one controller
+of a comparison file (``suspopt mpc``'s, its vehicle and settings) as the C99 package of
+:func:`suspopt.export.controller`, which writes the folder whole.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
 
+from ..export import controller as export_controller
 from ..export import fmu as export_fmu
+from ..export.controller import MANIFEST
+from .config.files import read_toml
+from .config.mpc import CONTROLLERS, build_mpc, check_mpc
 from .config.schema import CLIError, Integer, Key, positive
 from .config.vehicle import read_vehicle_file
-from .flags import FILE_EPILOG, add_flags, flag_values, subparser
+from .flags import FILE_EPILOG, add_flags, flag_values, given, subparser
 from .io import Outputs, say
 
 __all__ = ["EXPORT_FLAGS", "add", "run"]
@@ -37,7 +47,14 @@ _EPILOG = (
     "zr_dot[<wheel>] [m/s] (linear over a step with their derivatives), outputs every "
     "named output, the states as local variables, every parameter tunable with its unit "
     "and range; a communication step must be a whole multiple of --dt-s. Its binary is "
-    "built for this machine with the C compiler, its sources/ rebuild it elsewhere. " + FILE_EPILOG
+    "built for this machine with the C compiler, its sources/ rebuild it elsewhere. "
+    + FILE_EPILOG
+    + " The controller package (C99, no allocation: header, sources, Makefile, CMake, "
+    "README with the signals, units, sample time and failure behaviour) is one controller "
+    "of a suspopt mpc comparison file, for its vehicle: the law or MPC, each damper's "
+    "command map and the projection onto its admissible set; it is compiled once with "
+    "-std=c99 -Wall -Wextra -Werror before the folder is written, whole (an earlier "
+    "export's folder is replaced)."
 )
 
 
@@ -54,18 +71,43 @@ def add(sub) -> None:
     p = subparser(
         sub,
         "export",
-        help="a vehicle as an FMI 2.0 FMU (co-simulation and model exchange)",
+        help="a vehicle as an FMI 2.0 FMU, or a controller as a C99 package",
         description=(
             "Export a vehicle file's model as an FMI 2.0 FMU, co-simulation and model "
-            "exchange (suspopt export "
-            "fmu FILE.toml --out FILE.fmu)."
+            "exchange (suspopt export fmu VEHICLE.toml --out FILE.fmu), or a controller of "
+            "a comparison file as a self-contained C99 package (suspopt export controller "
+            "MPC.toml --out DIR)."
         ),
         epilog=_EPILOG,
     )
-    p.add_argument("format", choices=("fmu",), metavar="FORMAT", help="what to write: fmu")
-    p.add_argument("vehicle", type=Path, metavar="FILE.toml", help="vehicle file")
-    p.add_argument("--out", type=Path, required=True, metavar="FILE.fmu", help="the FMU to write")
+    p.add_argument(
+        "format",
+        choices=("fmu", "controller"),
+        metavar="FORMAT",
+        help="what to write: fmu (of a vehicle file) or controller (of an mpc file)",
+    )
+    p.add_argument(
+        "vehicle",
+        type=Path,
+        metavar="FILE.toml",
+        help="vehicle file (fmu) or comparison file of suspopt mpc (controller)",
+    )
+    p.add_argument(
+        "--out", type=Path, required=True, metavar="PATH", help="the FMU or the package's folder"
+    )
     add_flags(p, EXPORT_FLAGS, _METAVARS)
+    p.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        metavar="NAME",
+        help="controller: which one of the file (default: its only one in [controllers] use); "
+        + ", ".join(CONTROLLERS),
+    )
+    p.add_argument(
+        "--prefix",
+        metavar="NAME",
+        help="controller: the C prefix of every name (default suspopt_ctrl)",
+    )
     p.set_defaults(run=run)
 
 
@@ -94,6 +136,11 @@ def run(args: argparse.Namespace) -> int:
     WriteError
         The FMU could not be written once the checks had passed.
     """
+    if args.format == "controller":
+        return _controller(args)
+    for flag in ("--controller", "--prefix"):
+        if getattr(args, flag[2:]) is not None:
+            raise CLIError(f"{flag} is a flag of export controller, not of export fmu.")
     f = flag_values(args, EXPORT_FLAGS)
     out_path = Path(args.out)
     if out_path.suffix.lower() != ".fmu":
@@ -121,4 +168,53 @@ def run(args: argparse.Namespace) -> int:
             f"{model.nx} states, {len(model.param_names)} parameters"
         )
         out.commit()
+    return 0
+
+
+def _controller(args: argparse.Namespace) -> int:
+    """``export controller``: one controller of a comparison file as a C99 package."""
+    for flag in EXPORT_FLAGS:
+        if given(args, flag):
+            raise CLIError(
+                f"{flag} is a flag of export fmu; a controller's sample time is its own "
+                "(dt of [mpc], 1 ms for the classic laws)."
+            )
+    config = read_toml(args.vehicle, "mpc file")
+    plan = check_mpc(config, str(args.vehicle), base=args.vehicle.parent)
+    use = list(plan.tables["controllers"]["use"])
+    name = args.controller
+    if name is None:
+        if len(use) != 1:
+            raise CLIError(
+                f"{args.vehicle}: [controllers] use names {len(use)} controllers "
+                f"({', '.join(use)}); choose one with --controller."
+            )
+        name = use[0]
+    if name not in use:  # build it with the file's settings all the same
+        config = {**config, "controllers": {**config.get("controllers", {}), "use": [name]}}
+        plan = check_mpc(config, str(args.vehicle), base=args.vehicle.parent)
+    spec = build_mpc(plan)
+    ctrl, model = spec["controllers"][name], spec["model"]
+    out = Path(args.out)
+    kw = {} if args.prefix is None else {"prefix": args.prefix}
+    try:
+        folder = export_controller(ctrl, model, out, **kw)
+    except ValueError as exc:
+        text = str(exc).removeprefix("export.controller: ")
+        if text.startswith("prefix"):
+            raise CLIError(f"--prefix = {args.prefix}: {text.removeprefix('prefix ')}") from None
+        if text.startswith("directory"):
+            raise CLIError(f"--out = {out}: {text.split(': ', 1)[-1]}") from None
+        raise CLIError(f"--controller = {name}: {text}") from None
+    meta = json.loads((folder / MANIFEST).read_text())
+    def count(n: int, what: str) -> str:
+        return f"{n} {what}{'' if n == 1 else 's'}"
+
+    say(
+        f"{ctrl.label} for {model.name} from {args.vehicle}: C99 package, step every "
+        f"{meta['dt_s']:g} s; {count(len(meta['inputs']), 'input')}, "
+        f"{count(len(meta['preview']), 'preview row')}, "
+        f"{count(len(meta['commands']), 'command')}"
+    )
+    say(f"wrote {folder}")
     return 0

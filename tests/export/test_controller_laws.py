@@ -337,3 +337,54 @@ def test_a_failing_compiler_leaves_no_folder(tmp_path, monkeypatch):
     with pytest.raises(SuspoptError, match=r"compiling .* failed"):
         controller(Skyhook(), CARS["quarter"], tmp_path / "pkg")
     assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------------ the command line
+def _cli(*argv):
+    from suspopt.cli import main
+
+    return main(list(argv))
+
+
+def test_the_command_line_exports_a_controller_of_a_comparison_file(tmp_path, capsys):
+    cfg = tmp_path / "mpc.toml"
+    cfg.write_text('[controllers]\nuse = ["skyhook", "hybrid"]\nalpha = 0.4\n')
+    assert (
+        _cli(
+            "export", "controller", str(cfg), "--out", str(tmp_path / "h"), "--controller", "hybrid"
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "Hybrid(alpha=0.4) for quarter_car" in out and "1 command" in out
+    meta = json.loads((tmp_path / "h" / MANIFEST).read_text())
+    assert meta["controller"] == "Hybrid(alpha=0.4)" and meta["prefix"] == "suspopt_ctrl"
+    # the file's only controller needs no --controller; a law it does not use is built too
+    one = tmp_path / "one.toml"
+    one.write_text('[controllers]\nuse = ["lqr"]\n')
+    assert (
+        _cli("export", "controller", str(one), "--out", str(tmp_path / "l"), "--prefix", "lqr") == 0
+    )
+    assert (tmp_path / "l" / "lqr.h").is_file()
+    assert (
+        _cli("export", "controller", str(one), "--out", str(tmp_path / "a"), "--controller", "add")
+        == 0
+    )
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--controller", "nmpc"], "--controller = nmpc: NonlinearMPC has no memoryless law"),
+        (["--prefix", "a-b", "--controller", "skyhook"], "--prefix = a-b: must be a C identifier"),
+        (["--dt-s", "0.01", "--controller", "skyhook"], "--dt-s is a flag of export fmu"),
+        ([], "use names 2 controllers (skyhook, nmpc); choose one with --controller"),
+    ],
+)
+def test_command_line_mistakes_are_one_line(tmp_path, capsys, argv, message):
+    cfg = tmp_path / "mpc.toml"
+    cfg.write_text('[controllers]\nuse = ["skyhook", "nmpc"]\n')
+    code = _cli("export", "controller", str(cfg), "--out", str(tmp_path / "p"), *argv)
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "p").exists()
