@@ -708,6 +708,9 @@ def controller(
             nbytes = int(size_of())
         note = f"{nbytes} bytes on {platform.machine() or 'this machine'}"
         (stage / "README.md").write_text(_readme(prefix, code, plant, note), encoding="utf-8")
+        meta = json.loads(files[MANIFEST])
+        meta["memory_bytes"] = nbytes  # sizeof(PREFIX_t) where the export ran
+        (stage / MANIFEST).write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
         _replace_folder(stage, target)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
