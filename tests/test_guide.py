@@ -32,6 +32,7 @@ EXPECTED_PAGES = {
     "semi-active-control",
     "dask-sweeps",
     "fmu-export",
+    "controller-export",
 }
 
 FENCE = re.compile(r"^```([\w-]*)[^\n]*\n(.*?)^```[ \t]*$", re.S | re.M)

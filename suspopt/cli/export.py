@@ -21,7 +21,7 @@ from types import MappingProxyType
 
 from ..export import controller as export_controller
 from ..export import fmu as export_fmu
-from ..export.controller import MANIFEST
+from ..export.package import MANIFEST
 from .config.files import read_toml
 from .config.mpc import CONTROLLERS, build_mpc, check_mpc
 from .config.schema import CLIError, Integer, Key, positive
@@ -207,6 +207,7 @@ def _controller(args: argparse.Namespace) -> int:
             raise CLIError(f"--out = {out}: {text.split(': ', 1)[-1]}") from None
         raise CLIError(f"--controller = {name}: {text}") from None
     meta = json.loads((folder / MANIFEST).read_text())
+
     def count(n: int, what: str) -> str:
         return f"{n} {what}{'' if n == 1 else 's'}"
 

@@ -1,7 +1,9 @@
 """Semi-active control: classic laws as controller objects and closed-loop evaluation.
 
 Controllers (:mod:`.laws`) are frozen settings with a sample time; bound to a
-:class:`Plant` they return one command per semi-active damper from measured signals.
+:class:`Plant` they return one command per semi-active damper from measured signals. A
+classic law states itself once as a symbolic :class:`Law`, which the closed loop evaluates
+and :func:`suspopt.export.controller` turns into C.
 :func:`evaluate` runs them on the nonlinear model over the same roads and tabulates
 ride, travel, tyre-load, energy and timing figures; every realised force is admissible
 because the damper component projects every command. :class:`Observed` (:mod:`.observed`)
@@ -18,6 +20,7 @@ from .laws import (
     Controller,
     Groundhook,
     Hybrid,
+    Law,
     Passive,
     Policy,
     PowerDriven,
@@ -38,6 +41,7 @@ __all__ = [
     "Hybrid",
     "KalmanFilter",
     "KalmanObserver",
+    "Law",
     "Observed",
     "ObserverDesign",
     "Passive",

@@ -284,14 +284,14 @@ class Controller:
 
         Returns
         -------
-        suspopt.export.controller.ControllerCode
+        suspopt.export.package.ControllerCode
 
         Raises
         ------
         ValueError
             The controller has no law and no export of its own.
         """
-        from ..export.controller import law_code
+        from ..export.package import law_code
 
         law = self.law(plant)
         if law is None:
@@ -310,7 +310,7 @@ class Passive(Controller):
     """A constant damping coefficient: the semi-active damper used as a passive one.
 
     The request is -c v. On a coefficient-band damper c must lie in [c_min, c_max]
-    (:meth:`bind` raises otherwise); a measured-curve or MR damper realises the nearest
+    (:meth:`law` raises otherwise); a measured-curve or MR damper realises the nearest
     force of its band (the request's position between the measured soft and hard forces).
 
     Parameters

@@ -1,13 +1,13 @@
-"""Out of suspopt: a model as an FMI 2.0 FMU (:func:`fmu`), a controller as C (:func:`controller`).
+"""Out of suspopt: a model as an FMU (:func:`fmu`), a controller as C (:func:`.controller`).
 
 Examples
 --------
 >>> from suspopt import export
 >>> export.fmu.__module__, export.controller.__module__
-('suspopt.export.fmi2', 'suspopt.export.controller')
+('suspopt.export.fmi2', 'suspopt.export.package')
 """
 
-from .controller import controller
 from .fmi2 import fmu
+from .package import controller
 
 __all__ = ["controller", "fmu"]

@@ -20,7 +20,16 @@ import casadi as ca
 
 from ..errors import SuspoptError
 
-__all__ = ["CFLAGS", "GENERATED_PRAGMA", "c_double", "c_string", "compile", "compiler", "generated"]
+__all__ = [
+    "CFLAGS",
+    "COMPILE_TIMEOUT_S",
+    "GENERATED_PRAGMA",
+    "c_double",
+    "c_string",
+    "compile",
+    "compiler",
+    "generated",
+]
 
 #: The compiler flags of the exported C (the sources build cleanly with them).
 CFLAGS = (
@@ -47,6 +56,16 @@ GENERATED_PRAGMA = (
 def c_string(text: str) -> str:
     r"""A C string literal of ``text`` (UTF-8; every byte outside printable ASCII escaped).
 
+    Parameters
+    ----------
+    text : str
+        Any text.
+
+    Returns
+    -------
+    str
+        The literal, quotes included.
+
     Examples
     --------
     >>> print(c_string('a "b" µ'))
@@ -66,6 +85,15 @@ def c_string(text: str) -> str:
 
 def c_double(v: float) -> str:
     """A C literal of the double ``v`` that reads back exactly (±inf as ``±HUGE_VAL``).
+
+    Parameters
+    ----------
+    v : float
+        The value (not NaN).
+
+    Returns
+    -------
+    str
 
     Examples
     --------
@@ -97,6 +125,13 @@ def generated(
     -------
     tuple of str
         The C file's and the header's text.
+
+    Examples
+    --------
+    >>> x = ca.SX.sym("x")
+    >>> src, header = generated("demo", [ca.Function("twice", [x], [2 * x])])
+    >>> "int twice(" in header, src.startswith(GENERATED_PRAGMA)
+    (True, True)
     """
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": True, **(options or {})})
@@ -127,6 +162,11 @@ def compiler(where: str, why: str) -> str:
     ------
     SuspoptError
         No compiler found.
+
+    Examples
+    --------
+    >>> os.path.isabs(compiler("demo", "the demo compiles C"))
+    True
     """
     cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     if cc is None:
@@ -151,6 +191,16 @@ def compile(where: str, what: str, cmd: Sequence[str]) -> None:  # noqa: A001 - 
     SuspoptError
         The compiler failed (its first error line quoted) or ran past
         :data:`COMPILE_TIMEOUT_S`.
+
+    Examples
+    --------
+    >>> cc = compiler("demo", "the demo compiles C")
+    >>> compile("demo", "an empty unit", [cc, "-fsyntax-only", "-x", "c", os.devnull])
+    >>> bad = [cc, "--no-such-flag", "-x", "c", os.devnull]
+    >>> compile("demo", "a bad flag", bad)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    suspopt.errors.SuspoptError: demo: compiling a bad flag failed (...).
     """
     try:
         subprocess.run(list(cmd), check=True, capture_output=True, timeout=COMPILE_TIMEOUT_S)

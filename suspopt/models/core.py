@@ -642,6 +642,15 @@ def road_signal(name: str) -> tuple[str, str]:
 
     ``("", "road input")`` for a name the builders do not declare.
 
+    Parameters
+    ----------
+    name : str
+        A disturbance name of a model (``Model.disturbance_names``).
+
+    Returns
+    -------
+    tuple of str
+
     Examples
     --------
     >>> road_signal("zr_dot[RL]")

@@ -30,7 +30,7 @@ from suspopt.control import (
 )
 from suspopt.errors import SuspoptError
 from suspopt.export import controller
-from suspopt.export.controller import MANIFEST, build
+from suspopt.export.package import MANIFEST, build
 from suspopt.models import full_car, presets, quarter_car
 from suspopt.models.semiactive import SemiActive, SemiActiveCurves
 from suspopt.road import iso8608, two_tracks

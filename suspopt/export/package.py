@@ -1,4 +1,4 @@
-"""A semi-active controller as a self-contained C99 package (:func:`controller`).
+"""A semi-active controller as a self-contained C99 package (:func:`.controller`).
 
 The package is the whole controller a damper ECU runs every ``dt``: the law (or the MPC),
 the command-to-input map of each damper's kind (:mod:`suspopt.control.commands`) and the
@@ -174,6 +174,18 @@ def input_stage(plant: Plant, kind: str) -> tuple[ca.Function, tuple[str, ...]]:
     names : tuple of str
         The measurements ``fn`` reads (the relative velocities and, where the map or
         the projection needs them, the band's ends), in the order of ``meas``.
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> fn, names = input_stage(Plant(car), "force")
+    >>> names  # the coefficient -F v / v² needs the velocity only
+    ('damper_vel',)
+    >>> round(float(fn(-200.0, 0.1)), 6), float(fn(-800.0, 0.1))  # the second clipped
+    (2000.0, 4000.0)
     """
     n = plant.n_channels
     cmd = ca.SX.sym("cmd", n)
@@ -220,6 +232,18 @@ def law_code(law: Law, plant: Plant, dt: float, label: str) -> ControllerCode:
     Returns
     -------
     ControllerCode
+
+    Examples
+    --------
+    >>> from suspopt.control import Skyhook
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> plant = Plant(car)
+    >>> code = law_code(Skyhook().law(plant), plant, 1e-3, "Skyhook")
+    >>> [s.name for s in code.inputs], [s.unit for s in code.commands]
+    (['damper_vel', 'sprung_vel'], ['N s/m'])
     """
     m = plant.model
     y = ca.SX.sym("y", len(plant.measurement_names))
@@ -567,12 +591,25 @@ def build(directory, library, *, flags=(), cc: str | None = None) -> Path:
     Returns
     -------
     Path
-        ``library``.
+        ``library``, absolute (ready for ``ctypes.CDLL``).
 
     Raises
     ------
     SuspoptError
         No compiler, or the package does not compile.
+
+    Examples
+    --------
+    >>> import ctypes, tempfile
+    >>> from suspopt.control import ADD
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> tmp = Path(tempfile.mkdtemp())
+    >>> lib = ctypes.CDLL(str(build(controller(ADD(), car, tmp / "add"), tmp / "add.so")))
+    >>> lib.suspopt_ctrl_memory_size() > 0
+    True
     """
     folder = Path(directory)
     meta = json.loads((folder / MANIFEST).read_text())
@@ -581,7 +618,7 @@ def build(directory, library, *, flags=(), cc: str | None = None) -> Path:
     sources = sorted(p.name for p in folder.glob("*.c"))
     strict = [str(folder / n) for n in sources if n not in relaxed]
     loose = [str(folder / n) for n in sources if n in relaxed]
-    out = Path(library)
+    out = Path(library).absolute()
     with tempfile.TemporaryDirectory() as tmp:
         objs = []
         for group, fl in ((strict, CFLAGS), (loose, [f for f in CFLAGS if f != "-Werror"])):
