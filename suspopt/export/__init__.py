@@ -1,5 +1,7 @@
 """Out of suspopt: a model as an FMU (:func:`fmu`), a controller as C (:func:`.controller`).
 
+:class:`ClosedLoop` is a vehicle with an exported controller in the loop, for :func:`fmu`.
+
 Examples
 --------
 >>> from suspopt import export
@@ -8,6 +10,7 @@ Examples
 """
 
 from .fmi2 import fmu
+from .loop import ClosedLoop
 from .package import controller
 
-__all__ = ["controller", "fmu"]
+__all__ = ["ClosedLoop", "controller", "fmu"]

@@ -47,6 +47,7 @@ from .._version import __version__
 from ..errors import SuspoptError, SuspoptWarning
 from ..models.core import Model, road_signal
 from .ccode import CFLAGS, c_double, c_string, compile, compiler, generated
+from .loop import ClosedLoop, LoopCode, loop_code
 
 __all__ = ["fmu"]
 
@@ -195,8 +196,11 @@ def _derivative_names(model: Model) -> list[str]:
     return [f"der({n})" for n in model.state_names]
 
 
-def _config(model: Model, ident: str, guid: str, dt: float, substeps: int) -> str:
+def _config(
+    model: Model, ident: str, guid: str, dt: float, substeps: int, loop: LoopCode | None
+) -> str:
     info = [model.param_info[n] for n in model.param_names]
+    commanded = set(loop.commanded) if loop is not None else set()
     starts = [model.params[n] for n in model.param_names]
 
     def table(ctype: str, name: str, items: list[str], spare: str) -> str:
@@ -218,6 +222,9 @@ def _config(model: Model, ident: str, guid: str, dt: float, substeps: int) -> st
         + table("double", "fmu_param_lower", [c_double(i.lower) for i in info], "0.0")
         + table("int", "fmu_param_strict", [str(int(i.strict)) for i in info], "0")
         + table("char* const", "fmu_param_rule", [c_string(i.rule()) for i in info], '""')
+        + "/* 1 for a control input the controller in the loop sets (an output then) */\n"
+        + table("int", "fmu_commanded", [str(int(n in commanded)) for n in model.input_names], "0")
+        + ('\n#define FMU_CLOSED_LOOP 1\n#include "loop.h"\n' if loop is not None else "")
         + "\n#endif\n"
     )
 
@@ -248,8 +255,11 @@ def _input_units(model: Model) -> dict[str, tuple[str, str]]:
     return out
 
 
-def _description(model: Model, ident: str, dt: float, substeps: int, guid: str) -> str:
+def _description(
+    model: Model, ident: str, dt: float, substeps: int, guid: str, loop: LoopCode | None
+) -> str:
     info = [model.param_info[n] for n in model.param_names]
+    commanded = set(loop.commanded) if loop is not None else set()
     units_in = _input_units(model)
     units = sorted(
         {i.unit for i in info if i.unit} | {u for u, _ in units_in.values() if u} | {"s"}
@@ -264,6 +274,12 @@ def _description(model: Model, ident: str, dt: float, substeps: int, guid: str) 
                 f"suspopt {model.name}: classical RK4, {substeps} step(s) per {dt!r} s, road "
                 "inputs linear over a step, control inputs held (as suspopt.simulate, "
                 "method='rk4')"
+                + (
+                    f"; in closed loop with {loop.label}, sampled every step (as "
+                    "suspopt.control.evaluate with record_dt = dt)"
+                    if loop is not None
+                    else ""
+                )
             ),
             "generationTool": f"suspopt {__version__} (suspopt.export.fmu)",
             "variableNamingConvention": "flat",
@@ -285,8 +301,7 @@ def _description(model: Model, ident: str, dt: float, substeps: int, guid: str) 
             "providesDirectionalDerivative": "false",
         },
     )
-    me = ET.SubElement(
-        root,
+    me = ET.Element(
         "ModelExchange",
         {
             "modelIdentifier": ident,
@@ -298,10 +313,11 @@ def _description(model: Model, ident: str, dt: float, substeps: int, guid: str) 
             "providesDirectionalDerivative": "false",
         },
     )
-    root.append(cs)  # after ModelExchange, as the schema orders them
-    for part in (me, cs):
+    parts = (cs,) if loop is not None else (me, cs)  # a sampled loop: co-simulation only
+    for part in parts:  # ModelExchange before CoSimulation, as the schema orders them
+        root.append(part)
         files = ET.SubElement(part, "SourceFiles")
-        for name in ("model.c", "fmu.c"):
+        for name in ("model.c", "fmu.c", *(loop.sources if loop is not None else ())):
             ET.SubElement(files, "File", {"name": name})
     defs = ET.SubElement(root, "UnitDefinitions")
     for u in units:
@@ -329,11 +345,17 @@ def _description(model: Model, ident: str, dt: float, substeps: int, guid: str) 
         vr += 1
         return el
 
+    outputs = []
     for name in (*model.input_names, *model.disturbance_names):
         unit, what = units_in[name]
+        if name in commanded:
+            outputs.append(vr + 1)
+            what = what.split(";")[0] + f"; set by {loop.label} at the start of each step, held"
+            el = variable(name, {"causality": "output", "variability": "discrete"}, what)
+            _real(el, unit=unit)
+            continue
         el = variable(name, {"causality": "input", "variability": "continuous"}, what)
         _real(el, start="0.0", unit=unit)
-    outputs = []
     for name in model.output_names:
         outputs.append(vr + 1)
         el = variable(name, {"causality": "output", "variability": "continuous"}, "output")
@@ -378,7 +400,9 @@ def _package_file(name: str) -> bytes:
     return resources.files(__package__).joinpath(name).read_bytes()
 
 
-def _sources(model: Model, ident: str, dt: float, substeps: int) -> tuple[dict[str, bytes], str]:
+def _sources(
+    model: Model, ident: str, dt: float, substeps: int, loop: LoopCode | None
+) -> tuple[dict[str, bytes], str]:
     """({file name: content} of ``sources/``, modelDescription.xml), the GUID their digest."""
     model_c, model_h = _generated(model, substeps)
     files = {
@@ -386,24 +410,26 @@ def _sources(model: Model, ident: str, dt: float, substeps: int) -> tuple[dict[s
         "model.h": model_h.encode(),
         "fmu.c": _package_file("fmu.c"),
         **{h: _package_file(f"fmi2/{h}") for h in HEADERS},
+        **({n: t.encode() for n, t in loop.files.items()} if loop is not None else {}),
     }
     digest = hashlib.sha256()
     for name in sorted(files):
         digest.update(name.encode() + b"\0" + files[name] + b"\0")
-    digest.update(_description(model, ident, dt, substeps, "").encode())
-    digest.update(_config(model, ident, "", dt, substeps).encode())
+    digest.update(_description(model, ident, dt, substeps, "", loop).encode())
+    digest.update(_config(model, ident, "", dt, substeps, loop).encode())
     guid = "{" + str(uuid.UUID(bytes=digest.digest()[:16])) + "}"
-    files["fmu_config.h"] = _config(model, ident, guid, dt, substeps).encode()
-    return files, _description(model, ident, dt, substeps, guid)
+    files["fmu_config.h"] = _config(model, ident, guid, dt, substeps, loop).encode()
+    return files, _description(model, ident, dt, substeps, guid, loop)
 
 
-def _compile(cc: str, folder: Path, library: Path) -> None:
+def _compile(cc: str, folder: Path, library: Path, loop: LoopCode | None) -> None:
     cmd = [cc, *CFLAGS, "-shared", "-I", str(folder), "-o", str(library)]
-    cmd += [str(folder / "model.c"), str(folder / "fmu.c"), "-lm"]
+    extra = loop.sources if loop is not None else ()
+    cmd += [str(folder / n) for n in ("model.c", "fmu.c", *extra)] + ["-lm"]
     compile(_WHERE, "the FMU's binary", cmd)
 
 
-def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
+def fmu(model: Model | ClosedLoop, path, *, dt: float, substeps: int = 1) -> Path:
     """Write ``model`` as an FMI 2.0 FMU for co-simulation and model exchange.
 
     For co-simulation the FMU takes the steps :func:`suspopt.simulate` takes with
@@ -457,7 +483,16 @@ def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
       ``allocateMemory``); no allocation in ``fmi2DoStep`` or any later call; C99, no
       global state, any number of instances.
     - Not provided: FMU state get/set, directional derivatives, output derivatives.
-      The closed loop (vehicle plus an exported controller) is not exported here.
+    - **Closed loop** (``model`` an :class:`~suspopt.export.ClosedLoop`, ``dt`` the
+      controller's sample time): co-simulation only. Before each step the controller's C
+      package (as :func:`~suspopt.export.package.controller` writes it) reads its
+      measurements at the state, the commands in force and the road at the step's
+      start, and sets each damper's input, which is then an output
+      (``variability="discrete"``, refused by ``fmi2SetReal``); a non-finite
+      measurement gives the controller's safe commands and ``fmi2Warning``. This is
+      :func:`suspopt.control.evaluate` with ``record_dt = dt``; the controller's numbers
+      are those of the parameter values it was exported for, whatever the FMU's
+      parameters are set to later.
 
     The binary is built for this machine (``binaries/linux64`` on 64-bit Linux) with
     ``-std=c99 -Wall -Wextra -Werror`` (CasADi's generated ``model.c`` with its
@@ -466,8 +501,8 @@ def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
 
     Parameters
     ----------
-    model : Model
-        Any suspopt model.
+    model : Model or ClosedLoop
+        Any suspopt model, or a vehicle with a controller in the loop.
     path : str or os.PathLike
         The FMU file to write, ending in ``.fmu``; its stem (as a C identifier) is the
         model identifier. Written whole or not at all: to a temporary file in the same
@@ -508,12 +543,19 @@ def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
     ...     sorted(zipfile.ZipFile(written).namelist())[:3]
     ['binaries/linux64/car.so', 'documentation/licenses/fmi2_headers.txt', 'modelDescription.xml']
     """
-    if not isinstance(model, Model):
-        raise ValueError(f"{_WHERE}: model must be a suspopt Model; got {type(model).__name__}.")
+    if not isinstance(model, (Model, ClosedLoop)):
+        raise ValueError(
+            f"{_WHERE}: model must be a suspopt Model or an export.ClosedLoop; got "
+            f"{type(model).__name__}."
+        )
     try:
         step = positive(_WHERE, "dt", dt, unit="s")
     except TypeError as e:
         raise ValueError(str(e)) from None
+    loop = None
+    if isinstance(model, ClosedLoop):
+        loop = loop_code(model, step)
+        model = loop.model
     if (
         isinstance(substeps, bool)
         or not isinstance(substeps, (int, np.integer))
@@ -554,13 +596,13 @@ def fmu(model: Model, path, *, dt: float, substeps: int = 1) -> Path:
     folder_name, suffix = _platform()
     cc = compiler(_WHERE, "the FMU's binary is compiled at export")
     ident = _identifier(target)
-    files, description = _sources(model, ident, step, substeps)
+    files, description = _sources(model, ident, step, substeps, loop)
     with tempfile.TemporaryDirectory(prefix="suspopt-fmu-") as tmp:
         build = Path(tmp)
         for name, content in files.items():
             (build / name).write_bytes(content)
         library = build / f"{ident}{suffix}"
-        _compile(cc, build, library)
+        _compile(cc, build, library, loop)
         try:
             fd, partial = tempfile.mkstemp(
                 prefix=f".{target.name}.", suffix=".tmp", dir=target.parent

@@ -14,7 +14,12 @@
    of FMU_DT; any other step size, a communication point that is not the FMU's time, a
    parameter outside its admissible range, a non-finite value or a non-finite state
    after a step is fmi2Error with a log message. Memory is allocated in fmi2Instantiate
-   only, through the environment's allocateMemory. C99, no global state. */
+   only, through the environment's allocateMemory. C99, no global state.
+
+   A closed loop (fmu_config.h defines FMU_CLOSED_LOOP and includes loop.h): before each
+   step of FMU_DT the controller in loop.c reads its measurements at the state, the
+   commands in force and the road at the step's start, and sets the commanded inputs
+   (fmu_commanded), which are then outputs; co-simulation only. */
 
 #include <math.h>
 #include <stdarg.h>
@@ -55,6 +60,9 @@ typedef struct {
     casadi_real* work;
     char msg[FMU_MSG];
     char out[2 * FMU_MSG];
+#ifdef FMU_CLOSED_LOOP
+    fmu_loop_t loop;
+#endif
 } Instance;
 
 /* The message formatted here and passed as the logger's format with every '%' doubled:
@@ -125,6 +133,9 @@ static void defaults(Instance* s) {
     for (i = 0; i < FMU_NP; ++i) s->p[i] = fmu_param_start[i];
     s->p[FMU_NP] = 0.0;
     s->time = 0.0;
+#ifdef FMU_CLOSED_LOOP
+    fmu_loop_reset(&s->loop);
+#endif
     s->phase = INSTANTIATED;
 }
 
@@ -199,6 +210,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     memcpy(s->name, instanceName != NULL ? instanceName : FMU_ID, len + 1);
+#ifdef FMU_CLOSED_LOOP
+    if (fmu_loop_init(&s->loop) != 0) {
+        fmi2FreeInstance(s);
+        return NULL;
+    }
+#endif
     defaults(s);
     s->type = fmuType;
     if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
@@ -207,6 +224,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         fmi2FreeInstance(s);
         return NULL;
     }
+#ifdef FMU_CLOSED_LOOP
+    if (fmuType != fmi2CoSimulation) {
+        say(s, fmi2Error, "fmi2Instantiate: this FMU is a closed loop with a sampled "
+            "controller: co-simulation only");
+        fmi2FreeInstance(s);
+        return NULL;
+    }
+#endif
     if (fmuGUID == NULL || strcmp(fmuGUID, FMU_GUID) != 0) {
         say(s, fmi2Error, "fmi2Instantiate: GUID %s does not match this FMU's %s",
             fmuGUID != NULL ? fmuGUID : "(null)", FMU_GUID);
@@ -326,6 +351,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (r >= VR_Y && r < VR_X)
             return err(s, "fmi2SetReal: %s is an output and cannot be set",
                         name_of(r));
+        if (r < VR_W && fmu_commanded[r - VR_U])
+            return err(s, "fmi2SetReal: %s is set by the controller in the loop (an output) "
+                       "and cannot be set", name_of(r));
         if (r >= VR_DX && r < VR_P)
             return err(s, "fmi2SetReal: %s is a state derivative and cannot be set",
                        name_of(r));
@@ -549,6 +577,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
             s->w0[i] = s->w[i] + s->wd[i] * ((double)j * FMU_DT);
             s->w1[i] = s->w[i] + s->wd[i] * ((double)(j + 1) * FMU_DT);
         }
+#ifdef FMU_CLOSED_LOOP
+        if (fmu_loop_command(&s->loop, s->x, s->u, s->w0, s->p) < 0)
+            say(s, fmi2Warning, "fmi2DoStep: at t = %.17g s the controller read a non-finite "
+                "input or failed, and gave its safe commands (each damper at the soft end)",
+                s->time + (double)j * FMU_DT);
+#endif
         {
             const double h = FMU_DT;
             s->arg[0] = s->x;

@@ -52,7 +52,15 @@ from ..control.plant import Plant
 from ..models.core import Model, road_signal
 from .ccode import CFLAGS, c_double, c_string, compile, compiler, generated
 
-__all__ = ["ControllerCode", "Signal", "build", "controller", "input_stage", "law_code"]
+__all__ = [
+    "ControllerCode",
+    "Signal",
+    "build",
+    "controller",
+    "input_stage",
+    "law_code",
+    "package_files",
+]
 
 _WHERE = "export.controller"
 #: The manifest a package carries (and by which an earlier export's folder is recognised).
@@ -559,8 +567,35 @@ def _manifest(prefix: str, code: ControllerCode, plant: Plant) -> str:
     return json.dumps(data, indent=2) + "\n"
 
 
-def _files(prefix: str, code: ControllerCode, plant: Plant) -> dict[str, str]:
-    """Every file of the package, the PREFIX placeholders replaced."""
+def package_files(prefix: str, code: ControllerCode, plant: Plant) -> dict[str, str]:
+    """Every file of the package but its README, the ``PREFIX`` placeholders replaced.
+
+    Parameters
+    ----------
+    prefix : str
+        The C prefix.
+    code : ControllerCode
+        The controller's part.
+    plant : Plant
+        The vehicle it is for.
+
+    Returns
+    -------
+    dict of str to str
+        File name -> text: the header, the calls, the controller's files, Makefile,
+        CMakeLists.txt and the manifest.
+
+    Examples
+    --------
+    >>> from suspopt.control import ADD
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> plant = Plant(car)
+    >>> sorted(package_files("add", ADD().export_code(plant), plant))
+    ['CMakeLists.txt', 'Makefile', 'add.c', 'add.h', 'add_law.c', 'add_law.h', 'controller.json']
+    """
 
     def named(text: str) -> str:
         return text.replace("PREFIXU", prefix.upper()).replace("PREFIX", prefix)
@@ -733,7 +768,7 @@ def controller(
         ctrl = dataclasses.replace(ctrl, dt=dt)
     plant = Plant(model, params)
     code = ctrl.export_code(plant)
-    files = _files(prefix, code, plant)
+    files = package_files(prefix, code, plant)
     stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     try:
         for name, text in files.items():
