@@ -108,10 +108,11 @@ int main(int argc, char **argv) {
 """
 
 
-def recorded_inputs(ctrl, car: str, names: list[str]) -> tuple[np.ndarray, list]:
+def recorded_inputs(ctrl, car: str, names: list[tuple[str, int]]) -> tuple[np.ndarray, list]:
     """The package's inputs at every sample of a Python closed-loop run; the samples.
 
-    The samples are the ``(t, y, x, w)`` the Python controller sees at each sample.
+    ``names`` are the inputs' (source, index) from the manifest; the samples are the
+    ``(t, y, x, w)`` the Python controller sees at each sample.
     """
     model = CARS[car]
     plant = Plant(model)
@@ -124,14 +125,8 @@ def recorded_inputs(ctrl, car: str, names: list[str]) -> tuple[np.ndarray, list]
     u_prev = np.hstack([np.zeros((model.nu, 1)), tr.u[:, : n - 1]])  # in force at the sample
     meas = plant.measure.map(n)(tr.x[:, :n], u_prev, tr.w[:, :n], plant.p)
     Y = np.array(meas, dtype=float)
-    rows = []
-    for name in names:
-        if name.startswith("state:"):
-            rows.append(tr.x[model.state_names.index(name[6:]), :n])
-        elif name.startswith("road:"):
-            rows.append(tr.w[model.disturbance_names.index(name[5:]), :n])
-        else:
-            rows.append(Y[plant.measurement_names.index(name)])
+    source = {"y": Y, "x": tr.x[:, :n], "w": tr.w[:, :n]}
+    rows = [source[where][i] for where, i in names]
     samples = [(tr.t[k], Y[:, k], tr.x[:, k], tr.w[:, k : k + 1]) for k in range(n)]
     return np.ascontiguousarray(np.array(rows).reshape(len(names), n).T), samples
 
@@ -258,9 +253,8 @@ def law_rows(args, tmp: Path) -> list[dict]:
                 continue
             prefix = f"law{i}_{car}"
             folder = controller(ctrl, CARS[car], tmp / prefix, prefix=prefix)
-            names = [
-                s["name"] for s in json.loads((folder / "controller.json").read_text())["inputs"]
-            ]
+            meta = json.loads((folder / "controller.json").read_text())
+            names = [(s["source"], s["index"]) for s in meta["inputs"]]
             inputs, samples = recorded_inputs(ctrl, car, names)
             plant = Plant(CARS[car])
             pol = ctrl.bind(plant)

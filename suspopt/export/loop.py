@@ -132,15 +132,8 @@ def loop_code(loop: ClosedLoop, dt: float) -> LoopCode:
             "a closed-loop FMU knows only the road now (export it without preview)."
         )
     m = plant.model
-    meas = plant.measure(m.x, m.u, m.w, m.p)
-    entries = []
-    for s in code.inputs:
-        if s.name.startswith("state:"):
-            entries.append(m.x[m.state_names.index(s.name[6:])])
-        elif s.name.startswith("road:"):
-            entries.append(m.w[m.disturbance_names.index(s.name[5:])])
-        else:
-            entries.append(meas[plant.measurement_names.index(s.name)])
+    source = {"y": plant.measure(m.x, m.u, m.w, m.p), "x": m.x, "w": m.w}
+    entries = [source[s.source][s.index] for s in code.inputs]
     fin = ca.Function(
         "fmu_loop_in", [m.x, m.u, m.w, m.p], [ca.densify(ca.vertcat(*entries, ca.SX(0, 1)))]
     )

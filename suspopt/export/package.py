@@ -59,7 +59,10 @@ __all__ = [
     "controller",
     "input_stage",
     "law_code",
+    "measured",
     "package_files",
+    "road_input",
+    "state_input",
 ]
 
 _WHERE = "export.controller"
@@ -80,11 +83,19 @@ class Signal:
         SI unit (``""``: dimensionless or not known to suspopt).
     text : str
         One line for the header's comments and the README.
+    source : {"y", "x", "w", ""}
+        Where an input comes from in the closed loop: the plant's measurement vector
+        (:attr:`Plant.measurement_names`), its state or its road inputs now; ``""`` for
+        a preview row or a command.
+    index : int
+        The input's position in its source (-1 for ``source=""``).
     """
 
     name: str
     unit: str
     text: str
+    source: str = ""
+    index: int = -1
 
 
 @dataclass(frozen=True)
@@ -142,9 +153,88 @@ class ControllerCode:
 
 
 # ----------------------------------------------------------------- the signals
-def _meas_signal(plant: Plant, name: str) -> Signal:
+def measured(plant: Plant, name: str) -> Signal:
+    """The input ``name`` of the plant's measurement vector, with its unit and meaning.
+
+    Parameters
+    ----------
+    plant : Plant
+        The vehicle.
+    name : str
+        An entry of :attr:`Plant.measurement_names`.
+
+    Returns
+    -------
+    Signal
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> s = measured(Plant(car), "damper_vel")
+    >>> s.name, s.unit, s.source
+    ('damper_vel', 'm/s', 'y')
+    """
     unit, text = plant.describe(name)
-    return Signal(name, unit, f"{text} (measured)")
+    return Signal(name, unit, f"{text} (measured)", "y", plant.measurement_names.index(name))
+
+
+def state_input(plant: Plant, i: int) -> Signal:
+    """The plant's state ``i`` as an input (``state:<name>``).
+
+    Parameters
+    ----------
+    plant : Plant
+        The vehicle.
+    i : int
+        Position in the model's states.
+
+    Returns
+    -------
+    Signal
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> state_input(Plant(car), 0).name
+    'state:zs'
+    """
+    name = plant.model.state_names[i]
+    return Signal(f"state:{name}", "", "plant state (SI units)", "x", i)
+
+
+def road_input(plant: Plant, i: int) -> Signal:
+    """The plant's road input ``i`` now as an input (``road:<name>``).
+
+    Parameters
+    ----------
+    plant : Plant
+        The vehicle.
+    i : int
+        Position in the model's disturbances.
+
+    Returns
+    -------
+    Signal
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> s = road_input(Plant(car), 0)
+    >>> s.name, s.unit, s.source
+    ('road:zr', 'm', 'w')
+    """
+    name = plant.model.disturbance_names[i]
+    unit, what = road_signal(name)
+    return Signal(f"road:{name}", unit, f"{what} under the wheel now", "w", i)
 
 
 def _command_signals(plant: Plant) -> tuple[Signal, ...]:
@@ -258,19 +348,11 @@ def law_code(law: Law, plant: Plant, dt: float, label: str) -> ControllerCode:
     x = ca.SX.sym("x", m.nx)
     w = ca.SX.sym("w", m.nw)
     u = _stage(plant, law.kind, law.function(y, x, w), y)
-    used = [(i, y, plant.measurement_names[i]) for i in _used(u, y)]
-    used += [(i, x, f"state:{m.state_names[i]}") for i in _used(u, x)]
-    used += [(i, w, f"road:{m.disturbance_names[i]}") for i in _used(u, w)]
-    inputs = []
-    for _, sym, name in used:
-        if sym is y:
-            inputs.append(_meas_signal(plant, name))
-        elif sym is x:
-            inputs.append(Signal(name, "", "plant state (SI units)"))
-        else:
-            unit, what = road_signal(name[5:])
-            inputs.append(Signal(name, unit, f"{what} under the wheel now"))
-    args = ca.vertcat(*[sym[i] for i, sym, _ in used]) if used else ca.SX(0, 1)
+    inputs = [measured(plant, plant.measurement_names[i]) for i in _used(u, y)]
+    inputs += [state_input(plant, i) for i in _used(u, x)]
+    inputs += [road_input(plant, i) for i in _used(u, w)]
+    sym = {"y": y, "x": x, "w": w}
+    args = ca.vertcat(*[sym[s.source][s.index] for s in inputs]) if inputs else ca.SX(0, 1)
     fn = ca.Function("PREFIX_law", [args], [u])
     src, header = generated("PREFIX_law", [fn], {"casadi_int": "int"})
     sizes = {k: max(1, int(getattr(fn, f"sz_{k}")())) for k in ("arg", "res", "iw", "w")}
@@ -548,7 +630,8 @@ ranges) are those of these values; export again for another vehicle.
 
 def _manifest(prefix: str, code: ControllerCode, plant: Plant) -> str:
     def sig(s):
-        return {"name": s.name, "unit": s.unit, "text": s.text}
+        where = {"source": s.source, "index": s.index} if s.source else {}
+        return {"name": s.name, "unit": s.unit, "text": s.text, **where}
 
     data = {
         "format": "suspopt-controller/1",

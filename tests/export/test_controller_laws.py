@@ -73,6 +73,7 @@ class Package:
         self._step.argtypes = [ctypes.c_void_p] * 4
         assert getattr(self.lib, f"{p}_init")(self.mem) == 0
         self.names = [s["name"] for s in self.meta["inputs"]]
+        self.sources = [(s["source"], s["index"]) for s in self.meta["inputs"]]
         self.n_out = len(self.meta["commands"])
         self.out = np.zeros(self.n_out)
 
@@ -111,15 +112,7 @@ class Compared(Controller):
 
     def bind(self, plant: Plant) -> Policy:
         pol = self.inner.bind(plant)
-        m = plant.model
-        pick = []
-        for n in self.package.names:
-            if n.startswith("state:"):
-                pick.append(("x", m.state_names.index(n[6:])))
-            elif n.startswith("road:"):
-                pick.append(("w", m.disturbance_names.index(n[5:])))
-            else:
-                pick.append(("y", plant.measurement_names.index(n)))
+        pick = self.package.sources
         iv = plant.velocity_index
         isoft = plant.index([c.soft for c in plant.channels])
         ihard = plant.index([c.hard for c in plant.channels])
