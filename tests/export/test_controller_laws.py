@@ -32,6 +32,7 @@ from suspopt.errors import SuspoptError
 from suspopt.export import controller
 from suspopt.export.package import MANIFEST, build
 from suspopt.models import full_car, presets, quarter_car
+from suspopt.models.mr import MRDamper
 from suspopt.models.semiactive import SemiActive, SemiActiveCurves
 from suspopt.road import iso8608, two_tracks
 
@@ -51,9 +52,11 @@ CARS = {
     "quarter_lag": quarter_car(**QC, damper=SemiActive(300.0, 4000.0, tau=0.01)),
     "curves": quarter_car(**QC, damper=CURVES),
     "full": full_car(**presets.MIDSIZE_CAR, dampers=SA),
+    "mr": quarter_car(**QC, damper=MRDamper()),
 }
 ROAD = iso8608("C", 150.0, 0.05, seed=11)
 ROADS = {"full": two_tracks("C", 150.0, 0.05, seed=11)}
+SUBSTEPS = {"mr": 50}  # the MR damper's hysteresis is stiff: 50 RK4 steps a millisecond
 STEPS = 2000
 DT = 1e-3
 
@@ -142,6 +145,7 @@ def closed_loop(ctrl, which, tmp_path):
         speed_mps=20.0,
         duration_s=duration,
         record_dt=DT,
+        substeps=SUBSTEPS.get(which),
     )
     assert len(log) == STEPS
     status = np.array([e[0] for e in log])
@@ -165,6 +169,8 @@ CASES = [
     ("curves", Skyhook(mode="on_off")),
     ("curves", Hybrid(alpha=0.5)),
     ("curves", PowerDriven()),
+    ("mr", Skyhook()),
+    ("mr", ClippedLQR()),
     ("full", Hybrid()),
     ("full", ADD()),
     ("full", ClippedLQR()),
