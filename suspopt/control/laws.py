@@ -168,12 +168,22 @@ class Law:
         Returns
         -------
         Law
+
+        Raises
+        ------
+        ValueError
+            ``expr`` does not give one command per channel.
         """
         m = plant.model
         y = ca.SX.sym("y", len(plant.measurement_names))
         x = ca.SX.sym("x", m.nx)
         w = ca.SX.sym("w", m.nw)
         cmd = ca.densify(ca.SX(expr(y, x, w)))
+        if cmd.shape != (plant.n_channels, 1):
+            raise ValueError(
+                f"Law: the law gives {cmd.shape[0]} x {cmd.shape[1]} commands; the plant has "
+                f"{plant.n_channels} semi-active dampers (one command each)."
+            )
         return cls(kind, ca.Function("law", [y, x, w], [cmd], ["y", "x", "w"], ["cmd"]))
 
     def policy(self, dt: float) -> Policy:
