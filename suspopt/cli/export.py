@@ -7,7 +7,10 @@ this module checks the flags, builds the vehicle and writes the file whole throu
 
 ``export controller MPC.toml --out DIR [--controller NAME] [--prefix P]``: one controller
 of a comparison file (``suspopt mpc``'s, its vehicle and settings) as the C99 package of
-:func:`suspopt.export.controller`, which writes the folder whole.
+:func:`suspopt.export.controller`, which writes the folder whole. ``export fmu MPC.toml
+--controller NAME --out FILE.fmu``: that controller in the loop with its vehicle, one
+co-simulation FMU stepping at the controller's sample time
+(:class:`suspopt.export.ClosedLoop`).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
 
+from ..export import ClosedLoop
 from ..export import controller as export_controller
 from ..export import fmu as export_fmu
 from ..export.package import MANIFEST
@@ -101,6 +105,7 @@ def add(sub) -> None:
         choices=CONTROLLERS,
         metavar="NAME",
         help="controller: which one of the file (default: its only one in [controllers] use); "
+        "fmu: the FMU is that controller in the loop with the comparison file's vehicle; "
         + ", ".join(CONTROLLERS),
     )
     p.add_argument(
@@ -138,31 +143,52 @@ def run(args: argparse.Namespace) -> int:
     """
     if args.format == "controller":
         return _controller(args)
-    for flag in ("--controller", "--prefix"):
-        if getattr(args, flag[2:]) is not None:
-            raise CLIError(f"{flag} is a flag of export controller, not of export fmu.")
+    if args.prefix is not None:
+        raise CLIError("--prefix is a flag of export controller, not of export fmu.")
     f = flag_values(args, EXPORT_FLAGS)
     out_path = Path(args.out)
     if out_path.suffix.lower() != ".fmu":
         raise CLIError(f"--out = {out_path}: must end in .fmu (an FMU is a zip archive).")
-    checked = read_vehicle_file(args.vehicle)
+    loop = None
+    if args.controller is None:
+        checked = read_vehicle_file(args.vehicle)
+    else:  # a closed loop: FILE.toml is a comparison file
+        ctrl, model, _ = _chosen(args)
+        if given(args, "--dt-s") and f["--dt-s"] != ctrl.dt:
+            raise CLIError(
+                f"--dt-s = {f['--dt-s']:g}: a closed-loop FMU steps at the controller's sample "
+                f"time, {ctrl.dt:g} s for --controller = {args.controller}; leave --dt-s out."
+            )
+        f["--dt-s"] = ctrl.dt
+        loop = ClosedLoop(model, ctrl)
     with Outputs() as out:
         out.file(out_path, "--out", inputs=[args.vehicle])
-        model = checked.build().model
+        model = checked.build().model if loop is None else loop.model
         with tempfile.TemporaryDirectory(prefix="suspopt-export-") as tmp:
             try:
                 built = export_fmu(
-                    model, Path(tmp) / out_path.name, dt=f["--dt-s"], substeps=f["--substeps"]
+                    model if loop is None else loop,
+                    Path(tmp) / out_path.name,
+                    dt=f["--dt-s"],
+                    substeps=f["--substeps"],
                 )
             except ValueError as exc:  # only the step is left to refuse: the rest is checked
                 text = str(exc).removeprefix("export.fmu: ")
+                if loop is not None and (
+                    text.startswith("export.controller: ") or "road preview" in text
+                ):  # the controller cannot be in an FMU's loop
+                    text = text.removeprefix("export.controller: ")
+                    raise CLIError(f"--controller = {args.controller}: {text}") from None
                 raise CLIError(
                     f"--dt-s = {f['--dt-s']:g}, --substeps = {f['--substeps']}: {text}"
                 ) from None
             with out.open(out_path, "wb") as fh:
                 fh.write(built.read_bytes())
+        kind = "co-simulation, model exchange"
+        if loop is not None:
+            kind = f"co-simulation, in closed loop with {loop.controller.label}"
         say(
-            f"{model.name} from {args.vehicle}: FMI 2.0 FMU (co-simulation, model exchange), step "
+            f"{model.name} from {args.vehicle}: FMI 2.0 FMU ({kind}), step "
             f"{f['--dt-s']:g} s ({f['--substeps']} RK4 step{'s' if f['--substeps'] > 1 else ''} "
             f"each); {model.nu} control and {model.nw} road inputs, {model.ny} outputs, "
             f"{model.nx} states, {len(model.param_names)} parameters"
@@ -179,22 +205,7 @@ def _controller(args: argparse.Namespace) -> int:
                 f"{flag} is a flag of export fmu; a controller's sample time is its own "
                 "(dt of [mpc], 1 ms for the classic laws)."
             )
-    config = read_toml(args.vehicle, "mpc file")
-    plan = check_mpc(config, str(args.vehicle), base=args.vehicle.parent)
-    use = list(plan.tables["controllers"]["use"])
-    name = args.controller
-    if name is None:
-        if len(use) != 1:
-            raise CLIError(
-                f"{args.vehicle}: [controllers] use names {len(use)} controllers "
-                f"({', '.join(use)}); choose one with --controller."
-            )
-        name = use[0]
-    if name not in use:  # build it with the file's settings all the same
-        config = {**config, "controllers": {**config.get("controllers", {}), "use": [name]}}
-        plan = check_mpc(config, str(args.vehicle), base=args.vehicle.parent)
-    spec = build_mpc(plan)
-    ctrl, model = spec["controllers"][name], spec["model"]
+    ctrl, model, name = _chosen(args)
     out = Path(args.out)
     kw = {} if args.prefix is None else {"prefix": args.prefix}
     try:
@@ -219,3 +230,23 @@ def _controller(args: argparse.Namespace) -> int:
     )
     say(f"wrote {folder}")
     return 0
+
+
+def _chosen(args: argparse.Namespace):
+    """(controller, model, name): ``--controller`` of the comparison file ``FILE.toml``."""
+    config = read_toml(args.vehicle, "mpc file")
+    plan = check_mpc(config, str(args.vehicle), base=args.vehicle.parent)
+    use = list(plan.tables["controllers"]["use"])
+    name = args.controller
+    if name is None:
+        if len(use) != 1:
+            raise CLIError(
+                f"{args.vehicle}: [controllers] use names {len(use)} controllers "
+                f"({', '.join(use)}); choose one with --controller."
+            )
+        name = use[0]
+    if name not in use:  # build it with the file's settings all the same
+        config = {**config, "controllers": {**config.get("controllers", {}), "use": [name]}}
+        plan = check_mpc(config, str(args.vehicle), base=args.vehicle.parent)
+    spec = build_mpc(plan)
+    return spec["controllers"][name], spec["model"], name

@@ -144,3 +144,38 @@ def test_any_bad_flag_value_is_one_line_naming_it(flag_value, capsys):
         assert code == 2 and stdout == ""
         assert one_line(err).startswith(f"suspopt export: error: {flag} = "), err
         assert list(Path(tmp).iterdir()) == []
+
+
+def test_a_controller_of_a_comparison_file_in_the_loop(tmp_path, capsys):
+    """``export fmu MPC.toml --controller NAME``: the vehicle of the file with that
+    controller in the loop, one co-simulation FMU at the controller's sample time."""
+    out = tmp_path / "loop.fmu"
+    code, stdout, err = run(
+        capsys,
+        "export",
+        "fmu",
+        str(EXAMPLES / "mpc.toml"),
+        "--controller",
+        "hybrid",
+        "--out",
+        str(out),
+        "--substeps",
+        "2",
+    )
+    assert code == 0, err
+    assert "in closed loop with Hybrid(alpha=0.7)" in stdout and "step 0.001 s" in stdout
+    assert validate_fmu(str(out)) == []
+    md = fmpy.read_model_description(str(out))
+    assert md.modelExchange is None
+    assert {v.name: v.causality for v in md.modelVariables}["u"] == "output"
+    for argv, says in (
+        (["--controller", "hybrid", "--dt-s", "0.002"], "a closed-loop FMU steps at the"),
+        (["--controller", "nmpc"], "--controller = nmpc: NonlinearMPC has no memoryless law"),
+        (["--prefix", "p"], "--prefix is a flag of export controller"),
+    ):
+        bad = tmp_path / "bad.fmu"
+        code, _, err = run(
+            capsys, "export", "fmu", str(EXAMPLES / "mpc.toml"), "--out", str(bad), *argv
+        )
+        assert code == 2 and says in one_line(err)
+        assert not bad.exists()
