@@ -98,7 +98,17 @@ Subcommands
     every named output, every parameter tunable with its unit and range; in
     co-simulation the step ``--dt-s`` [s] (> 0) fixed, RK4 with ``--substeps`` (an
     integer in [1, 1000]) steps per step, as ``suspopt simulate`` takes them. Needs a C
-    compiler; the FMU's ``sources/`` rebuild it elsewhere.
+    compiler; the FMU's ``sources/`` rebuild it elsewhere. With ``--controller NAME``,
+    FILE.toml is an mpc file and the FMU is its vehicle with that controller in the loop
+    (co-simulation only, stepping at the controller's sample time; the damper commands
+    are outputs).
+``suspopt export controller FILE.toml --out DIR [--controller NAME] [--prefix P]``
+    Writes one controller of an mpc file (``--controller``, default the file's only one)
+    for its vehicle as a self-contained C99 package (:func:`suspopt.export.controller`):
+    the law, each damper's command map and the projection onto its admissible set; a
+    header, the sources, a Makefile, CMake and a README with the signals, units, sample
+    time and failure behaviour. Needs a C compiler (the package is compiled once with
+    ``-std=c99 -Wall -Wextra -Werror`` before the folder is written, whole).
 
 Global options
 --------------
