@@ -250,7 +250,8 @@ class Controller:
 
         The classic laws state themselves here, once: the closed loop evaluates the
         :class:`Law` and :func:`suspopt.export.controller` generates its C. A controller
-        with memory or a solver (the MPC) returns None and defines :meth:`bind`.
+        with memory or a solver (the MPC) returns None and defines :meth:`bind` (its C,
+        if it has one, is :mod:`suspopt.export`'s).
 
         Parameters
         ----------
@@ -280,36 +281,6 @@ class Controller:
         if law is None:
             raise NotImplementedError(f"{type(self).__name__} defines neither law nor bind.")
         return law.policy(self.dt)
-
-    def export_code(self, plant: Plant):
-        """The controller as the code of a C package (:func:`suspopt.export.controller`).
-
-        The base exports :meth:`law` (law, command map and projection in CasADi's C); a
-        controller with memory or a solver defines its own.
-
-        Parameters
-        ----------
-        plant : Plant
-            The vehicle.
-
-        Returns
-        -------
-        suspopt.export.package.ControllerCode
-
-        Raises
-        ------
-        ValueError
-            The controller has no law and no export of its own.
-        """
-        from ..export.package import law_code
-
-        law = self.law(plant)
-        if law is None:
-            raise ValueError(
-                f"export.controller: {type(self).__name__} has no memoryless law to export "
-                "and no export of its own."
-            )
-        return law_code(law, plant, self.dt, self.label)
 
     def _check_dt(self) -> None:
         object.__setattr__(self, "dt", positive(type(self).__name__, "dt", self.dt, unit="s"))

@@ -21,7 +21,7 @@ from ..control.laws import Controller
 from ..control.plant import Plant
 from ..models.core import Model
 from .ccode import generated
-from .package import package_files
+from .package import controller_code, package_files
 
 __all__ = ["ClosedLoop", "LoopCode", "loop_code"]
 
@@ -39,7 +39,7 @@ class ClosedLoop:
     model : Model
         The vehicle, with its semi-active dampers.
     controller : Controller
-        A controller that exports (:meth:`~suspopt.control.Controller.export_code`) and
+        A controller that exports (:func:`~suspopt.export.package.controller_code`) and
         reads no road preview (the FMU does not know the road ahead).
     params : Mapping[str, float], optional
         Parameter values the controller is made for (and the FMU's parameter defaults).
@@ -125,7 +125,7 @@ def loop_code(loop: ClosedLoop, dt: float) -> LoopCode:
             "closed loop (the controller runs once per FMU step)."
         )
     plant = Plant(loop.model, loop.params)
-    code = ctrl.export_code(plant)
+    code = controller_code(ctrl, plant)
     if code.preview:
         raise ValueError(
             f"{_WHERE}: {ctrl.label} reads a road preview of {code.preview_samples} samples; "

@@ -22,9 +22,9 @@ the controller's own files
     the signals with units, the sample time, the failure behaviour and the memory, for a
     reader and for a tool.
 
-A controller contributes a :class:`ControllerCode`: a memoryless :class:`~suspopt.control.Law`
-through :func:`law_code` (every classic law), the QP MPC through its own
-``export_code``. :func:`controller` compiles the package once with the strict flags
+A controller contributes a :class:`ControllerCode` (:func:`controller_code`): a memoryless
+:class:`~suspopt.control.Law` through :func:`law_code` (every classic law, and any new one
+with no edit here). :func:`controller` compiles the package once with the strict flags
 before it writes the folder, which it writes whole or not at all.
 """
 
@@ -57,6 +57,7 @@ __all__ = [
     "Signal",
     "build",
     "controller",
+    "controller_code",
     "input_stage",
     "law_code",
     "measured",
@@ -392,6 +393,48 @@ def law_code(law: Law, plant: Plant, dt: float, label: str) -> ControllerCode:
     )
 
 
+def controller_code(ctrl: Controller, plant: Plant) -> ControllerCode:
+    """What ``ctrl`` puts into a package for ``plant``.
+
+    A controller with a :meth:`~suspopt.control.Controller.law` exports through
+    :func:`law_code` (a new law needs nothing here); a controller with memory or a solver
+    exports through the module of :mod:`suspopt.export` that writes its C.
+
+    Parameters
+    ----------
+    ctrl : Controller
+        The controller.
+    plant : Plant
+        The vehicle.
+
+    Returns
+    -------
+    ControllerCode
+
+    Raises
+    ------
+    ValueError
+        The controller has no memoryless law and no C of its own.
+
+    Examples
+    --------
+    >>> from suspopt.control import Hybrid
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> controller_code(Hybrid(), Plant(car)).label
+    'Hybrid(alpha=0.7)'
+    """
+    law = ctrl.law(plant)
+    if law is not None:
+        return law_code(law, plant, ctrl.dt, ctrl.label)
+    raise ValueError(
+        f"{_WHERE}: {type(ctrl).__name__} has no memoryless law to export and no C of its "
+        "own; the classic laws export."
+    )
+
+
 # ----------------------------------------------------------------- the writer
 def _safe_commands(plant: Plant, code: ControllerCode) -> list[str]:
     """C expressions of each damper's safe input: the soft end of its range."""
@@ -676,7 +719,7 @@ def package_files(prefix: str, code: ControllerCode, plant: Plant) -> dict[str, 
     >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
     ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
     >>> plant = Plant(car)
-    >>> sorted(package_files("add", ADD().export_code(plant), plant))
+    >>> sorted(package_files("add", controller_code(ADD(), plant), plant))
     ['CMakeLists.txt', 'Makefile', 'add.c', 'add.h', 'add_law.c', 'add_law.h', 'controller.json']
     """
 
@@ -850,7 +893,7 @@ def controller(
             )
         ctrl = dataclasses.replace(ctrl, dt=dt)
     plant = Plant(model, params)
-    code = ctrl.export_code(plant)
+    code = controller_code(ctrl, plant)
     files = package_files(prefix, code, plant)
     stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     try:
