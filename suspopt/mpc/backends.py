@@ -104,6 +104,7 @@ from __future__ import annotations
 import abc
 import ctypes
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -115,9 +116,11 @@ __all__ = [
     "QPBackend",
     "CvxpyBackend",
     "DaqpBackend",
+    "DaqpSplit",
     "OSQPBackend",
     "SparseOSQPBackend",
     "daqp_library",
+    "daqp_split",
 ]
 
 #: The back ends of :class:`~suspopt.mpc.SemiActiveMPC`, the default first.
@@ -223,6 +226,77 @@ def _bounds_and_rows(A: np.ndarray, n: int, rows: np.ndarray):
         else:
             general.append(r)
     return bound_row, bound_a, np.array(general, dtype=np.int32)
+
+
+@dataclass(frozen=True, eq=False)
+class DaqpSplit:
+    """How the daqp step splits the condensed QP: the problem without travel slacks and the whole.
+
+    Each problem is ``(bound_row, bound_a, general)``: per variable the row of ``A`` that
+    is its simple bound (-1 for none) and that row's coefficient, and the rows left as
+    general rows (:func:`daqp_split`).
+
+    Attributes
+    ----------
+    n_red : int
+        Variables of the reduced problem (forces and band slacks); 0 where there is none
+        (no travel slacks, or slacks coupled to the rest): then every step solves the whole.
+    reduced, full : tuple of ndarray
+        The reduced problem's and the whole problem's bounds and general rows.
+    check_rows : ndarray of int
+        The rows with a travel slack (the travel rows and the slacks' bounds), checked at
+        the reduced solution (int32).
+    """
+
+    n_red: int
+    reduced: tuple
+    full: tuple
+    check_rows: np.ndarray
+
+
+def daqp_split(qp: CondensedQP) -> DaqpSplit:
+    """The split of the daqp step (:class:`DaqpSplit`) for ``qp``.
+
+    The reduction is exact only if the travel slacks are coupled to nothing in the cost
+    and cost a nonnegative linear term (zero slack then is optimal); otherwise there is
+    no reduced problem.
+
+    Parameters
+    ----------
+    qp : CondensedQP
+        The QP.
+
+    Returns
+    -------
+    DaqpSplit
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> from suspopt.mpc import SemiActiveMPC, MPCConfig
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> sp = daqp_split(SemiActiveMPC(car, config=MPCConfig(horizon=10)).qp)
+    >>> sp.n_red, sp.check_rows.size
+    (10, 30)
+    """
+    A = qp.A.toarray()
+    H = qp.P.toarray()
+    n = qp.n_z
+    nr = qp.N * qp.nd + qp.n_e  # the variables of the QP without travel slacks
+    uses_s = np.any(A[:, nr:] != 0.0, axis=1)
+    red_rows = np.flatnonzero(~uses_s)
+    chk_rows = np.flatnonzero(uses_s).astype(np.int32)
+    decoupled = not np.any(H[:nr, nr:]) and np.all(qp.q_const[nr:] >= 0.0)
+    if not decoupled or nr == n:
+        nr, red_rows, chk_rows = 0, red_rows[:0], chk_rows[:0]
+    return DaqpSplit(
+        nr,
+        _bounds_and_rows(A, nr, red_rows),
+        _bounds_and_rows(A, n, np.arange(A.shape[0])),
+        chk_rows,
+    )
 
 
 class QPBackend(abc.ABC):
@@ -532,17 +606,9 @@ class DaqpBackend(QPBackend):
     def _setup_compiled(self, lib, A: np.ndarray, n: int) -> None:
         qp = self.qp
         nf = qp.N * qp.nd
-        nr = nf + qp.n_e  # the variables of the QP without travel slacks
-        uses_s = np.any(A[:, nr:] != 0.0, axis=1)
-        red_rows = np.flatnonzero(~uses_s)
-        chk_rows = np.flatnonzero(uses_s).astype(np.int32)
-        # the reduction is exact only if the travel slacks are coupled to nothing in the
-        # cost and cost a nonnegative linear term (zero slack then is optimal)
-        decoupled = not np.any(self._H[:nr, nr:]) and np.all(qp.q_const[nr:] >= 0.0)
-        if not decoupled or nr == n:
-            nr, red_rows, chk_rows = 0, red_rows[:0], chk_rows[:0]
-        rb = _bounds_and_rows(A, nr, red_rows)
-        fb = _bounds_and_rows(A, n, np.arange(A.shape[0]))
+        split = daqp_split(qp)
+        nr, chk_rows = split.n_red, split.check_rows
+        rb, fb = split.reduced, split.full
         ints = np.array(
             [
                 n,
