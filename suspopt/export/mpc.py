@@ -1,0 +1,561 @@
+"""The QP MPC as C: :class:`~suspopt.mpc.SemiActiveMPC`'s real-time step for a package.
+
+:func:`mpc_code` turns a :class:`~suspopt.mpc.SemiActiveMPC` (the daqp back end on the
+condensed QP) bound to a plant into the :class:`~suspopt.export.package.ControllerCode`
+that :func:`suspopt.export.controller` writes out. The step does what the Python policy
+does (:mod:`suspopt.mpc.controller`, the compiled daqp step of
+:mod:`suspopt.mpc.backends`):
+
+- the QP's vectors (linear cost, the band along the velocity predicted with the previous
+  plan shifted, the travel rows) are CasADi's generated C of the same expressions
+  (``mpc_qp.c``, with the damper's command-to-input map of
+  :func:`~suspopt.export.package.input_stage`); the QP's fixed matrices (Hessian,
+  general rows) are tables (``mpc_tables.h``, every number written to round trip);
+- daqp, the dual active-set solver, as C source (``daqp 0.11.0``, MIT, vendored under
+  ``export/daqp``), its workspace inside the controller's state (no allocation at all:
+  the arrays daqp's own set-up would allocate are members of ``PREFIX_mpc``), the
+  Hessian factorised at init, hot-started from the last working set: first the QP
+  without the travel slacks, the whole QP where a travel row is violated;
+- the fallback of :class:`~suspopt.mpc.predictive.PredictivePolicy`: after a failed
+  solve the previous plan's next stage while it lasts, then the passive force
+  -c_passive v (the middle of the band for a measured-curve damper); every force
+  projected onto the band between the measured soft and hard forces, then turned into
+  the damper's input.
+
+The hand-written C (``export/mpc.c``) is the same for every vehicle; the vehicle's sizes
+and signal positions go into a generated ``mpc_data.h``, the state struct into
+``mpc.h``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..control.plant import Plant
+from ..mpc.backends import daqp_split
+from ..mpc.qp import BIG, V_GRID
+from .package import ControllerCode, Signal, input_stage
+
+__all__ = ["DAQP_FILES", "mpc_code"]
+
+_HERE = Path(__file__).parent
+#: The vendored daqp sources (``export/daqp``) shipped in a package, with the licence.
+DAQP_FILES = tuple(
+    sorted(p.name for p in (_HERE / "daqp").iterdir() if p.suffix in (".c", ".h"))
+) + ("LICENSE",)
+#: The version of the vendored daqp.
+DAQP_VERSION = "0.11.0"
+#: daqp's infinity (``DAQP_INF``): a bound beyond it is absent.
+DAQP_INF = 1e30
+#: daqp fixes a row whose bounds lie closer than its zero tolerance as an equality; each
+#: interval is kept at least this wide (as the Python step's driver does).
+MIN_WIDTH = 1e-10
+#: daqp's iteration limit per solve (the default of the daqp CasADi bundles, which the
+#: Python step uses); ``-DPREFIX_MPC_ITER_LIMIT=...`` at build time overrides it.
+ITER_LIMIT = 1000
+#: Solves between fresh factorisations of the whole QP's hot-started working set: daqp
+#: 0.11.0 hot-started from the last step's factors drifted up to 1e-3 N off the optimum
+#: after a few hundred steps where the travel rows bind (refactorised every 10th solve:
+#: the same; every 4th or every solve: 1e-7 N).
+REFACTOR = 1
+#: The same for the QP without the travel slacks (0: never): its factors kept, the
+#: commands agreed with the Python step's to 1e-9 relative on every closed loop tested,
+#: and refactorising it at every solve cost a quarter of the full car's step
+#: (``benchmarks/export_step.py`` measures both).
+REFACTOR_RED = 0
+
+_PRAGMA = (
+    "/* CasADi's generated functions take (arg, res, iw, w, mem) whether they use them or not */\n"
+    '#pragma GCC diagnostic ignored "-Wunused-parameter"\n'
+)
+
+_ANGLES = {"alpha", "beta", "beta_axle", "pitch", "roll", "theta", "phi"}
+
+
+def _state_unit(name: str) -> str:
+    """The unit of a vehicle state by its name: positions m, angles rad, their rates /s."""
+    base = name.partition("[")[0]
+    rate = base.endswith("_dot")
+    base = base.removesuffix("_dot")
+    unit = "rad" if base in _ANGLES else ("m" if base[:1] in ("z", "x", "y") else "")
+    if not unit:
+        return "-"
+    return f"{unit}/s" if rate else unit
+
+
+def _output_unit(name: str) -> str:
+    base = name.partition("[")[0]
+    if base.startswith("damper_force") or base.startswith("tyre_force"):
+        return "N"
+    if base in ("damper_vel", "sprung_vel", "unsprung_vel"):
+        return "m/s"
+    if base in ("susp_defl", "wheel_pos", "body_pos"):
+        return "m"
+    return "-"
+
+
+def _if(cond, a, b):
+    """``if_else`` that takes a plain bool too (a constant bound)."""
+    if isinstance(cond, (bool, np.bool_)):
+        return a if cond else b
+    return ca.if_else(cond, a, b)
+
+
+def _check(ctrl) -> None:
+    from ..mpc.controller import SemiActiveMPC
+
+    if not isinstance(ctrl, SemiActiveMPC):
+        raise TypeError(f"mpc_code: ctrl must be a SemiActiveMPC; got {type(ctrl).__name__}.")
+    c = ctrl.config
+    if c.backend != "daqp" or ctrl.formulation != "condensed":
+        raise ValueError(
+            "export.controller: the export takes the condensed daqp QP "
+            "(MPCConfig(backend='daqp', formulation='condensed' or 'auto' where it keeps "
+            f"the condensed form)); got backend={c.backend!r}, formulation="
+            f"{c.formulation!r} (solved as {ctrl.formulation!r} by {ctrl.solver!r})."
+        )
+
+
+def _functions(qp, split, stage: ca.Function) -> tuple[ca.Function, ...]:
+    """CasADi Functions of the step: the QP's vectors, the check rows, the input map."""
+    N, nd = qp.N, qp.nd
+    nf, n = N * nd, qp.n_z
+    nrow = qp.A.shape[0]
+    nth = qp.G.shape[1]
+    A = qp.A.toarray()
+    theta = ca.MX.sym("theta", nth)
+    fnom = ca.MX.sym("fnom", nf)
+    g = ca.mtimes(ca.sparsify(ca.DM(qp.G)), theta)
+    vhat = g[nf : 2 * nf] + ca.mtimes(ca.sparsify(ca.DM(qp.Vu)), fnom)
+    # the measured-curve dampers' bands at the predicted velocities (held past the grid)
+    curve = []
+    for i, rows in enumerate(qp.curve_rows):
+        vr = ca.fmin(ca.fmax(vhat[[int(r) for r in rows]], V_GRID[0]), V_GRID[-1])
+        for tab, end in ((qp.curve_lo, "lo"), (qp.curve_hi, "hi")):
+            ip = ca.interpolant(f"PREFIX_mpc_band_{end}{i}", "linear", [V_GRID], tab[i])
+            curve.append(ip.map(N)(vr.T).T)
+    # the rest, elementwise (SX): q, the rows' bounds, daqp's bounds of each problem
+    gs = ca.SX.sym("g", g.shape[0])
+    vs = ca.SX.sym("vhat", nf)
+    cs = [ca.SX.sym(f"c{k}", N) for k in range(len(curve))]
+    q = ca.vertcat(gs[:nf] * qp.F_scale, ca.DM(qp.q_const[nf:]))
+    vc, dc = gs[nf : 2 * nf], gs[2 * nf :]
+    lo = [None] * nrow
+    up = [None] * nrow
+    ncmin, ncmax = -qp.c_min / qp.F_scale, -qp.c_max / qp.F_scale
+    if qp.band == "affine":
+        for i in range(nf):
+            pos = vs[i] >= 0.0
+            a_off, c_off = ncmin[i] * vc[i], ncmax[i] * vc[i]
+            lo[i], up[i] = -BIG, ca.if_else(pos, a_off, BIG)
+            lo[nf + i], up[nf + i] = ca.if_else(pos, -BIG, a_off), BIG
+            lo[2 * nf + i], up[2 * nf + i] = ca.if_else(pos, c_off, -BIG), BIG
+            lo[3 * nf + i], up[3 * nf + i] = -BIG, ca.if_else(pos, BIG, c_off)
+    else:
+        for i in range(nf):
+            vp = ca.fmax(vs[i], 0.0)
+            vn = vs[i] - vp
+            lo[i] = ncmax[i] * vp + ncmin[i] * vn
+            up[i] = ncmin[i] * vp + ncmax[i] * vn
+        for i, rows in enumerate(qp.curve_rows):
+            for k, r in enumerate(rows):
+                lo[int(r)], up[int(r)] = cs[2 * i][k], cs[2 * i + 1][k]
+    nb, ns = qp.n_band_rows, dc.shape[0]
+    for i in range(ns):
+        lo[nb + i], up[nb + i] = -BIG, (qp.travel_max - dc[i]) / qp.S_scale
+        lo[nb + ns + i] = (-qp.travel_max - dc[i]) / qp.S_scale
+        up[nb + ns + i] = BIG
+    for i in range(qp.l_bounds.size):
+        lo[nb + 2 * ns + i], up[nb + 2 * ns + i] = qp.l_bounds[i], qp.u_bounds[i]
+
+    def daqp_bounds(nv, bounds):
+        bound_row, bound_a, general = bounds
+        bl, bu = [], []
+        for j in range(nv):
+            r = int(bound_row[j])
+            if r < 0:
+                bl.append(-DAQP_INF)
+                bu.append(DAQP_INF)
+                continue
+            a = float(bound_a[j])
+            lj = _if(lo[r] <= -BIG, -DAQP_INF, lo[r] / a)
+            uj = _if(up[r] >= BIG, DAQP_INF, up[r] / a)
+            bl.append(lj)
+            bu.append(_if(uj - lj < MIN_WIDTH, lj + MIN_WIDTH, uj))
+        for r in general:
+            r = int(r)
+            bl.append(lo[r])
+            bu.append(_if(up[r] - lo[r] < MIN_WIDTH, lo[r] + MIN_WIDTH, up[r]))
+        return ca.vertcat(*[ca.SX(b) for b in bl]), ca.vertcat(*[ca.SX(b) for b in bu])
+
+    nr = split.n_red
+    blr, bur = daqp_bounds(nr, split.reduced) if nr else (ca.SX(0, 1), ca.SX(0, 1))
+    blf, buf = daqp_bounds(n, split.full)
+    chk = [int(r) for r in split.check_rows]
+    chk_lo = ca.vertcat(*[ca.SX(lo[r]) for r in chk]) if chk else ca.SX(0, 1)
+    chk_up = ca.vertcat(*[ca.SX(up[r]) for r in chk]) if chk else ca.SX(0, 1)
+    outs = [q, blr, bur, blf, buf, chk_lo, chk_up]
+    post = ca.Function("PREFIX_mpc_bounds", [gs, vs, *cs], [ca.densify(ca.SX(o)) for o in outs])
+    vectors = ca.Function(
+        "PREFIX_mpc_vectors",
+        [theta, fnom],
+        post(g, vhat, *curve),
+        ["theta", "fnom"],
+        ["f", "bl_red", "bu_red", "bl_full", "bu_full", "chk_lo", "chk_up"],
+    )
+    xr = ca.MX.sym("x_red", nr)
+    A_chk = A[np.ix_(chk, range(nr))] if chk else np.zeros((0, nr))
+    check = ca.Function(
+        "PREFIX_mpc_check",
+        [xr],
+        [ca.densify(ca.mtimes(ca.sparsify(ca.DM(A_chk)), xr))],
+    )
+    ins = stage.sx_in()
+    inp = ca.Function("PREFIX_mpc_input", ins, [ca.densify(stage(*ins))])
+    return vectors, check, inp
+
+
+def _generated(functions) -> tuple[str, str]:
+    """(mpc_qp.c, mpc_qp.h): CasADi's C of the functions."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator("mpc_qp.c", {"with_header": True})
+        for f in functions:
+            cg.add(f)
+        cg.generate(tmp + os.sep)
+        src = Path(tmp, "mpc_qp.c").read_text()
+        header = Path(tmp, "mpc_qp.h").read_text()
+    return _PRAGMA + src, header
+
+
+def _c_array(ctype: str, name: str, values) -> str:
+    vals = list(values)
+    if not vals:
+        vals = [0]
+    if ctype == "double":
+        body = [repr(float(v)) for v in vals]
+    else:
+        body = [str(int(v)) for v in vals]
+    lines = []
+    for i in range(0, len(body), 8):
+        lines.append("  " + ", ".join(body[i : i + 8]))
+    return f"static const {ctype} {name}[{len(vals)}] = {{\n" + ",\n".join(lines) + "\n};\n"
+
+
+def _daqp_members(p: str, n: int, m: int, ms: int) -> list[str]:
+    """The arrays of one daqp problem (as daqp's set-up allocates them) in ``PREFIX_mpc``."""
+    one = max
+    mg = m - ms
+    return [
+        f"double {p}_f[{one(n, 1)}], {p}_bu[{one(m, 1)}], {p}_bl[{one(m, 1)}];",
+        f"int {p}_qsense[{one(m, 1)}];",
+        f"double {p}_x[{n + 1}], {p}_rlam[{m + 1}];",
+        f"double {p}_lam[{n + 1}], {p}_lam_star[{n + 1}], {p}_D[{n + 1}];",
+        f"double {p}_xldl[{n + 1}], {p}_zldl[{n + 1}], {p}_L[{(n + 1) * (n + 2) // 2}];",
+        f"double {p}_u[{one(n, 1)}], {p}_xold[{one(n, 1)}];",
+        f"int {p}_WS[{n + 1}], {p}_prox[{one(n, 1)}];",
+        f"double {p}_scaling[{one(m, 1)}], {p}_M[{one(n * mg, 1)}], {p}_Mu[{one(mg, 1)}];",
+        f"double {p}_dupper[{one(m, 1)}], {p}_dlower[{one(m, 1)}];",
+        f"int {p}_sense[{one(m, 1)}];",
+        f"double {p}_Rinv[{one((n + 1) * n // 2, 1)}], {p}_v[{one(n, 1)}];",
+    ]
+
+
+def mpc_code(ctrl, plant: Plant) -> ControllerCode:
+    """The C of ``ctrl``'s real-time step on ``plant``, for an exported package.
+
+    Parameters
+    ----------
+    ctrl : SemiActiveMPC
+        The controller: the daqp back end on the condensed QP (any band, preview or
+        not, with or without the predicted valve lag).
+    plant : Plant
+        The vehicle it runs on (the measurements' names and the dampers' inputs).
+
+    Returns
+    -------
+    ControllerCode
+        Inputs: the prediction's states (``x:<state>``), each lagged damper's realised
+        force where a lag is predicted, each damper's soft and hard force and velocity
+        (and what the input map reads); preview: the prediction model's road inputs at
+        the N + 1 samples of the horizon (now only, without preview); commands: each
+        damper's input.
+
+    Raises
+    ------
+    ValueError
+        A back end other than daqp or the sparse form.
+
+    Examples
+    --------
+    >>> from suspopt.control import Plant
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> from suspopt.mpc import MPCConfig, SemiActiveMPC
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> code = mpc_code(SemiActiveMPC(car, config=MPCConfig(horizon=10)), Plant(car))
+    >>> [s.name for s in code.commands], code.preview_samples
+    (['u'], 11)
+    """
+    _check(ctrl)
+    pol = ctrl.bind(plant)  # checks the plant against the prediction model
+    qp = ctrl.qp
+    cfg = ctrl.config
+    m = plant.model
+    split = daqp_split(qp)
+    N, nd = qp.N, qp.nd
+    nf, n = N * nd, qp.n_z
+    nw = qp.nw
+    # the measurement vector: the states, the lagged forces, then the signals read
+    states = [m.state_names[i] for i in pol.ix]
+    lag_names = [m.output_names[i] for i in pol.f_lag]
+    stage, used = input_stage(plant, "force")
+    signals: list[str] = []
+    for c in plant.channels:
+        for s in (c.soft, c.hard, c.velocity):
+            if s not in signals:
+                signals.append(s)
+    for s in (*lag_names, *used):
+        if s not in signals:
+            signals.append(s)
+    names = [f"x:{s}" for s in states] + signals
+
+    def at(sig: str) -> int:
+        return names.index(sig)
+
+    inputs = tuple(
+        [Signal(f"x:{s}", _state_unit(s), f"plant state {s}") for s in states]
+        + [Signal(s, _output_unit(s), _signal_text(s)) for s in signals]
+    )
+    roads = [m.disturbance_names[i] for i in pol.iw]
+    preview = tuple(
+        Signal(
+            r,
+            "m/s" if r.partition("[")[0].endswith("_dot") else "m",
+            ("road rate" if r.partition("[")[0].endswith("_dot") else "road elevation")
+            + f" under the wheel ({r})",
+        )
+        for r in roads
+    )
+    commands = tuple(
+        Signal(c.input, c.unit, f"input of the semi-active damper{_at(c)} ({c.command})")
+        for c in plant.channels
+    )
+    vectors, check, inp = _functions(qp, split, stage)
+    qp_c, qp_h = _generated((vectors, check, inp))
+    fns = (vectors, check, inp)
+    sz = {k: max(getattr(f, f"sz_{k}")() for f in fns) for k in ("arg", "res", "iw", "w")}
+    A = qp.A.toarray()
+    H = qp.P.toarray()
+    nr = split.n_red
+    rgen, fgen = split.reduced[2], split.full[2]
+    mr, mf = nr + rgen.size, n + fgen.size
+    nchk = split.check_rows.size
+    nxp = len(states) + len(lag_names)
+    band = [bool(c.coefficient_band) for c in plant.channels]
+    c_pas = pol.c_passive
+    rate = np.zeros(nw, dtype=int)
+    rate[pol.rate_rows] = 1
+    data_h = "\n".join(
+        [
+            "/* Generated by suspopt.export.mpc: the sizes of this controller's QP and where",
+            "   its signals are in the measurement vector. */",
+            "#ifndef PREFIX_MPC_DATA_H",
+            "#define PREFIX_MPC_DATA_H",
+            f"#define PREFIX_MPC_N {N} /* horizon [steps] */",
+            f"#define PREFIX_MPC_ND {nd} /* dampers */",
+            f"#define PREFIX_MPC_NF {nf} /* forces in the plan: N ND */",
+            f"#define PREFIX_MPC_NZ {n} /* the QP's variables: forces, band and travel slacks */",
+            f"#define PREFIX_MPC_NR {nr} /* variables of the QP without travel slacks (0: none) */",
+            f"#define PREFIX_MPC_MR {mr} /* its rows: simple bounds, then general rows */",
+            f"#define PREFIX_MPC_MF {mf} /* the whole QP's rows */",
+            f"#define PREFIX_MPC_NCHK {nchk} /* rows with a travel slack */",
+            f"#define PREFIX_MPC_NTHETA {qp.G.shape[1]} /* the prediction's start and road */",
+            f"#define PREFIX_MPC_NXP {nxp} /* the prediction's start */",
+            f"#define PREFIX_MPC_NW {nw} /* road inputs per sample */",
+            f"#define PREFIX_MPC_PREVIEW {int(cfg.preview)}",
+            f"#define PREFIX_MPC_NUSED {max(len(used), 1)}",
+            f"#define PREFIX_MPC_F_SCALE {qp.F_scale!r} /* the QP's force unit [N] */",
+            f"#define PREFIX_MPC_SZ_ARG {sz['arg']}",
+            f"#define PREFIX_MPC_SZ_RES {sz['res']}",
+            f"#define PREFIX_MPC_SZ_IW {max(sz['iw'], 1)}",
+            f"#define PREFIX_MPC_SZ_W {max(sz['w'], 1)}",
+            "/* solves between fresh factorisations of the hot-started working set (0: never),",
+            "   of the whole QP and of the QP without travel slacks */",
+            "#ifndef PREFIX_MPC_REFACTOR",
+            f"#define PREFIX_MPC_REFACTOR {REFACTOR}",
+            "#endif",
+            "#ifndef PREFIX_MPC_REFACTOR_RED",
+            f"#define PREFIX_MPC_REFACTOR_RED {REFACTOR_RED}",
+            "#endif",
+            "#ifndef PREFIX_MPC_ITER_LIMIT",
+            f"#define PREFIX_MPC_ITER_LIMIT {ITER_LIMIT} /* daqp's iterations per solve */",
+            "#endif",
+            "#endif",
+            "",
+        ]
+    )
+    tables = "".join(
+        [
+            "/* Generated by suspopt.export.mpc: the QP's fixed matrices (row-major) and the\n"
+            "   positions of the step's signals. Included by mpc.c only. */\n",
+            "#ifndef PREFIX_MPC_TABLES_H\n#define PREFIX_MPC_TABLES_H\n",
+            _c_array("double", "PREFIX_mpc_H_red", H[:nr, :nr].ravel()),
+            _c_array("double", "PREFIX_mpc_A_red", A[np.ix_(rgen, range(nr))].ravel()),
+            _c_array("double", "PREFIX_mpc_H_full", H.ravel()),
+            _c_array("double", "PREFIX_mpc_A_full", A[fgen].ravel()),
+            _c_array("int", "PREFIX_mpc_theta_meas", range(nxp)),
+            _c_array("int", "PREFIX_mpc_isoft", [at(c.soft) for c in plant.channels]),
+            _c_array("int", "PREFIX_mpc_ihard", [at(c.hard) for c in plant.channels]),
+            _c_array("int", "PREFIX_mpc_iv", [at(c.velocity) for c in plant.channels]),
+            _c_array("int", "PREFIX_mpc_band", band),
+            _c_array("double", "PREFIX_mpc_c_passive", np.where(band, c_pas, 0.0)),
+            _c_array("int", "PREFIX_mpc_rate_row", rate),
+            _c_array("int", "PREFIX_mpc_used_meas", [at(s) for s in used]),
+            "#endif\n",
+        ]
+    )
+    red = _daqp_members("red", nr, mr, nr)
+    full = _daqp_members("full", n, mf, n)
+    mpc_h = "\n".join(
+        [
+            "/* Generated by suspopt.export.mpc: the QP MPC's memory (daqp's workspace",
+            "   included: nothing is allocated) and its functions. */",
+            "#ifndef PREFIX_MPC_H",
+            "#define PREFIX_MPC_H",
+            '#include "api.h"',
+            '#include "mpc_data.h"',
+            '#include "mpc_qp.h"',
+            "typedef struct {",
+            "  DAQPWorkspace work;",
+            "  DAQPProblem qp;",
+            "  DAQPResult res;",
+            "  DAQPSettings settings;",
+            "  int ok; /* daqp's set-up flag (< 0: none) */",
+            "  int since; /* solves since the working set was factorised afresh */",
+            "  int refactor; /* every how many solves it is (0: never) */",
+            "} PREFIX_mpc_daqp;",
+            "typedef struct {",
+            "  PREFIX_mpc_daqp red, full; /* without the travel slacks; the whole QP */",
+            *("  " + s for s in red),
+            *("  " + s for s in full),
+            "  double theta[PREFIX_MPC_NTHETA], fnom[PREFIX_MPC_NF], fprev[PREFIX_MPC_NF];",
+            "  double z[PREFIX_MPC_NZ];",
+            f"  double chk_lo[{max(nchk, 1)}], chk_up[{max(nchk, 1)}], chk_ax[{max(nchk, 1)}];",
+            "  casadi_int iw[PREFIX_MPC_SZ_IW];",
+            "  casadi_real w[PREFIX_MPC_SZ_W];",
+            "  int have_plan; /* a plan was solved for since the reset */",
+            "  int age; /* steps since it was */",
+            "  int flag; /* daqp's exit flag at the last step (> 0: optimal) */",
+            "  int full_solve; /* the last step solved the whole QP */",
+            "} PREFIX_mpc;",
+            "int PREFIX_mpc_init(PREFIX_mpc *s);",
+            "void PREFIX_mpc_reset(PREFIX_mpc *s);",
+            "int PREFIX_mpc_step(PREFIX_mpc *s, const double *meas, const double *preview,",
+            "                    double *commands);",
+            "#endif",
+            "",
+        ]
+    )
+    files = {
+        "mpc.c": (_HERE / "mpc.c").read_text(),
+        "mpc.h": mpc_h,
+        "mpc_data.h": data_h,
+        "mpc_tables.h": tables,
+        "mpc_qp.c": qp_c,
+        "mpc_qp.h": qp_h,
+    }
+    for name in DAQP_FILES:
+        files[name] = (_HERE / "daqp" / name).read_text()
+    label = (
+        f"SemiActiveMPC(N={N}, daqp{', preview' if cfg.preview else ''}"
+        f"{', lag' if lag_names else ''})"
+    )
+    return ControllerCode(
+        label=label,
+        dt=cfg.dt,
+        inputs=inputs,
+        preview=preview,
+        preview_samples=N + 1 if cfg.preview else 1,
+        commands=commands,
+        files=files,
+        cflags_relaxed=(),
+        state="PREFIX_mpc mpc;",
+        init="if (PREFIX_mpc_init(&c->mpc) != 0) return -1;",
+        reset="PREFIX_mpc_reset(&c->mpc);",
+        step="status = PREFIX_mpc_step(&c->mpc, meas, preview, commands);",
+        behaviour=_behaviour(ctrl, plant, nr, lag_names),
+    )
+
+
+def _at(c) -> str:
+    return f" at {c.corner}" if c.corner else ""
+
+
+def _signal_text(name: str) -> str:
+    base = name.partition("[")[0]
+    where = name[len(base) :]
+    text = {
+        "damper_force_soft": "the damper's force at its soft end, now",
+        "damper_force_hard": "the damper's force at its hard end, now",
+        "damper_vel": "the damper's relative velocity (rate of susp_defl)",
+        "damper_force": "the damper's realised force (its valve lag predicted)",
+    }.get(base, f"measurement {base}")
+    return text + (f" {where}" if where else "")
+
+
+def _behaviour(ctrl, plant, nr, lag_names) -> str:
+    cfg = ctrl.config
+    N = cfg.horizon
+    road = (
+        f"the road under each wheel at the {N + 1} samples now, dt, ..., N dt ahead (the preview)"
+        if cfg.preview
+        else "the road under each wheel now (without preview the road ahead is taken as "
+        "level at its current height, its rates zero)"
+    )
+    return "\n\n".join(
+        [
+            f"**What step does.** Model predictive control of the semi-active dampers "
+            f"(suspopt's `SemiActiveMPC`, horizon N = {N} at dt = {cfg.dt:g} s, band "
+            f"`{cfg.band}`): from the plant states in `meas`"
+            + (
+                f", the lagged dampers' realised forces ({', '.join(lag_names)})"
+                if lag_names
+                else ""
+            )
+            + f" and {road} it forms the condensed QP's vectors (CasADi's generated C, "
+            "`mpc_qp.c`: the linear cost, each damper's band along the relative velocity "
+            "predicted with the previous plan shifted by one step, the soft travel "
+            "limit), solves it with daqp (a dual active-set solver, exact; C sources "
+            f"of daqp {DAQP_VERSION}, MIT, shipped with their licence), hot-started from "
+            "the last working set"
+            + (
+                ": first without the travel slacks and, where that solution leaves a "
+                "travel row violated, the whole QP"
+                if nr
+                else ""
+            )
+            + ". The first planned force is projected onto the band between the measured "
+            "soft and hard forces and turned into each damper's input (its own inverse "
+            "of the force, projected onto its admissible set), so every command is "
+            "admissible.",
+            "**Fallback.** When daqp does not report success (its exit flag <= 0, e.g. "
+            f"its iteration limit, {ITER_LIMIT} per solve, `-DPREFIX_MPC_ITER_LIMIT=...` "
+            "to change it) or the solution is not finite, the step applies the previous "
+            "plan's next stage while it lasts (N - 1 steps after the last success), else "
+            "the passive force -c_passive v (c_passive the middle of the band; the "
+            "middle of the band for a measured-curve damper), projected and mapped as "
+            "above; `status` is then 1. The next solve still starts from the last "
+            "successful plan shifted.",
+            "**Memory.** No allocation, at init or after: daqp's workspace (the arrays "
+            "its own set-up would allocate) is part of the state struct; init sets it "
+            "up and factorises the Hessian once (init returns -1 if daqp refuses the "
+            "QP). The QP's fixed matrices are `static const` tables (`mpc_tables.h`). "
+            "reset forgets the plan and the working sets.",
+        ]
+    )
