@@ -1,7 +1,7 @@
 /* The QP MPC's real-time step (suspopt.mpc.SemiActiveMPC, the daqp back end, the condensed
-   QP), exported by suspopt.export.mpc: the same for every vehicle; the vehicle's sizes and
-   signal positions are in mpc_data.h, the QP's fixed matrices in mpc_tables.h, the QP's
-   vectors (CasADi's generated code) in mpc_qp.c.
+   QP), exported by suspopt.export.mpc: the same for every vehicle; the vehicle's sizes are
+   in PREFIX_mpc_data.h, the QP's fixed matrices and the signals' positions in
+   PREFIX_mpc_tables.h, the QP's vectors (CasADi's generated code) in PREFIX_mpc_qp.c.
 
    One step: the prediction's start and road window from the measurements and the preview,
    the nominal forces (the previous plan shifted), the QP's vectors, daqp on the QP
@@ -9,23 +9,23 @@
    whole QP (both hot-started from the last working set, once more from none on a failure),
    the plan; on a failure the previous plan's next stage while it lasts, else the passive
    force. The force is projected onto the band between the measured soft and hard forces
-   and turned into the damper's input (mpc_qp.c). No allocation: daqp's workspace lives in
+   and turned into the damper's input (PREFIX_mpc_qp.c). No allocation: daqp's workspace lives in
    PREFIX_mpc (see PREFIX_mpc_daqp_attach). */
 #include <math.h>
 #include <string.h>
-#include "mpc.h"
+#include "PREFIX_mpc.h"
 #include "api.h"
 #include "daqp.h"
 #include "utils.h"
 #include "auxiliary.h"
-#include "mpc_tables.h"
+#include "PREFIX_mpc_tables.h"
 
 /* daqp fixes a row whose bounds lie closer than its zero tolerance (1e-11) as an equality;
-   no row is one here, so each interval is kept at least this wide (in mpc_qp.c). A row
+   no row is one here, so each interval is kept at least this wide (in PREFIX_mpc_qp.c). A row
    with a travel slack counts as satisfied by the reduced solution within CHECK_TOL
    (scaled units). daqp's primal tolerance: 1e-9 of F_scale, about 1e-6 N. */
-#define PREFIX_MPC_CHECK_TOL 1e-9
-#define PREFIX_MPC_PRIMAL_TOL 1e-9
+#define PREFIXU_MPC_CHECK_TOL 1e-9
+#define PREFIXU_MPC_PRIMAL_TOL 1e-9
 
 /* daqp's workspace over the caller's arrays, as daqp's own set-up would allocate them
    (allocate_daqp_workspace and allocate_daqp_ldp of daqp 0.11.0, no soft constraints), then
@@ -38,8 +38,8 @@ static int PREFIX_mpc_daqp_attach(PREFIX_mpc_daqp *d, int n, int m, int ms, cons
   memset(&d->qp, 0, sizeof d->qp);
   memset(&d->res, 0, sizeof d->res);
   daqp_default_settings(&d->settings);
-  d->settings.primal_tol = PREFIX_MPC_PRIMAL_TOL;
-  d->settings.iter_limit = PREFIX_MPC_ITER_LIMIT;
+  d->settings.primal_tol = PREFIXU_MPC_PRIMAL_TOL;
+  d->settings.iter_limit = PREFIXU_MPC_ITER_LIMIT;
   d->settings.eq_reduction = DAQP_EQ_REDUCTION_OFF; /* no equality rows: nothing to reduce */
   d->settings.presolve = 0;
   d->refactor = refactor;
@@ -101,7 +101,7 @@ static int PREFIX_mpc_solve(PREFIX_mpc_daqp *d) {
   return d->res.exitflag;
 }
 
-#define PREFIX_MPC_BUFFERS(p)                                                              \
+#define PREFIXU_MPC_BUFFERS(p)                                                              \
   double *p##_b[20] = {s->p##_f, s->p##_bu, s->p##_bl, s->p##_x, s->p##_rlam, s->p##_lam,  \
                        s->p##_lam_star, s->p##_D, s->p##_xldl, s->p##_zldl, s->p##_L,      \
                        s->p##_u, s->p##_xold, s->p##_scaling, s->p##_M, s->p##_Mu,         \
@@ -109,19 +109,19 @@ static int PREFIX_mpc_solve(PREFIX_mpc_daqp *d) {
   int *p##_i[4] = {s->p##_qsense, s->p##_WS, s->p##_prox, s->p##_sense}
 
 int PREFIX_mpc_init(PREFIX_mpc *s) {
-  PREFIX_MPC_BUFFERS(red);
-  PREFIX_MPC_BUFFERS(full);
+  PREFIXU_MPC_BUFFERS(red);
+  PREFIXU_MPC_BUFFERS(full);
   memset(s, 0, sizeof *s);
   s->red.ok = -100;
-  if (PREFIX_MPC_NR > 0) {
-    s->red.ok = PREFIX_mpc_daqp_attach(&s->red, PREFIX_MPC_NR, PREFIX_MPC_MR,
-                                       PREFIX_MPC_NR, PREFIX_mpc_H_red, PREFIX_mpc_A_red,
-                                       red_b, red_i, PREFIX_MPC_REFACTOR_RED);
+  if (PREFIXU_MPC_NR > 0) {
+    s->red.ok = PREFIX_mpc_daqp_attach(&s->red, PREFIXU_MPC_NR, PREFIXU_MPC_MR,
+                                       PREFIXU_MPC_NR, PREFIX_mpc_H_red, PREFIX_mpc_A_red,
+                                       red_b, red_i, PREFIXU_MPC_REFACTOR_RED);
     if (s->red.ok < 0) return -1;
   }
-  s->full.ok = PREFIX_mpc_daqp_attach(&s->full, PREFIX_MPC_NZ, PREFIX_MPC_MF, PREFIX_MPC_NZ,
+  s->full.ok = PREFIX_mpc_daqp_attach(&s->full, PREFIXU_MPC_NZ, PREFIXU_MPC_MF, PREFIXU_MPC_NZ,
                                       PREFIX_mpc_H_full, PREFIX_mpc_A_full, full_b, full_i,
-                                      PREFIX_MPC_REFACTOR);
+                                      PREFIXU_MPC_REFACTOR);
   if (s->full.ok < 0) return -1;
   PREFIX_mpc_reset(s);
   return 0;
@@ -137,34 +137,34 @@ void PREFIX_mpc_reset(PREFIX_mpc *s) {
 /* The QP's solution z (n) from theta and the nominal forces: daqp's exit flag (> 0 optimal).
    The vectors go straight into the daqp problems' arrays. */
 static int PREFIX_mpc_qp(PREFIX_mpc *s) {
-  const casadi_real *arg[PREFIX_MPC_SZ_ARG];
-  casadi_real *res[PREFIX_MPC_SZ_RES];
+  const casadi_real *arg[PREFIXU_MPC_SZ_ARG];
+  casadi_real *res[PREFIXU_MPC_SZ_RES];
   int flag = -100, full = 1, i, j;
   arg[0] = s->theta; arg[1] = s->fnom;
   res[0] = s->full_f; res[1] = s->red_bl; res[2] = s->red_bu; res[3] = s->full_bl;
   res[4] = s->full_bu; res[5] = s->chk_lo; res[6] = s->chk_up;
   PREFIX_mpc_vectors(arg, res, s->iw, s->w, 0);
   if (s->red.ok >= 0) {
-    for (j = 0; j < PREFIX_MPC_NR; ++j) s->red_f[j] = s->full_f[j];
+    for (j = 0; j < PREFIXU_MPC_NR; ++j) s->red_f[j] = s->full_f[j];
     flag = PREFIX_mpc_solve(&s->red);
     if (flag > 0) {
       full = 0;
       arg[0] = s->red_x;
       res[0] = s->chk_ax;
       PREFIX_mpc_check(arg, res, s->iw, s->w, 0);
-      for (i = 0; i < PREFIX_MPC_NCHK && !full; ++i)
-        if (s->chk_ax[i] > s->chk_up[i] + PREFIX_MPC_CHECK_TOL
-            || s->chk_ax[i] < s->chk_lo[i] - PREFIX_MPC_CHECK_TOL)
+      for (i = 0; i < PREFIXU_MPC_NCHK && !full; ++i)
+        if (s->chk_ax[i] > s->chk_up[i] + PREFIXU_MPC_CHECK_TOL
+            || s->chk_ax[i] < s->chk_lo[i] - PREFIXU_MPC_CHECK_TOL)
           full = 1;
       if (!full) {
-        for (j = 0; j < PREFIX_MPC_NR; ++j) s->z[j] = s->red_x[j];
-        for (j = PREFIX_MPC_NR; j < PREFIX_MPC_NZ; ++j) s->z[j] = 0.0;
+        for (j = 0; j < PREFIXU_MPC_NR; ++j) s->z[j] = s->red_x[j];
+        for (j = PREFIXU_MPC_NR; j < PREFIXU_MPC_NZ; ++j) s->z[j] = 0.0;
       }
     }
   }
   if (full) {
     flag = PREFIX_mpc_solve(&s->full);
-    for (j = 0; j < PREFIX_MPC_NZ; ++j) s->z[j] = s->full_x[j];
+    for (j = 0; j < PREFIXU_MPC_NZ; ++j) s->z[j] = s->full_x[j];
   }
   s->full_solve = full;
   return flag;
@@ -172,23 +172,23 @@ static int PREFIX_mpc_qp(PREFIX_mpc *s) {
 
 int PREFIX_mpc_step(PREFIX_mpc *s, const double *meas, const double *preview,
                     double *commands) {
-  const casadi_real *arg[PREFIX_MPC_SZ_ARG];
-  casadi_real *res[PREFIX_MPC_SZ_RES];
-  double stage[PREFIX_MPC_ND], used[PREFIX_MPC_NUSED];
+  const casadi_real *arg[PREFIXU_MPC_SZ_ARG];
+  casadi_real *res[PREFIXU_MPC_SZ_RES];
+  double stage[PREFIXU_MPC_ND], used[PREFIXU_MPC_NUSED];
   const double *plan = NULL;
   int i, j, k, flag, ok, status = 0;
-  const int nd = PREFIX_MPC_ND, nf = PREFIX_MPC_NF;
+  const int nd = PREFIXU_MPC_ND, nf = PREFIXU_MPC_NF;
   /* theta: the prediction's start, then the road at the N + 1 samples of the horizon */
-  for (i = 0; i < PREFIX_MPC_NXP; ++i) s->theta[i] = meas[PREFIX_mpc_theta_meas[i]];
-  for (k = 0; k <= PREFIX_MPC_N; ++k)
-    for (j = 0; j < PREFIX_MPC_NW; ++j) {
+  for (i = 0; i < PREFIXU_MPC_NXP; ++i) s->theta[i] = meas[PREFIX_mpc_theta_meas[i]];
+  for (k = 0; k <= PREFIXU_MPC_N; ++k)
+    for (j = 0; j < PREFIXU_MPC_NW; ++j) {
       double v;
-#if PREFIX_MPC_PREVIEW
-      v = preview[k * PREFIX_MPC_NW + j];
+#if PREFIXU_MPC_PREVIEW
+      v = preview[k * PREFIXU_MPC_NW + j];
 #else /* a level road ahead at its current height */
       v = PREFIX_mpc_rate_row[j] ? 0.0 : preview[j];
 #endif
-      s->theta[PREFIX_MPC_NXP + k * PREFIX_MPC_NW + j] = v;
+      s->theta[PREFIXU_MPC_NXP + k * PREFIXU_MPC_NW + j] = v;
     }
   /* the nominal forces: the previous plan shifted by one stage (its last repeated) */
   if (s->have_plan) {
@@ -200,16 +200,16 @@ int PREFIX_mpc_step(PREFIX_mpc *s, const double *meas, const double *preview,
   flag = PREFIX_mpc_qp(s);
   s->flag = flag;
   ok = flag > 0;
-  for (j = 0; ok && j < PREFIX_MPC_NZ; ++j) ok = isfinite(s->z[j]);
+  for (j = 0; ok && j < PREFIXU_MPC_NZ; ++j) ok = isfinite(s->z[j]);
   if (ok) {
-    for (i = 0; i < nf; ++i) s->fprev[i] = s->z[i] * PREFIX_MPC_F_SCALE;
+    for (i = 0; i < nf; ++i) s->fprev[i] = s->z[i] * PREFIXU_MPC_F_SCALE;
     s->have_plan = 1;
     s->age = 0;
     plan = s->fprev;
   } else { /* the fallback */
     status = 1;
     s->age += 1;
-    if (s->have_plan && s->age < PREFIX_MPC_N) plan = s->fprev + s->age * nd;
+    if (s->have_plan && s->age < PREFIXU_MPC_N) plan = s->fprev + s->age * nd;
   }
   for (i = 0; i < nd; ++i) {
     double a = meas[PREFIX_mpc_isoft[i]], b = meas[PREFIX_mpc_ihard[i]];
@@ -220,7 +220,7 @@ int PREFIX_mpc_step(PREFIX_mpc *s, const double *meas, const double *preview,
     stage[i] = f < lo ? lo : (f > hi ? hi : f);
   }
   /* the damper's input realising the force, projected onto its admissible set */
-  for (i = 0; i < PREFIX_MPC_NUSED; ++i) used[i] = meas[PREFIX_mpc_used_meas[i]];
+  for (i = 0; i < PREFIXU_MPC_NUSED; ++i) used[i] = meas[PREFIX_mpc_used_meas[i]];
   arg[0] = stage; arg[1] = used;
   res[0] = commands;
   PREFIX_mpc_input(arg, res, s->iw, s->w, 0);

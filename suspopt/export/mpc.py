@@ -8,9 +8,9 @@ does (:mod:`suspopt.mpc.controller`, the compiled daqp step of
 
 - the QP's vectors (linear cost, the band along the velocity predicted with the previous
   plan shifted, the travel rows) are CasADi's generated C of the same expressions
-  (``mpc_qp.c``, with the damper's command-to-input map of
+  (``PREFIX_mpc_qp.c``, with the damper's command-to-input map of
   :func:`~suspopt.export.package.input_stage`); the QP's fixed matrices (Hessian,
-  general rows) are tables (``mpc_tables.h``, every number written to round trip);
+  general rows) are tables (``PREFIX_mpc_tables.h``, every number written to round trip);
 - daqp, the dual active-set solver, as C source (``daqp 0.11.0``, MIT, vendored under
   ``export/daqp``), its workspace inside the controller's state (no allocation at all:
   the arrays daqp's own set-up would allocate are members of ``PREFIX_mpc``), the
@@ -23,22 +23,24 @@ does (:mod:`suspopt.mpc.controller`, the compiled daqp step of
   the damper's input.
 
 The hand-written C (``export/mpc.c``) is the same for every vehicle; the vehicle's sizes
-and signal positions go into a generated ``mpc_data.h``, the state struct into
-``mpc.h``.
+go into a generated ``PREFIX_mpc_data.h``, the state struct into ``PREFIX_mpc.h``; the
+package's ``PREFIX_t`` holds that struct as aligned storage (``PREFIX.h`` includes no
+solver header), checked to fit when the package compiles.
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from ..control.plant import Plant
+from ..models.core import road_signal
 from ..mpc.backends import daqp_split
-from ..mpc.qp import BIG, V_GRID
+from ..mpc.predictive import PredictiveController
+from ..mpc.qp import BIG, V_GRID, QPForm
+from .ccode import generated
 from .package import ControllerCode, Signal, input_stage
 
 __all__ = ["DAQP_FILES", "mpc_code"]
@@ -56,7 +58,7 @@ DAQP_INF = 1e30
 #: interval is kept at least this wide (as the Python step's driver does).
 MIN_WIDTH = 1e-10
 #: daqp's iteration limit per solve (the default of the daqp CasADi bundles, which the
-#: Python step uses); ``-DPREFIX_MPC_ITER_LIMIT=...`` at build time overrides it.
+#: Python step uses); ``-DPREFIXU_MPC_ITER_LIMIT=...`` at build time overrides it.
 ITER_LIMIT = 1000
 #: Solves between fresh factorisations of the whole QP's hot-started working set: daqp
 #: 0.11.0 hot-started from the last step's factors drifted up to 1e-3 N off the optimum
@@ -69,35 +71,6 @@ REFACTOR = 1
 #: (``benchmarks/export_step.py`` measures both).
 REFACTOR_RED = 0
 
-_PRAGMA = (
-    "/* CasADi's generated functions take (arg, res, iw, w, mem) whether they use them or not */\n"
-    '#pragma GCC diagnostic ignored "-Wunused-parameter"\n'
-)
-
-_ANGLES = {"alpha", "beta", "beta_axle", "pitch", "roll", "theta", "phi"}
-
-
-def _state_unit(name: str) -> str:
-    """The unit of a vehicle state by its name: positions m, angles rad, their rates /s."""
-    base = name.partition("[")[0]
-    rate = base.endswith("_dot")
-    base = base.removesuffix("_dot")
-    unit = "rad" if base in _ANGLES else ("m" if base[:1] in ("z", "x", "y") else "")
-    if not unit:
-        return "-"
-    return f"{unit}/s" if rate else unit
-
-
-def _output_unit(name: str) -> str:
-    base = name.partition("[")[0]
-    if base.startswith("damper_force") or base.startswith("tyre_force"):
-        return "N"
-    if base in ("damper_vel", "sprung_vel", "unsprung_vel"):
-        return "m/s"
-    if base in ("susp_defl", "wheel_pos", "body_pos"):
-        return "m"
-    return "-"
-
 
 def _if(cond, a, b):
     """``if_else`` that takes a plain bool too (a constant bound)."""
@@ -107,9 +80,9 @@ def _if(cond, a, b):
 
 
 def _check(ctrl) -> None:
-    from ..mpc.controller import SemiActiveMPC
-
-    if not isinstance(ctrl, SemiActiveMPC):
+    if not isinstance(ctrl, PredictiveController) or not isinstance(
+        getattr(ctrl, "qp", None), QPForm
+    ):
         raise TypeError(f"mpc_code: ctrl must be a SemiActiveMPC; got {type(ctrl).__name__}.")
     c = ctrl.config
     if c.backend != "daqp" or ctrl.formulation != "condensed":
@@ -220,18 +193,6 @@ def _functions(qp, split, stage: ca.Function) -> tuple[ca.Function, ...]:
     return vectors, check, inp
 
 
-def _generated(functions) -> tuple[str, str]:
-    """(mpc_qp.c, mpc_qp.h): CasADi's C of the functions."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator("mpc_qp.c", {"with_header": True})
-        for f in functions:
-            cg.add(f)
-        cg.generate(tmp + os.sep)
-        src = Path(tmp, "mpc_qp.c").read_text()
-        header = Path(tmp, "mpc_qp.h").read_text()
-    return _PRAGMA + src, header
-
-
 def _c_array(ctype: str, name: str, values) -> str:
     vals = list(values)
     if not vals:
@@ -246,23 +207,45 @@ def _c_array(ctype: str, name: str, values) -> str:
     return f"static const {ctype} {name}[{len(vals)}] = {{\n" + ",\n".join(lines) + "\n};\n"
 
 
-def _daqp_members(p: str, n: int, m: int, ms: int) -> list[str]:
-    """The arrays of one daqp problem (as daqp's set-up allocates them) in ``PREFIX_mpc``."""
-    one = max
+def _daqp_members(p: str, n: int, m: int, ms: int) -> list[tuple[str, str, int]]:
+    """(C type, name, length) of each array of one daqp problem in ``PREFIX_mpc``.
+
+    The arrays daqp's own set-up would allocate (no soft constraints), and the problem's.
+    """
     mg = m - ms
+    d, i = "double", "int"
     return [
-        f"double {p}_f[{one(n, 1)}], {p}_bu[{one(m, 1)}], {p}_bl[{one(m, 1)}];",
-        f"int {p}_qsense[{one(m, 1)}];",
-        f"double {p}_x[{n + 1}], {p}_rlam[{m + 1}];",
-        f"double {p}_lam[{n + 1}], {p}_lam_star[{n + 1}], {p}_D[{n + 1}];",
-        f"double {p}_xldl[{n + 1}], {p}_zldl[{n + 1}], {p}_L[{(n + 1) * (n + 2) // 2}];",
-        f"double {p}_u[{one(n, 1)}], {p}_xold[{one(n, 1)}];",
-        f"int {p}_WS[{n + 1}], {p}_prox[{one(n, 1)}];",
-        f"double {p}_scaling[{one(m, 1)}], {p}_M[{one(n * mg, 1)}], {p}_Mu[{one(mg, 1)}];",
-        f"double {p}_dupper[{one(m, 1)}], {p}_dlower[{one(m, 1)}];",
-        f"int {p}_sense[{one(m, 1)}];",
-        f"double {p}_Rinv[{one((n + 1) * n // 2, 1)}], {p}_v[{one(n, 1)}];",
+        (d, f"{p}_f", n),
+        (d, f"{p}_bu", m),
+        (d, f"{p}_bl", m),
+        (i, f"{p}_qsense", m),
+        (d, f"{p}_x", n + 1),
+        (d, f"{p}_rlam", m + 1),
+        (d, f"{p}_lam", n + 1),
+        (d, f"{p}_lam_star", n + 1),
+        (d, f"{p}_D", n + 1),
+        (d, f"{p}_xldl", n + 1),
+        (d, f"{p}_zldl", n + 1),
+        (d, f"{p}_L", (n + 1) * (n + 2) // 2),
+        (d, f"{p}_u", n),
+        (d, f"{p}_xold", n),
+        (i, f"{p}_WS", n + 1),
+        (i, f"{p}_prox", n),
+        (d, f"{p}_scaling", m),
+        (d, f"{p}_M", n * mg),
+        (d, f"{p}_Mu", mg),
+        (d, f"{p}_dupper", m),
+        (d, f"{p}_dlower", m),
+        (i, f"{p}_sense", m),
+        (d, f"{p}_Rinv", (n + 1) * n // 2),
+        (d, f"{p}_v", n),
     ]
+
+
+#: Room in the state for daqp's own structs (workspace, problem, result, settings) of
+#: the two problems and the other scalars, beyond the arrays counted exactly [bytes];
+#: the C checks at compile time that ``PREFIX_mpc`` fits.
+STRUCT_ROOM = 4096
 
 
 def mpc_code(ctrl, plant: Plant) -> ControllerCode:
@@ -323,33 +306,31 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
     for s in (*lag_names, *used):
         if s not in signals:
             signals.append(s)
-    names = [f"x:{s}" for s in states] + signals
+    names = [f"state:{s}" for s in states] + signals
 
     def at(sig: str) -> int:
         return names.index(sig)
 
-    inputs = tuple(
-        [Signal(f"x:{s}", _state_unit(s), f"plant state {s}") for s in states]
-        + [Signal(s, _output_unit(s), _signal_text(s)) for s in signals]
-    )
+    inputs = [Signal(f"state:{s}", "", "plant state (SI units)") for s in states]
+    for sig in signals:
+        unit, text = plant.describe(sig)
+        inputs.append(Signal(sig, unit, f"{text} (measured)"))
     roads = [m.disturbance_names[i] for i in pol.iw]
-    preview = tuple(
-        Signal(
-            r,
-            "m/s" if r.partition("[")[0].endswith("_dot") else "m",
-            ("road rate" if r.partition("[")[0].endswith("_dot") else "road elevation")
-            + f" under the wheel ({r})",
-        )
-        for r in roads
-    )
-    commands = tuple(
-        Signal(c.input, c.unit, f"input of the semi-active damper{_at(c)} ({c.command})")
-        for c in plant.channels
-    )
-    vectors, check, inp = _functions(qp, split, stage)
-    qp_c, qp_h = _generated((vectors, check, inp))
-    fns = (vectors, check, inp)
-    sz = {k: max(getattr(f, f"sz_{k}")() for f in fns) for k in ("arg", "res", "iw", "w")}
+    preview = []
+    for r in roads:
+        unit, what = road_signal(r)
+        preview.append(Signal(f"road:{r}", unit, f"{what} under the wheel"))
+    commands = []
+    for ch, lo, hi in zip(plant.channels, plant.command_min, plant.command_max, strict=True):
+        where = f" at {ch.corner}" if ch.corner else ""
+        if np.isfinite(lo) and np.isfinite(hi):
+            band = f"in [{lo:g}, {hi:g}] {ch.unit}".rstrip()
+        else:
+            band = f"in the band between {ch.soft} and {ch.hard}"
+        commands.append(Signal(ch.input, ch.unit, f"{ch.command} of the damper{where}, {band}"))
+    fns = _functions(qp, split, stage)
+    qp_c, qp_h = generated("PREFIX_mpc_qp", fns, {"casadi_int": "int"})
+    sz = {k: max(int(getattr(f, f"sz_{k}")()) for f in fns) for k in ("arg", "res", "iw", "w")}
     A = qp.A.toarray()
     H = qp.P.toarray()
     nr = split.n_red
@@ -361,55 +342,58 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
     c_pas = pol.c_passive
     rate = np.zeros(nw, dtype=int)
     rate[pol.rate_rows] = 1
-    data_h = "\n".join(
+    defines = [
+        ("N", N, "horizon [steps]"),
+        ("ND", nd, "dampers"),
+        ("NF", nf, "forces in the plan: N ND"),
+        ("NZ", n, "the QP's variables: forces, band and travel slacks"),
+        ("NR", nr, "variables of the QP without travel slacks (0: no such QP)"),
+        ("MR", mr, "its rows: simple bounds, then general rows"),
+        ("MF", mf, "the whole QP's rows"),
+        ("NCHK", nchk, "rows with a travel slack"),
+        ("NTHETA", qp.G.shape[1], "the prediction's start and the road over the horizon"),
+        ("NXP", nxp, "the prediction's start"),
+        ("NW", nw, "road inputs per sample"),
+        ("PREVIEW", int(cfg.preview), "1: the road ahead previewed"),
+        ("NUSED", max(len(used), 1), "measurements the input map reads"),
+        ("F_SCALE", repr(qp.F_scale), "the QP's force unit [N]"),
+        ("SZ_ARG", sz["arg"], "CasADi's work sizes"),
+        ("SZ_RES", sz["res"], ""),
+        ("SZ_IW", max(sz["iw"], 1), ""),
+        ("SZ_W", max(sz["w"], 1), ""),
+    ]
+    data_h = "".join(
         [
-            "/* Generated by suspopt.export.mpc: the sizes of this controller's QP and where",
-            "   its signals are in the measurement vector. */",
-            "#ifndef PREFIX_MPC_DATA_H",
-            "#define PREFIX_MPC_DATA_H",
-            f"#define PREFIX_MPC_N {N} /* horizon [steps] */",
-            f"#define PREFIX_MPC_ND {nd} /* dampers */",
-            f"#define PREFIX_MPC_NF {nf} /* forces in the plan: N ND */",
-            f"#define PREFIX_MPC_NZ {n} /* the QP's variables: forces, band and travel slacks */",
-            f"#define PREFIX_MPC_NR {nr} /* variables of the QP without travel slacks (0: none) */",
-            f"#define PREFIX_MPC_MR {mr} /* its rows: simple bounds, then general rows */",
-            f"#define PREFIX_MPC_MF {mf} /* the whole QP's rows */",
-            f"#define PREFIX_MPC_NCHK {nchk} /* rows with a travel slack */",
-            f"#define PREFIX_MPC_NTHETA {qp.G.shape[1]} /* the prediction's start and road */",
-            f"#define PREFIX_MPC_NXP {nxp} /* the prediction's start */",
-            f"#define PREFIX_MPC_NW {nw} /* road inputs per sample */",
-            f"#define PREFIX_MPC_PREVIEW {int(cfg.preview)}",
-            f"#define PREFIX_MPC_NUSED {max(len(used), 1)}",
-            f"#define PREFIX_MPC_F_SCALE {qp.F_scale!r} /* the QP's force unit [N] */",
-            f"#define PREFIX_MPC_SZ_ARG {sz['arg']}",
-            f"#define PREFIX_MPC_SZ_RES {sz['res']}",
-            f"#define PREFIX_MPC_SZ_IW {max(sz['iw'], 1)}",
-            f"#define PREFIX_MPC_SZ_W {max(sz['w'], 1)}",
-            "/* solves between fresh factorisations of the hot-started working set (0: never),",
-            "   of the whole QP and of the QP without travel slacks */",
-            "#ifndef PREFIX_MPC_REFACTOR",
-            f"#define PREFIX_MPC_REFACTOR {REFACTOR}",
-            "#endif",
-            "#ifndef PREFIX_MPC_REFACTOR_RED",
-            f"#define PREFIX_MPC_REFACTOR_RED {REFACTOR_RED}",
-            "#endif",
-            "#ifndef PREFIX_MPC_ITER_LIMIT",
-            f"#define PREFIX_MPC_ITER_LIMIT {ITER_LIMIT} /* daqp's iterations per solve */",
-            "#endif",
-            "#endif",
-            "",
+            "/* Generated by suspopt.export.mpc: the sizes of this controller's QP. */\n",
+            "#ifndef PREFIXU_MPC_DATA_H\n#define PREFIXU_MPC_DATA_H\n",
+            *(
+                f"#define PREFIXU_MPC_{k} {v}" + (f" /* {t} */\n" if t else "\n")
+                for k, v, t in defines
+            ),
+            "/* solves between fresh factorisations of the hot-started working set (0: never),\n"
+            "   of the whole QP and of the QP without travel slacks */\n",
+            f"#ifndef PREFIXU_MPC_REFACTOR\n#define PREFIXU_MPC_REFACTOR {REFACTOR}\n#endif\n",
+            f"#ifndef PREFIXU_MPC_REFACTOR_RED\n#define PREFIXU_MPC_REFACTOR_RED {REFACTOR_RED}\n"
+            "#endif\n",
+            "/* daqp's iterations per solve */\n",
+            f"#ifndef PREFIXU_MPC_ITER_LIMIT\n#define PREFIXU_MPC_ITER_LIMIT {ITER_LIMIT}\n#endif\n",
+            "#endif\n",
         ]
     )
     tables = "".join(
         [
             "/* Generated by suspopt.export.mpc: the QP's fixed matrices (row-major) and the\n"
-            "   positions of the step's signals. Included by mpc.c only. */\n",
-            "#ifndef PREFIX_MPC_TABLES_H\n#define PREFIX_MPC_TABLES_H\n",
+            "   positions of the step's signals in meas. Included by PREFIX_mpc.c only. */\n",
+            "#ifndef PREFIXU_MPC_TABLES_H\n#define PREFIXU_MPC_TABLES_H\n",
             _c_array("double", "PREFIX_mpc_H_red", H[:nr, :nr].ravel()),
             _c_array("double", "PREFIX_mpc_A_red", A[np.ix_(rgen, range(nr))].ravel()),
             _c_array("double", "PREFIX_mpc_H_full", H.ravel()),
             _c_array("double", "PREFIX_mpc_A_full", A[fgen].ravel()),
-            _c_array("int", "PREFIX_mpc_theta_meas", range(nxp)),
+            _c_array(
+                "int",
+                "PREFIX_mpc_theta_meas",
+                [*range(len(states)), *(at(s) for s in lag_names)],
+            ),
             _c_array("int", "PREFIX_mpc_isoft", [at(c.soft) for c in plant.channels]),
             _c_array("int", "PREFIX_mpc_ihard", [at(c.hard) for c in plant.channels]),
             _c_array("int", "PREFIX_mpc_iv", [at(c.velocity) for c in plant.channels]),
@@ -420,17 +404,29 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
             "#endif\n",
         ]
     )
-    red = _daqp_members("red", nr, mr, nr)
-    full = _daqp_members("full", n, mf, n)
+    arrays = _daqp_members("red", nr, mr, nr) + _daqp_members("full", n, mf, n)
+    arrays += [
+        ("double", "theta", qp.G.shape[1]),
+        ("double", "fnom", nf),
+        ("double", "fprev", nf),
+        ("double", "z", n),
+        ("double", "chk_lo", nchk),
+        ("double", "chk_up", nchk),
+        ("double", "chk_ax", nchk),
+        ("casadi_int", "iw", sz["iw"]),
+        ("casadi_real", "w", sz["w"]),
+    ]
+    members = [f"  {t} {name}[{max(size, 1)}];" for t, name, size in arrays]
+    room = sum(8 * max(size, 1) for _, _, size in arrays) + STRUCT_ROOM
     mpc_h = "\n".join(
         [
             "/* Generated by suspopt.export.mpc: the QP MPC's memory (daqp's workspace",
-            "   included: nothing is allocated) and its functions. */",
-            "#ifndef PREFIX_MPC_H",
-            "#define PREFIX_MPC_H",
+            "   included: nothing is allocated) and its calls. */",
+            "#ifndef PREFIXU_MPC_H",
+            "#define PREFIXU_MPC_H",
             '#include "api.h"',
-            '#include "mpc_data.h"',
-            '#include "mpc_qp.h"',
+            '#include "PREFIX_mpc_data.h"',
+            '#include "PREFIX_mpc_qp.h"',
             "typedef struct {",
             "  DAQPWorkspace work;",
             "  DAQPProblem qp;",
@@ -442,18 +438,14 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
             "} PREFIX_mpc_daqp;",
             "typedef struct {",
             "  PREFIX_mpc_daqp red, full; /* without the travel slacks; the whole QP */",
-            *("  " + s for s in red),
-            *("  " + s for s in full),
-            "  double theta[PREFIX_MPC_NTHETA], fnom[PREFIX_MPC_NF], fprev[PREFIX_MPC_NF];",
-            "  double z[PREFIX_MPC_NZ];",
-            f"  double chk_lo[{max(nchk, 1)}], chk_up[{max(nchk, 1)}], chk_ax[{max(nchk, 1)}];",
-            "  casadi_int iw[PREFIX_MPC_SZ_IW];",
-            "  casadi_real w[PREFIX_MPC_SZ_W];",
+            *members,
             "  int have_plan; /* a plan was solved for since the reset */",
             "  int age; /* steps since it was */",
             "  int flag; /* daqp's exit flag at the last step (> 0: optimal) */",
             "  int full_solve; /* the last step solved the whole QP */",
             "} PREFIX_mpc;",
+            "/* PREFIX_t holds it as aligned storage (PREFIX.h includes no solver header) */",
+            "#define PREFIXU_MPC(c) ((PREFIX_mpc *) (void *) (c)->mpc)",
             "int PREFIX_mpc_init(PREFIX_mpc *s);",
             "void PREFIX_mpc_reset(PREFIX_mpc *s);",
             "int PREFIX_mpc_step(PREFIX_mpc *s, const double *meas, const double *preview,",
@@ -463,12 +455,12 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
         ]
     )
     files = {
-        "mpc.c": (_HERE / "mpc.c").read_text(),
-        "mpc.h": mpc_h,
-        "mpc_data.h": data_h,
-        "mpc_tables.h": tables,
-        "mpc_qp.c": qp_c,
-        "mpc_qp.h": qp_h,
+        "PREFIX_mpc.c": (_HERE / "mpc.c").read_text(),
+        "PREFIX_mpc.h": mpc_h,
+        "PREFIX_mpc_data.h": data_h,
+        "PREFIX_mpc_tables.h": tables,
+        "PREFIX_mpc_qp.c": qp_c,
+        "PREFIX_mpc_qp.h": qp_h,
     }
     for name in DAQP_FILES:
         files[name] = (_HERE / "daqp" / name).read_text()
@@ -479,34 +471,25 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
     return ControllerCode(
         label=label,
         dt=cfg.dt,
-        inputs=inputs,
-        preview=preview,
+        inputs=tuple(inputs),
+        preview=tuple(preview),
         preview_samples=N + 1 if cfg.preview else 1,
-        commands=commands,
+        commands=tuple(commands),
         files=files,
-        cflags_relaxed=(),
-        state="PREFIX_mpc mpc;",
-        init="if (PREFIX_mpc_init(&c->mpc) != 0) return -1;",
-        reset="PREFIX_mpc_reset(&c->mpc);",
-        step="status = PREFIX_mpc_step(&c->mpc, meas, preview, commands);",
+        includes=("PREFIX_mpc.h",),
+        state=f"  union {{ double d; long long l; void *p; }} mpc[{(room + 7) // 8}];\n",
+        init=(
+            "  (void) sizeof(char[sizeof(PREFIX_mpc) <= sizeof c->mpc ? 1 : -1]);\n"
+            "  if (PREFIX_mpc_init(PREFIXU_MPC(c)) != 0) return -1;\n"
+        ),
+        reset="  PREFIX_mpc_reset(PREFIXU_MPC(c));\n",
+        step="  status = PREFIX_mpc_step(PREFIXU_MPC(c), meas, preview, commands);\n",
         behaviour=_behaviour(ctrl, plant, nr, lag_names),
     )
 
 
 def _at(c) -> str:
     return f" at {c.corner}" if c.corner else ""
-
-
-def _signal_text(name: str) -> str:
-    base = name.partition("[")[0]
-    where = name[len(base) :]
-    text = {
-        "damper_force_soft": "the damper's force at its soft end, now",
-        "damper_force_hard": "the damper's force at its hard end, now",
-        "damper_vel": "the damper's relative velocity (rate of susp_defl)",
-        "damper_force": "the damper's realised force (its valve lag predicted)",
-    }.get(base, f"measurement {base}")
-    return text + (f" {where}" if where else "")
 
 
 def _behaviour(ctrl, plant, nr, lag_names) -> str:
@@ -520,7 +503,7 @@ def _behaviour(ctrl, plant, nr, lag_names) -> str:
     )
     return "\n\n".join(
         [
-            f"**What step does.** Model predictive control of the semi-active dampers "
+            f"Model predictive control of the semi-active dampers "
             f"(suspopt's `SemiActiveMPC`, horizon N = {N} at dt = {cfg.dt:g} s, band "
             f"`{cfg.band}`): from the plant states in `meas`"
             + (
@@ -529,7 +512,7 @@ def _behaviour(ctrl, plant, nr, lag_names) -> str:
                 else ""
             )
             + f" and {road} it forms the condensed QP's vectors (CasADi's generated C, "
-            "`mpc_qp.c`: the linear cost, each damper's band along the relative velocity "
+            "`PREFIX_mpc_qp.c`: the linear cost, each damper's band along the relative velocity "
             "predicted with the previous plan shifted by one step, the soft travel "
             "limit), solves it with daqp (a dual active-set solver, exact; C sources "
             f"of daqp {DAQP_VERSION}, MIT, shipped with their licence), hot-started from "
@@ -545,7 +528,7 @@ def _behaviour(ctrl, plant, nr, lag_names) -> str:
             "of the force, projected onto its admissible set), so every command is "
             "admissible.",
             "**Fallback.** When daqp does not report success (its exit flag <= 0, e.g. "
-            f"its iteration limit, {ITER_LIMIT} per solve, `-DPREFIX_MPC_ITER_LIMIT=...` "
+            f"its iteration limit, {ITER_LIMIT} per solve, `-DPREFIXU_MPC_ITER_LIMIT=...` "
             "to change it) or the solution is not finite, the step applies the previous "
             "plan's next stage while it lasts (N - 1 steps after the last success), else "
             "the passive force -c_passive v (c_passive the middle of the band; the "
@@ -555,7 +538,7 @@ def _behaviour(ctrl, plant, nr, lag_names) -> str:
             "**Memory.** No allocation, at init or after: daqp's workspace (the arrays "
             "its own set-up would allocate) is part of the state struct; init sets it "
             "up and factorises the Hessian once (init returns -1 if daqp refuses the "
-            "QP). The QP's fixed matrices are `static const` tables (`mpc_tables.h`). "
+            "QP). The QP's fixed matrices are `static const` tables (`PREFIX_mpc_tables.h`). "
             "reset forgets the plan and the working sets.",
         ]
     )

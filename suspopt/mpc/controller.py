@@ -384,6 +384,29 @@ class SemiActiveMPC(PredictiveController):
     def _policy_class(self) -> type:
         return _MPCPolicy
 
+    def export_code(self, plant: Plant):
+        """The controller as the code of a C package (:func:`suspopt.export.controller`).
+
+        The daqp step on the condensed QP (:func:`suspopt.export.mpc.mpc_code`).
+
+        Parameters
+        ----------
+        plant : Plant
+            The vehicle the package runs on.
+
+        Returns
+        -------
+        suspopt.export.package.ControllerCode
+
+        Raises
+        ------
+        ValueError
+            A back end other than daqp, or the sparse form.
+        """
+        from ..export.mpc import mpc_code
+
+        return mpc_code(self, plant)
+
     def plan(self, x=None, w_ahead=None) -> MPCPlan:
         """Solve the QP once from state ``x`` with the road ``w_ahead`` (a cold start).
 

@@ -13,9 +13,9 @@ CasADi's virtual machine, not the exported code.
 from __future__ import annotations
 
 import ctypes
+import json
 import os
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +23,8 @@ import pytest
 
 from suspopt.control import Plant, evaluate
 from suspopt.control.laws import Policy
-from suspopt.export.mpc import mpc_code
+from suspopt.export import controller
+from suspopt.export.package import MANIFEST, build
 from suspopt.models import full_car, quarter_car
 from suspopt.models.presets import MIDSIZE_CAR
 from suspopt.models.semiactive import SemiActive, SemiActiveCurves
@@ -44,7 +45,6 @@ LAGGED = quarter_car(
     ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=SemiActive(c_min=300.0, c_max=4000.0, tau=0.01)
 )
 PREFIX = "sq"
-FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 STEPS = 2000  # closed-loop steps of each equivalence run (10 s at 5 ms)
 REL = 1e-7  # commands agree to this, relative to the input's range (the issue: 1e-6)
 
@@ -56,91 +56,39 @@ def _cc():
 pytestmark = pytest.mark.skipif(_cc() is None, reason="no C compiler")
 
 
-WRAPPER = r"""
-#include <math.h>
-#include "mpc.h"
-typedef struct { STATE } PREFIX_t;
-int PREFIX_size(void) { return (int) sizeof(PREFIX_t); }
-int PREFIX_init(PREFIX_t *c) { INIT return 0; }
-void PREFIX_reset(PREFIX_t *c) { RESET }
-int PREFIX_step(PREFIX_t *c, const double *meas, const double *preview, double *commands) {
-  int status = 0;
-  STEP
-  return status;
-}
-int PREFIX_flag(PREFIX_t *c) { return c->mpc.flag; }
-int PREFIX_full(PREFIX_t *c) { return c->mpc.full_solve; }
-"""
-
-
-def write_package(code, folder: Path) -> list[Path]:
-    """The controller's files and a minimal wrapper in ``folder``; the C sources."""
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, text in code.files.items():
-        (folder / name).write_text(text.replace("PREFIX", PREFIX))
-    wrapper = (
-        WRAPPER.replace("STATE", code.state)
-        .replace("INIT", code.init)
-        .replace("RESET", code.reset)
-        .replace("STEP", code.step)
-        .replace("PREFIX", PREFIX)
-    )
-    (folder / "wrapper.c").write_text(wrapper)
-    return sorted(folder.glob("*.c"))
-
-
-def build(code, folder: Path, *extra: str) -> ctypes.CDLL:
-    """The package compiled as a shared library (every warning an error), loaded."""
-    sources = write_package(code, folder)
-    lib = folder / "libmpc.so"
-    done = subprocess.run(
-        [_cc(), *FLAGS, "-O2", "-fPIC", "-shared", *extra, "-I", str(folder)]
-        + [str(s) for s in sources]
-        + ["-lm", "-o", str(lib)],
-        capture_output=True,
-        text=True,
-    )
-    assert done.returncode == 0 and done.stderr == "", done.stderr
-    c = ctypes.CDLL(str(lib))
-    vp = ctypes.c_void_p
-    for name, res, args in (
-        ("size", ctypes.c_int, []),
-        ("init", ctypes.c_int, [vp]),
-        ("reset", None, [vp]),
-        ("step", ctypes.c_int, [vp, vp, vp, vp]),
-        ("flag", ctypes.c_int, [vp]),
-        ("full", ctypes.c_int, [vp]),
-    ):
-        f = getattr(c, f"{PREFIX}_{name}")
-        f.restype, f.argtypes = res, args
-    return c
+def package(ctrl, car, folder: Path, *flags: str) -> tuple[Path, Path]:
+    """The package written by export.controller, and a shared library of it (more flags)."""
+    out = controller(ctrl, car, folder, prefix=PREFIX)
+    return out, build(out, folder.parent / f"{folder.name}.so", flags=flags)
 
 
 class Exported:
     """The exported step through ctypes: ``step(meas, preview) -> (commands, status)``."""
 
-    def __init__(self, lib: ctypes.CDLL, code) -> None:
-        self.lib, self.code = lib, code
-        self.mem = ctypes.create_string_buffer(lib.sq_size() + 64)
-        self.h = ctypes.addressof(self.mem)
-        self.h += (-self.h) % 64
-        assert lib.sq_init(self.h) == 0
-        self.meas = np.zeros(len(code.inputs))
-        self.preview = np.zeros(max(len(code.preview) * code.preview_samples, 1))
-        self.out = np.zeros(len(code.commands))
-        self.flags = []  # per step: daqp's exit flag, whether the whole QP was solved
+    def __init__(self, folder: Path, lib: Path) -> None:
+        self.meta = json.loads((folder / MANIFEST).read_text())
+        self.lib = ctypes.CDLL(str(lib))
+        vp = ctypes.c_void_p
+        size = getattr(self.lib, f"{PREFIX}_memory_size")
+        size.restype = ctypes.c_ulong
+        self._step = getattr(self.lib, f"{PREFIX}_step")
+        self._step.restype, self._step.argtypes = ctypes.c_int, [vp] * 4
+        self._reset = getattr(self.lib, f"{PREFIX}_reset")
+        self._reset.argtypes = [vp]
+        self.mem = ctypes.create_string_buffer(int(size()))
+        assert getattr(self.lib, f"{PREFIX}_init")(self.mem) == 0
+        self.inputs = [s["name"] for s in self.meta["inputs"]]
+        self.preview_rows = [s["name"] for s in self.meta["preview"]]
+        self.preview_samples = int(self.meta["preview_samples"])
+        self.out = np.zeros(len(self.meta["commands"]))
 
     def reset(self) -> None:
-        self.lib.sq_reset(self.h)
-        self.flags = []
+        self._reset(self.mem)
 
     def step(self, meas, preview):
-        self.meas[:] = meas
-        self.preview[: preview.size] = preview
-        status = self.lib.sq_step(
-            self.h, self.meas.ctypes.data, self.preview.ctypes.data, self.out.ctypes.data
-        )
-        self.flags.append((self.lib.sq_flag(self.h), self.lib.sq_full(self.h)))
+        m = np.ascontiguousarray(meas, dtype=float)
+        p = np.ascontiguousarray(preview, dtype=float)
+        status = self._step(self.mem, m.ctypes.data, p.ctypes.data, self.out.ctypes.data)
         return self.out.copy(), status
 
 
@@ -158,12 +106,12 @@ class Lockstep(Policy):
         super().__init__("input", pol.dt)
         self.c, self.pol, self.plant = exported, pol, plant
         self.preview_steps = pol.preview_steps
-        code, m = exported.code, plant.model
-        names = list(plant.measurement_names)
-        self.from_x = [m.state_names.index(s.name[2:]) for s in code.inputs if s.name[:2] == "x:"]
-        self.from_y = [names.index(s.name) for s in code.inputs if s.name[:2] != "x:"]
-        self.iw = [m.disturbance_names.index(s.name) for s in code.preview]
-        self.n_cols = code.preview_samples
+        m, names = plant.model, list(plant.measurement_names)
+        state = [n for n in exported.inputs if n.startswith("state:")]
+        self.from_x = [m.state_names.index(n[6:]) for n in state]
+        self.from_y = [names.index(n) for n in exported.inputs[len(state) :]]
+        self.iw = [m.disturbance_names.index(n[5:]) for n in exported.preview_rows]
+        self.n_cols = exported.preview_samples
         self.to_input = plant.commands
         self.iv = plant.velocity_index
         self.isoft = plant.index([c.soft for c in plant.channels])
@@ -213,8 +161,7 @@ def closed_loop(car, road, cfg, folder, *, steps=STEPS, extra=(), follow_failure
     """The exported step in closed loop on ``road`` at 20 m/s for ``steps`` samples."""
     plant = Plant(car)
     ctrl = SemiActiveMPC(car, config=cfg)
-    code = mpc_code(ctrl, plant)
-    exported = Exported(build(code, folder, *extra), code)
+    exported = Exported(*package(ctrl, car, folder / "pkg", *extra))
     lock = Lockstep(exported, ctrl.bind(plant), plant, follow_failures=follow_failures)
     evaluate(car, _Run(lock), road=road, speed_mps=20.0, duration_s=steps * cfg.dt)
     return lock, plant
@@ -247,6 +194,25 @@ CASES = {
         lambda: iso8608("D", 260.0, 0.05, seed=5),
         {"travel_max": 0.004},
     ),
+    # the other paths of the step: measured curves (their bands tabulated, a level
+    # command), the valve lag predicted (the realised force read), no preview (a level
+    # road ahead), the affine band (four rows per force, band slacks)
+    "quarter car, measured curves": (CURVE_CAR, lambda: iso8608("C", 260.0, 0.05, seed=3), {}),
+    "quarter car, valve lag predicted": (
+        LAGGED,
+        lambda: iso8608("C", 260.0, 0.05, seed=3),
+        {},
+    ),
+    "quarter car, no preview": (
+        QUARTER,
+        lambda: iso8608("C", 260.0, 0.05, seed=3),
+        {"preview": False},
+    ),
+    "quarter car, affine band": (
+        QUARTER,
+        lambda: iso8608("C", 260.0, 0.05, seed=3),
+        {"band": "affine"},
+    ),
 }
 
 
@@ -269,7 +235,7 @@ def test_the_fallback_is_the_python_controllers(tmp_path):
         iso8608("D", 260.0, 0.05, seed=5),
         MPCConfig(horizon=20, travel_max=0.004),
         tmp_path,
-        extra=(f"-D{PREFIX}_MPC_ITER_LIMIT=20",),
+        extra=(f"-D{PREFIX.upper()}_MPC_ITER_LIMIT=20",),
         follow_failures=True,
     )
     status = np.array([r[2] for r in lock.rows])
