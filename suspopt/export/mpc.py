@@ -376,7 +376,8 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
             f"#ifndef PREFIXU_MPC_REFACTOR_RED\n#define PREFIXU_MPC_REFACTOR_RED {REFACTOR_RED}\n"
             "#endif\n",
             "/* daqp's iterations per solve */\n",
-            f"#ifndef PREFIXU_MPC_ITER_LIMIT\n#define PREFIXU_MPC_ITER_LIMIT {ITER_LIMIT}\n#endif\n",
+            "#ifndef PREFIXU_MPC_ITER_LIMIT\n",
+            f"#define PREFIXU_MPC_ITER_LIMIT {ITER_LIMIT}\n#endif\n",
             "#endif\n",
         ]
     )

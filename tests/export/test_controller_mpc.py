@@ -16,6 +16,7 @@ import ctypes
 import json
 import os
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -96,10 +97,11 @@ class Lockstep(Policy):
     """The exported step in the loop, the Python policy beside it on the same signals.
 
     Returns the exported commands (the damper inputs, ``kind="input"``) and records, per
-    step, the exported and the Python inputs, the exported status and the Python policy's
-    fallback flag and plan age. With ``follow_failures`` the Python policy's compiled
-    step reports a failure (daqp's iteration limit) wherever the exported one did, so
-    both take their fallback on the same steps.
+    step, the exported and the Python inputs, the exported status, the Python policy's
+    fallback flag and plan age, the measurements and the exported step's inputs. With
+    ``follow_failures`` the Python policy's compiled step reports a failure (daqp's
+    iteration limit) wherever the exported one did, so both take their fallback on the
+    same steps.
     """
 
     def __init__(self, exported: Exported, pol, plant: Plant, *, follow_failures=False):
@@ -143,7 +145,10 @@ class Lockstep(Policy):
         u_py = self.to_input("force", F, y[self.iv], y[self.isoft], y[self.ihard])
         u_py = np.clip(u_py, p.command_min, p.command_max)  # as the damper projects it
         self.last_fallback = status != 0
-        self.rows.append((u_c, u_py, status, self.pol.last_fallback, self.pol.plan_age, y.copy()))
+        pol = self.pol
+        self.rows.append(
+            (u_c, u_py, status, pol.last_fallback, pol.plan_age, y.copy(), meas, preview)
+        )
         return u_c
 
 
@@ -243,3 +248,144 @@ def test_the_fallback_is_the_python_controllers(tmp_path):
     assert 0 < status.sum() < len(status)  # solved on some steps, failed on others
     assert np.any((status == 1) & (age < 20)) and np.any((status == 1) & (age >= 20))
     check_rows(lock, plant)
+
+
+def test_bad_configurations_are_refused(tmp_path):
+    for cfg, what in (
+        (MPCConfig(horizon=10, backend="osqp"), "backend='osqp'"),
+        (MPCConfig(horizon=10, formulation="sparse"), "formulation='sparse'"),
+        (MPCConfig(horizon=10, backend="hpipm"), "backend='hpipm'"),
+    ):
+        with pytest.raises(ValueError, match="the export takes the condensed daqp QP") as e:
+            controller(SemiActiveMPC(QUARTER, config=cfg), QUARTER, tmp_path / "x")
+        assert what in str(e.value)
+        assert not (tmp_path / "x").exists()
+    with pytest.raises(ValueError, match="dt"):
+        controller(SemiActiveMPC(QUARTER), QUARTER, tmp_path / "x", dt=0.01)
+
+
+def test_the_makefile_and_pedantic_builds_have_no_warning(tmp_path):
+    folder = controller(
+        SemiActiveMPC(FULL, config=MPCConfig(horizon=20)), FULL, tmp_path / "pkg", prefix="fmpc"
+    )
+    done = subprocess.run(["make", "-C", str(folder)], capture_output=True, text=True)
+    assert done.returncode == 0 and "warning" not in done.stderr, done.stderr
+    assert "-Werror" in done.stdout and (folder / "libfmpc.a").is_file()
+    for src in sorted(folder.glob("*.c")):  # every file, the vendored daqp too
+        done = subprocess.run(
+            [_cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I", str(folder)]
+            + ["-c", str(src), "-o", str(tmp_path / (src.stem + ".o"))],
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 0 and done.stderr == "", (src.name, done.stderr)
+    meta = json.loads((folder / MANIFEST).read_text())
+    assert meta["relaxed"] == [] and meta["preview_samples"] == 21
+    assert [s["name"] for s in meta["preview"]] == [f"road:{n}" for n in FULL.disturbance_names]
+    assert (folder / "LICENSE").read_text().startswith("MIT License")
+
+
+HARNESS = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include "san.h"
+long allocations = 0;
+#ifdef COUNT_ALLOCATIONS /* every allocation of the package's objects (--wrap) is counted */
+void *__real_malloc(size_t n);
+void *__real_calloc(size_t k, size_t n);
+void *__real_realloc(void *p, size_t n);
+void __real_free(void *p);
+void *__wrap_malloc(size_t n) { ++allocations; return __real_malloc(n); }
+void *__wrap_calloc(size_t k, size_t n) { ++allocations; return __real_calloc(k, n); }
+void *__wrap_realloc(void *p, size_t n) { ++allocations; return __real_realloc(p, n); }
+void __wrap_free(void *p) { ++allocations; __real_free(p); }
+#endif
+static san_t c;
+int main(int argc, char **argv) {
+  FILE *f;
+  int n, i, j, status;
+  double meas[SAN_N_INPUTS], pv[SAN_N_PREVIEW_ROWS * SAN_N_PREVIEW_SAMPLES], u[SAN_N_COMMANDS];
+  if (argc != 3) return 1;
+  f = fopen(argv[1], "rb");
+  n = atoi(argv[2]);
+  if (!f || san_init(&c) != 0) return 2;
+  for (i = 0; i < n; ++i) {
+    if (fread(meas, sizeof(double), SAN_N_INPUTS, f) != SAN_N_INPUTS) return 3;
+    if (fread(pv, sizeof(double), sizeof pv / sizeof pv[0], f) != sizeof pv / sizeof pv[0])
+      return 3;
+    status = san_step(&c, meas, pv, u);
+    printf("%d", status);
+    for (j = 0; j < SAN_N_COMMANDS; ++j) printf(" %.17g", u[j]);
+    printf("\n");
+  }
+  san_reset(&c);
+  fclose(f);
+  fprintf(stderr, "allocations %ld\n", allocations);
+  return 0;
+}
+"""
+
+
+def _sanitizers_work(tmp_path: Path) -> bool:
+    probe = tmp_path / "probe.c"
+    probe.write_text("int main(void) { return 0; }\n")
+    done = subprocess.run(
+        [_cc(), "-fsanitize=address,undefined", str(probe), "-o", str(tmp_path / "probe")],
+        capture_output=True,
+    )
+    return done.returncode == 0 and subprocess.run([str(tmp_path / "probe")]).returncode == 0
+
+
+@pytest.mark.parametrize("sanitize", [True, False], ids=["sanitizers", "plain"])
+def test_a_c_harness_runs_the_recorded_loop_clean_without_allocating(sanitize, tmp_path):
+    """The recorded inputs of the fallback run (solves, plan stages and passive forces),
+    through a C program: under address and undefined-behaviour sanitizers with no report,
+    or plain with every malloc/calloc/realloc/free of the package counted (none, init
+    included); its commands are the Python controller's."""
+    if sanitize and not _sanitizers_work(tmp_path):
+        pytest.skip("the C compiler has no address/undefined sanitizer runtime")
+    cfg = MPCConfig(horizon=20, travel_max=0.004)
+    road = iso8608("D", 260.0, 0.05, seed=5)
+    limit = f"-D{PREFIX.upper()}_MPC_ITER_LIMIT=20"
+    lock, _ = closed_loop(
+        QUARTER, road, cfg, tmp_path, steps=600, extra=(limit,), follow_failures=True
+    )
+    folder = controller(SemiActiveMPC(QUARTER, config=cfg), QUARTER, tmp_path / "san", prefix="san")
+    data = tmp_path / "inputs.bin"
+    with data.open("wb") as fh:
+        for row in lock.rows:
+            np.concatenate([row[6], row[7]]).tofile(fh)
+    (folder / "harness.c").write_text(HARNESS)
+    exe = tmp_path / "harness"
+    flags = ["-std=c99", "-g", "-Wall", "-Wextra", "-Werror", "-DSAN_MPC_ITER_LIMIT=20"]
+    if sanitize:
+        flags += ["-O1", "-fno-omit-frame-pointer", "-fsanitize=address,undefined"]
+        flags += ["-fno-sanitize-recover=all"]
+    else:
+        flags += ["-O2", "-DCOUNT_ALLOCATIONS"]
+        flags += ["-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free"]
+    sources = [str(p) for p in sorted(folder.glob("*.c"))]
+    done = subprocess.run(
+        [_cc(), *flags, "-I", str(folder), *sources, "-lm", "-o", str(exe)],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1", "UBSAN_OPTIONS": "halt_on_error=1"}
+    done = subprocess.run(
+        [str(exe), str(data), str(len(lock.rows))],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    report = [ln for ln in done.stderr.splitlines() if "Sanitizer" in ln or "runtime error" in ln]
+    assert done.returncode == 0 and report == [], done.stderr[-3000:]
+    if not sanitize:
+        assert "allocations 0" in done.stderr.splitlines()
+    out = np.array([[float(v) for v in ln.split()] for ln in done.stdout.splitlines()])
+    status, u = out[:, 0], out[:, 1:]
+    assert np.array_equal(status, [r[2] for r in lock.rows])
+    assert 0 < status.sum() < status.size  # the fallback ran, and the solves
+    u_py = np.array([r[1] for r in lock.rows])
+    assert np.max(np.abs(u - u_py)) <= REL * (4000.0 - 300.0)
