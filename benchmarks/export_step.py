@@ -15,7 +15,9 @@ Run from the repository root::
     .venv/bin/python benchmarks/export_step.py            # 1e5 C steps per round, 3 rounds
     .venv/bin/python benchmarks/export_step.py --quick    # 1e4, 1 round
 
-Targets (issue 16): a classic law <= 1 us per step.
+Targets (issue 16): a classic law <= 1 us per step; the QP MPC (:func:`mpc_rows`:
+``SemiActiveMPC``, daqp, horizon 20 at 5 ms, with road preview) <= 20 us on the quarter
+car and <= 200 us on the full car.
 """
 
 from __future__ import annotations
@@ -136,11 +138,11 @@ def recorded_inputs(ctrl, car: str, names: list[str]) -> tuple[np.ndarray, list]
     return np.ascontiguousarray(np.array(rows).reshape(len(names), n).T), samples
 
 
-def build_harness(folder: Path, prefix: str, exe: Path) -> None:
+def build_harness(folder: Path, prefix: str, exe: Path, extra=()) -> None:
     text = HARNESS.replace("PREFIXU", prefix.upper()).replace("PREFIX", prefix)
     (folder / "bench_harness.c").write_text(text)
     sources = [str(p) for p in sorted(folder.glob("*.c"))]
-    flags = ["-std=c99", "-O2", "-fno-math-errno"]
+    flags = ["-std=c99", "-O2", "-fno-math-errno", *extra]
     subprocess.run(
         ["gcc", *flags, "-I", str(folder), *sources, "-lm", "-o", str(exe)],
         check=True,
@@ -179,12 +181,26 @@ def python_step_times(policy_step, samples, n: int) -> np.ndarray:
     return times
 
 
-def bench(label: str, car: str, ctrl, folder: Path, inputs, preview, python_step, samples, args):
-    """Time one exported package against its Python step; print and return the row."""
+def bench(
+    label: str,
+    car: str,
+    ctrl,
+    folder: Path,
+    inputs,
+    preview,
+    python_step,
+    samples,
+    args,
+    extra=(),
+):
+    """Time one exported package against its Python step; print and return the row.
+
+    ``extra``: more flags of the C harness's build (the package's own macros).
+    """
     meta = json.loads((folder / "controller.json").read_text())
     prefix = meta["prefix"]
-    exe = folder.parent / f"{prefix}_bench"
-    build_harness(folder, prefix, exe)
+    exe = folder.parent / f"{prefix}_bench{len(extra)}"
+    build_harness(folder, prefix, exe, extra)
     data = folder.parent / f"{prefix}_inputs.bin"
     with data.open("wb") as fh:
         np.ascontiguousarray(inputs, dtype=float).tofile(fh)
@@ -282,19 +298,78 @@ def law_rows(args, tmp: Path) -> list[dict]:
     return rows
 
 
+def mpc_rows(args, tmp: Path) -> list[dict]:
+    """The QP MPC (SemiActiveMPC, daqp, N = 20) on the quarter car and the full car.
+
+    The Python closed loop (the MPC itself) is recorded on the 5 ms grid; at each sample
+    the package reads the plant states and the measurements its manifest names, and the
+    road under each wheel at the N + 1 samples of the horizon (held past the record's
+    end, as the Python policy holds a short preview). The Python step is the policy, the
+    command map and the projection onto the input's range.
+    """
+    from suspopt.mpc import MPCConfig, SemiActiveMPC
+
+    rows = []
+    for car in ("quarter", "full"):
+        model = CARS[car]
+        ctrl = SemiActiveMPC(model, config=MPCConfig(horizon=20))
+        prefix = f"mpc_{car}"
+        folder = controller(ctrl, model, tmp / prefix, prefix=prefix)
+        meta = json.loads((folder / "controller.json").read_text())
+        names = [s["name"] for s in meta["inputs"]]
+        inputs, samples = recorded_inputs(ctrl, car, names)
+        plant = Plant(model)
+        n_rec, N = inputs.shape[0], ctrl.config.horizon
+        road = (two_tracks if car == "full" else iso8608)("C", 260.0, 0.05, seed=5)
+        run = evaluate(
+            model, ctrl, road=road, speed_mps=SPEED_MPS, duration_s=DURATION_S, record_dt=ctrl.dt
+        ).runs[0]
+        W = run.trajectory.w
+        cols = np.minimum(np.arange(n_rec)[:, None] + np.arange(N + 1)[None, :], W.shape[1] - 1)
+        iw = [model.disturbance_names.index(s["name"][5:]) for s in meta["preview"]]
+        windows = W[:, cols]  # (n_dist, n_rec, N + 1)
+        preview = np.ascontiguousarray(windows[iw].transpose(1, 2, 0).reshape(n_rec, -1))
+        samples = [(t, y, x, windows[:, k]) for k, (t, y, x, _) in enumerate(samples)]
+        pol = ctrl.bind(plant)
+        convert = plant.commands
+        iv = plant.velocity_index
+        isoft = plant.index([c.soft for c in plant.channels])
+        ihard = plant.index([c.hard for c in plant.channels])
+        lo, hi = plant.command_min, plant.command_max
+
+        def python_step(
+            t, y, x, w, pol=pol, convert=convert, iv=iv, isoft=isoft, ihard=ihard, lo=lo, hi=hi
+        ):
+            cmd = pol(t, y, x, w)
+            return np.clip(convert(pol.kind, cmd, y[iv], y[isoft], y[ihard]), lo, hi)
+
+        for label, extra in (
+            (ctrl.label, ()),
+            (f"{ctrl.label}, factors kept", (f"-D{prefix.upper()}_MPC_REFACTOR=0",)),
+        ):
+            pol.reset()
+            rows.append(
+                bench(label, car, ctrl, folder, inputs, preview, python_step, samples, args, extra)
+            )
+    return rows
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="1e4 C steps, one round")
     p.add_argument("--steps", type=int, default=100_000, help="C steps per round")
     p.add_argument("--rounds", type=int, default=3, help="interleaved rounds")
     p.add_argument("--python-steps", type=int, default=10_000, help="Python steps per round")
+    p.add_argument("--only", choices=("laws", "mpc"), help="one table only")
     args = p.parse_args(argv)
     if args.quick:
         args.steps, args.rounds, args.python_steps = 10_000, 1, 2_000
     print(f"# {args.rounds} rounds of {args.steps} C steps and {args.python_steps} Python steps")
     header()
     with tempfile.TemporaryDirectory() as tmp:
-        rows = law_rows(args, Path(tmp))
+        rows = [] if args.only == "mpc" else law_rows(args, Path(tmp))
+        if args.only != "laws":
+            rows += mpc_rows(args, Path(tmp))
     timer = max(r["timer_ns"] for r in rows)
     print(f"# C columns include one clock_gettime pair (about {timer} ns here)")
     return 0

@@ -31,7 +31,7 @@
    (allocate_daqp_workspace and allocate_daqp_ldp of daqp 0.11.0, no soft constraints), then
    the LDP formed (the Hessian factorised once). Returns daqp's flag (< 0: failed). */
 static int PREFIX_mpc_daqp_attach(PREFIX_mpc_daqp *d, int n, int m, int ms, const double *H,
-    const double *A, double *const *buf, int *const *ibuf, int refactor) {
+    const double *A, double *const *buf, int *const *ibuf) {
   DAQPWorkspace *w = &d->work;
   int i;
   memset(w, 0, sizeof *w);
@@ -42,7 +42,6 @@ static int PREFIX_mpc_daqp_attach(PREFIX_mpc_daqp *d, int n, int m, int ms, cons
   d->settings.iter_limit = PREFIXU_MPC_ITER_LIMIT;
   d->settings.eq_reduction = DAQP_EQ_REDUCTION_OFF; /* no equality rows: nothing to reduce */
   d->settings.presolve = 0;
-  d->refactor = refactor;
   w->settings = &d->settings;
   /* the problem: buf[0] f (n), [1] bupper (m), [2] blower (m), [3] x (n + 1), [4] lam
      (m + 1); ibuf[0] sense (m) */
@@ -89,10 +88,6 @@ static int PREFIX_mpc_solve(PREFIX_mpc_daqp *d) {
   if (d->ok < 0) return d->ok;
   flag = daqp_update_ldp(DAQP_UPDATE_v + DAQP_UPDATE_d, &d->work, &d->qp);
   if (flag < 0) return flag;
-  if (d->refactor > 0 && ++d->since >= d->refactor) { /* the working set factorised afresh */
-    d->since = 0;
-    if (d->work.n_active > 0) daqp_reactivate_constraints(&d->work);
-  }
   daqp_solve(&d->res, &d->work);
   if (d->res.exitflag < 0) {
     PREFIX_mpc_cold(d);
@@ -116,12 +111,11 @@ int PREFIX_mpc_init(PREFIX_mpc *s) {
   if (PREFIXU_MPC_NR > 0) {
     s->red.ok = PREFIX_mpc_daqp_attach(&s->red, PREFIXU_MPC_NR, PREFIXU_MPC_MR,
                                        PREFIXU_MPC_NR, PREFIX_mpc_H_red, PREFIX_mpc_A_red,
-                                       red_b, red_i, PREFIXU_MPC_REFACTOR_RED);
+                                       red_b, red_i);
     if (s->red.ok < 0) return -1;
   }
   s->full.ok = PREFIX_mpc_daqp_attach(&s->full, PREFIXU_MPC_NZ, PREFIXU_MPC_MF, PREFIXU_MPC_NZ,
-                                      PREFIX_mpc_H_full, PREFIX_mpc_A_full, full_b, full_i,
-                                      PREFIXU_MPC_REFACTOR);
+                                      PREFIX_mpc_H_full, PREFIX_mpc_A_full, full_b, full_i);
   if (s->full.ok < 0) return -1;
   PREFIX_mpc_reset(s);
   return 0;

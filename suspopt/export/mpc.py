@@ -60,16 +60,6 @@ MIN_WIDTH = 1e-10
 #: daqp's iteration limit per solve (the default of the daqp CasADi bundles, which the
 #: Python step uses); ``-DPREFIXU_MPC_ITER_LIMIT=...`` at build time overrides it.
 ITER_LIMIT = 1000
-#: Solves between fresh factorisations of the whole QP's hot-started working set: daqp
-#: 0.11.0 hot-started from the last step's factors drifted up to 1e-3 N off the optimum
-#: after a few hundred steps where the travel rows bind (refactorised every 10th solve:
-#: the same; every 4th or every solve: 1e-7 N).
-REFACTOR = 1
-#: The same for the QP without the travel slacks (0: never): its factors kept, the
-#: commands agreed with the Python step's to 1e-9 relative on every closed loop tested,
-#: and refactorising it at every solve cost a quarter of the full car's step
-#: (``benchmarks/export_step.py`` measures both).
-REFACTOR_RED = 0
 
 
 def _if(cond, a, b):
@@ -370,11 +360,6 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
                 f"#define PREFIXU_MPC_{k} {v}" + (f" /* {t} */\n" if t else "\n")
                 for k, v, t in defines
             ),
-            "/* solves between fresh factorisations of the hot-started working set (0: never),\n"
-            "   of the whole QP and of the QP without travel slacks */\n",
-            f"#ifndef PREFIXU_MPC_REFACTOR\n#define PREFIXU_MPC_REFACTOR {REFACTOR}\n#endif\n",
-            f"#ifndef PREFIXU_MPC_REFACTOR_RED\n#define PREFIXU_MPC_REFACTOR_RED {REFACTOR_RED}\n"
-            "#endif\n",
             "/* daqp's iterations per solve */\n",
             "#ifndef PREFIXU_MPC_ITER_LIMIT\n",
             f"#define PREFIXU_MPC_ITER_LIMIT {ITER_LIMIT}\n#endif\n",
@@ -434,8 +419,6 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
             "  DAQPResult res;",
             "  DAQPSettings settings;",
             "  int ok; /* daqp's set-up flag (< 0: none) */",
-            "  int since; /* solves since the working set was factorised afresh */",
-            "  int refactor; /* every how many solves it is (0: never) */",
             "} PREFIX_mpc_daqp;",
             "typedef struct {",
             "  PREFIX_mpc_daqp red, full; /* without the travel slacks; the whole QP */",

@@ -47,7 +47,13 @@ LAGGED = quarter_car(
 )
 PREFIX = "sq"
 STEPS = 2000  # closed-loop steps of each equivalence run (10 s at 5 ms)
-REL = 1e-7  # commands agree to this, relative to the input's range (the issue: 1e-6)
+#: The commands agree to this, relative to the input's range (issue 16's bound). Measured
+#: (largest over each run): 6e-14 quarter car, 6e-9 full car, 3e-7 with the travel limit
+#: binding, 2e-14 to 5e-9 on the other cases. Each exported solve is exact for its own
+#: data; the differences come from the plan's later stages, which the next step's band
+#: linearisation reads (the nominal forces): where the travel limit binds they are
+#: sensitive to rounding (4e-4 N apart after 1600 steps, the first force 4e-4 N apart).
+REL = 1e-6
 
 
 def _cc():
@@ -177,7 +183,7 @@ def check_rows(lock, plant, rel=REL):
     span = plant.command_max - plant.command_min
     scale = np.where(np.isfinite(span), span, 1.0)
     worst = 0.0
-    for u_c, u_py, status, py_fallback, _, y in lock.rows:
+    for u_c, u_py, status, py_fallback, _, y, *_ in lock.rows:
         assert bool(status) == bool(py_fallback)
         assert np.all(u_c >= plant.command_min) and np.all(u_c <= plant.command_max)
         for k, ch in enumerate(plant.channels):
