@@ -38,8 +38,8 @@ import numpy as np
 from ..control.plant import Plant
 from ..models.core import road_signal
 from ..mpc.backends import daqp_split
-from ..mpc.predictive import PredictiveController
-from ..mpc.qp import BIG, V_GRID, QPForm
+from ..mpc.controller import SemiActiveMPC
+from ..mpc.qp import BIG, V_GRID
 from .ccode import generated
 from .package import ControllerCode, Signal, input_stage
 
@@ -70,9 +70,7 @@ def _if(cond, a, b):
 
 
 def _check(ctrl) -> None:
-    if not isinstance(ctrl, PredictiveController) or not isinstance(
-        getattr(ctrl, "qp", None), QPForm
-    ):
+    if not isinstance(ctrl, SemiActiveMPC):
         raise TypeError(f"mpc_code: ctrl must be a SemiActiveMPC; got {type(ctrl).__name__}.")
     c = ctrl.config
     if c.backend != "daqp" or ctrl.formulation != "condensed":

@@ -22,9 +22,9 @@ the controller's own files
     the signals with units, the sample time, the failure behaviour and the memory, for a
     reader and for a tool.
 
-A controller contributes a :class:`ControllerCode`: a memoryless :class:`~suspopt.control.Law`
-through :func:`law_code` (every classic law), the QP MPC through its own
-``export_code``. :func:`controller` compiles the package once with the strict flags
+A controller contributes a :class:`ControllerCode` (:func:`controller_code`): a memoryless
+:class:`~suspopt.control.Law` through :func:`law_code` (every classic law, and any new one
+with no edit here). :func:`controller` compiles the package once with the strict flags
 before it writes the folder, which it writes whole or not at all.
 """
 
@@ -38,7 +38,7 @@ import platform
 import re
 import shutil
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -52,7 +52,19 @@ from ..control.plant import Plant
 from ..models.core import Model, road_signal
 from .ccode import CFLAGS, c_double, c_string, compile, compiler, generated
 
-__all__ = ["ControllerCode", "Signal", "build", "controller", "input_stage", "law_code"]
+__all__ = [
+    "ControllerCode",
+    "Signal",
+    "build",
+    "controller",
+    "controller_code",
+    "input_stage",
+    "law_code",
+    "measured",
+    "package_files",
+    "road_input",
+    "state_input",
+]
 
 _WHERE = "export.controller"
 #: The manifest a package carries (and by which an earlier export's folder is recognised).
@@ -72,11 +84,19 @@ class Signal:
         SI unit (``""``: dimensionless or not known to suspopt).
     text : str
         One line for the header's comments and the README.
+    source : {"y", "x", "w", ""}
+        Where an input comes from in the closed loop: the plant's measurement vector
+        (:attr:`Plant.measurement_names`), its state or its road inputs now; ``""`` for
+        a preview row or a command.
+    index : int
+        The input's position in its source (-1 for ``source=""``).
     """
 
     name: str
     unit: str
     text: str
+    source: str = ""
+    index: int = -1
 
 
 @dataclass(frozen=True)
@@ -134,9 +154,88 @@ class ControllerCode:
 
 
 # ----------------------------------------------------------------- the signals
-def _meas_signal(plant: Plant, name: str) -> Signal:
+def measured(plant: Plant, name: str) -> Signal:
+    """The input ``name`` of the plant's measurement vector, with its unit and meaning.
+
+    Parameters
+    ----------
+    plant : Plant
+        The vehicle.
+    name : str
+        An entry of :attr:`Plant.measurement_names`.
+
+    Returns
+    -------
+    Signal
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> s = measured(Plant(car), "damper_vel")
+    >>> s.name, s.unit, s.source
+    ('damper_vel', 'm/s', 'y')
+    """
     unit, text = plant.describe(name)
-    return Signal(name, unit, f"{text} (measured)")
+    return Signal(name, unit, f"{text} (measured)", "y", plant.measurement_names.index(name))
+
+
+def state_input(plant: Plant, i: int) -> Signal:
+    """The plant's state ``i`` as an input (``state:<name>``).
+
+    Parameters
+    ----------
+    plant : Plant
+        The vehicle.
+    i : int
+        Position in the model's states.
+
+    Returns
+    -------
+    Signal
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> state_input(Plant(car), 0).name
+    'state:zs'
+    """
+    name = plant.model.state_names[i]
+    return Signal(f"state:{name}", "", "plant state (SI units)", "x", i)
+
+
+def road_input(plant: Plant, i: int) -> Signal:
+    """The plant's road input ``i`` now as an input (``road:<name>``).
+
+    Parameters
+    ----------
+    plant : Plant
+        The vehicle.
+    i : int
+        Position in the model's disturbances.
+
+    Returns
+    -------
+    Signal
+
+    Examples
+    --------
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> s = road_input(Plant(car), 0)
+    >>> s.name, s.unit, s.source
+    ('road:zr', 'm', 'w')
+    """
+    name = plant.model.disturbance_names[i]
+    unit, what = road_signal(name)
+    return Signal(f"road:{name}", unit, f"{what} under the wheel now", "w", i)
 
 
 def _command_signals(plant: Plant) -> tuple[Signal, ...]:
@@ -250,19 +349,11 @@ def law_code(law: Law, plant: Plant, dt: float, label: str) -> ControllerCode:
     x = ca.SX.sym("x", m.nx)
     w = ca.SX.sym("w", m.nw)
     u = _stage(plant, law.kind, law.function(y, x, w), y)
-    used = [(i, y, plant.measurement_names[i]) for i in _used(u, y)]
-    used += [(i, x, f"state:{m.state_names[i]}") for i in _used(u, x)]
-    used += [(i, w, f"road:{m.disturbance_names[i]}") for i in _used(u, w)]
-    inputs = []
-    for _, sym, name in used:
-        if sym is y:
-            inputs.append(_meas_signal(plant, name))
-        elif sym is x:
-            inputs.append(Signal(name, "", "plant state (SI units)"))
-        else:
-            unit, what = road_signal(name[5:])
-            inputs.append(Signal(name, unit, f"{what} under the wheel now"))
-    args = ca.vertcat(*[sym[i] for i, sym, _ in used]) if used else ca.SX(0, 1)
+    inputs = [measured(plant, plant.measurement_names[i]) for i in _used(u, y)]
+    inputs += [state_input(plant, i) for i in _used(u, x)]
+    inputs += [road_input(plant, i) for i in _used(u, w)]
+    sym = {"y": y, "x": x, "w": w}
+    args = ca.vertcat(*[sym[s.source][s.index] for s in inputs]) if inputs else ca.SX(0, 1)
     fn = ca.Function("PREFIX_law", [args], [u])
     src, header = generated("PREFIX_law", [fn], {"casadi_int": "int"})
     sizes = {k: max(1, int(getattr(fn, f"sz_{k}")())) for k in ("arg", "res", "iw", "w")}
@@ -299,6 +390,59 @@ def law_code(law: Law, plant: Plant, dt: float, label: str) -> ControllerCode:
         reset="",
         step=step,
         behaviour=behaviour,
+    )
+
+
+#: The controllers with C of their own (memory, a solver): class -> ``writer(ctrl, plant)``
+#: giving its :class:`ControllerCode`. Each export module that writes one registers it from
+#: :mod:`suspopt.export`'s ``__init__`` (``export.mpc``: the QP MPC), so that this module
+#: imports none of them (they import it).
+CODE_WRITERS: dict[type, Callable[[Controller, Plant], ControllerCode]] = {}
+
+
+def controller_code(ctrl: Controller, plant: Plant) -> ControllerCode:
+    """What ``ctrl`` puts into a package for ``plant``.
+
+    A controller with a :meth:`~suspopt.control.Controller.law` exports through
+    :func:`law_code` (a new law needs nothing here); a controller with memory or a solver
+    exports through the module of :mod:`suspopt.export` that writes its C (registered in
+    :data:`CODE_WRITERS`).
+
+    Parameters
+    ----------
+    ctrl : Controller
+        The controller.
+    plant : Plant
+        The vehicle.
+
+    Returns
+    -------
+    ControllerCode
+
+    Raises
+    ------
+    ValueError
+        The controller has no memoryless law and no C of its own.
+
+    Examples
+    --------
+    >>> from suspopt.control import Hybrid
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> controller_code(Hybrid(), Plant(car)).label
+    'Hybrid(alpha=0.7)'
+    """
+    for kind, writer in CODE_WRITERS.items():
+        if isinstance(ctrl, kind):
+            return writer(ctrl, plant)
+    law = ctrl.law(plant)
+    if law is not None:
+        return law_code(law, plant, ctrl.dt, ctrl.label)
+    raise ValueError(
+        f"{_WHERE}: {type(ctrl).__name__} has no memoryless law to export and no C of its "
+        "own; the classic laws export."
     )
 
 
@@ -540,7 +684,8 @@ ranges) are those of these values; export again for another vehicle.
 
 def _manifest(prefix: str, code: ControllerCode, plant: Plant) -> str:
     def sig(s):
-        return {"name": s.name, "unit": s.unit, "text": s.text}
+        where = {"source": s.source, "index": s.index} if s.source else {}
+        return {"name": s.name, "unit": s.unit, "text": s.text, **where}
 
     data = {
         "format": "suspopt-controller/1",
@@ -559,8 +704,35 @@ def _manifest(prefix: str, code: ControllerCode, plant: Plant) -> str:
     return json.dumps(data, indent=2) + "\n"
 
 
-def _files(prefix: str, code: ControllerCode, plant: Plant) -> dict[str, str]:
-    """Every file of the package, the PREFIX placeholders replaced."""
+def package_files(prefix: str, code: ControllerCode, plant: Plant) -> dict[str, str]:
+    """Every file of the package but its README, the ``PREFIX`` placeholders replaced.
+
+    Parameters
+    ----------
+    prefix : str
+        The C prefix.
+    code : ControllerCode
+        The controller's part.
+    plant : Plant
+        The vehicle it is for.
+
+    Returns
+    -------
+    dict of str to str
+        File name -> text: the header, the calls, the controller's files, Makefile,
+        CMakeLists.txt and the manifest.
+
+    Examples
+    --------
+    >>> from suspopt.control import ADD
+    >>> from suspopt.models import quarter_car
+    >>> from suspopt.models.semiactive import SemiActive
+    >>> car = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3,
+    ...                   damper=SemiActive(c_min=300.0, c_max=4000.0))
+    >>> plant = Plant(car)
+    >>> sorted(package_files("add", controller_code(ADD(), plant), plant))
+    ['CMakeLists.txt', 'Makefile', 'add.c', 'add.h', 'add_law.c', 'add_law.h', 'controller.json']
+    """
 
     def named(text: str) -> str:
         return text.replace("PREFIXU", prefix.upper()).replace("PREFIX", prefix)
@@ -732,8 +904,8 @@ def controller(
             )
         ctrl = dataclasses.replace(ctrl, dt=dt)
     plant = Plant(model, params)
-    code = ctrl.export_code(plant)
-    files = _files(prefix, code, plant)
+    code = controller_code(ctrl, plant)
+    files = package_files(prefix, code, plant)
     stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     try:
         for name, text in files.items():

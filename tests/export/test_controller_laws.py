@@ -32,6 +32,7 @@ from suspopt.errors import SuspoptError
 from suspopt.export import controller
 from suspopt.export.package import MANIFEST, build
 from suspopt.models import full_car, presets, quarter_car
+from suspopt.models.mr import MRDamper
 from suspopt.models.semiactive import SemiActive, SemiActiveCurves
 from suspopt.road import iso8608, two_tracks
 
@@ -51,9 +52,11 @@ CARS = {
     "quarter_lag": quarter_car(**QC, damper=SemiActive(300.0, 4000.0, tau=0.01)),
     "curves": quarter_car(**QC, damper=CURVES),
     "full": full_car(**presets.MIDSIZE_CAR, dampers=SA),
+    "mr": quarter_car(**QC, damper=MRDamper()),
 }
 ROAD = iso8608("C", 150.0, 0.05, seed=11)
 ROADS = {"full": two_tracks("C", 150.0, 0.05, seed=11)}
+SUBSTEPS = {"mr": 50}  # the MR damper's hysteresis is stiff: 50 RK4 steps a millisecond
 STEPS = 2000
 DT = 1e-3
 
@@ -73,6 +76,7 @@ class Package:
         self._step.argtypes = [ctypes.c_void_p] * 4
         assert getattr(self.lib, f"{p}_init")(self.mem) == 0
         self.names = [s["name"] for s in self.meta["inputs"]]
+        self.sources = [(s["source"], s["index"]) for s in self.meta["inputs"]]
         self.n_out = len(self.meta["commands"])
         self.out = np.zeros(self.n_out)
 
@@ -111,15 +115,7 @@ class Compared(Controller):
 
     def bind(self, plant: Plant) -> Policy:
         pol = self.inner.bind(plant)
-        m = plant.model
-        pick = []
-        for n in self.package.names:
-            if n.startswith("state:"):
-                pick.append(("x", m.state_names.index(n[6:])))
-            elif n.startswith("road:"):
-                pick.append(("w", m.disturbance_names.index(n[5:])))
-            else:
-                pick.append(("y", plant.measurement_names.index(n)))
+        pick = self.package.sources
         iv = plant.velocity_index
         isoft = plant.index([c.soft for c in plant.channels])
         ihard = plant.index([c.hard for c in plant.channels])
@@ -149,6 +145,7 @@ def closed_loop(ctrl, which, tmp_path):
         speed_mps=20.0,
         duration_s=duration,
         record_dt=DT,
+        substeps=SUBSTEPS.get(which),
     )
     assert len(log) == STEPS
     status = np.array([e[0] for e in log])
@@ -172,6 +169,8 @@ CASES = [
     ("curves", Skyhook(mode="on_off")),
     ("curves", Hybrid(alpha=0.5)),
     ("curves", PowerDriven()),
+    ("mr", Skyhook()),
+    ("mr", ClippedLQR()),
     ("full", Hybrid()),
     ("full", ADD()),
     ("full", ClippedLQR()),
