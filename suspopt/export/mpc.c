@@ -172,6 +172,9 @@ int PREFIX_mpc_step(PREFIX_mpc *s, const double *meas, const double *preview,
   const double *plan = NULL;
   int i, j, k, flag, ok, status = 0;
   const int nd = PREFIXU_MPC_ND, nf = PREFIXU_MPC_NF;
+#if !PREFIXU_MPC_PREVIEW
+  (void) preview; /* the road now is in meas */
+#endif
   /* theta: the prediction's start, then the road at the N + 1 samples of the horizon */
   for (i = 0; i < PREFIXU_MPC_NXP; ++i) s->theta[i] = meas[PREFIX_mpc_theta_meas[i]];
   for (k = 0; k <= PREFIXU_MPC_N; ++k)
@@ -180,7 +183,7 @@ int PREFIX_mpc_step(PREFIX_mpc *s, const double *meas, const double *preview,
 #if PREFIXU_MPC_PREVIEW
       v = preview[k * PREFIXU_MPC_NW + j];
 #else /* a level road ahead at its current height */
-      v = PREFIX_mpc_rate_row[j] ? 0.0 : preview[j];
+      v = PREFIX_mpc_rate_row[j] ? 0.0 : meas[PREFIX_mpc_road_meas[j]];
 #endif
       s->theta[PREFIXU_MPC_NXP + k * PREFIXU_MPC_NW + j] = v;
     }

@@ -41,7 +41,14 @@ from ..mpc.backends import daqp_split
 from ..mpc.controller import SemiActiveMPC
 from ..mpc.qp import BIG, V_GRID
 from .ccode import generated
-from .package import ControllerCode, Signal, input_stage
+from .package import (
+    ControllerCode,
+    Signal,
+    input_stage,
+    measured,
+    road_input,
+    state_input,
+)
 
 __all__ = ["DAQP_FILES", "mpc_code"]
 
@@ -294,18 +301,19 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
     for s in (*lag_names, *used):
         if s not in signals:
             signals.append(s)
-    names = [f"state:{s}" for s in states] + signals
+    roads = [m.disturbance_names[i] for i in pol.iw]
+    # without preview the road now is an input (a level road ahead at its height)
+    road_now = [] if cfg.preview else [f"road:{r}" for r in roads]
+    names = [f"state:{s}" for s in states] + signals + road_now
 
     def at(sig: str) -> int:
         return names.index(sig)
 
-    inputs = [Signal(f"state:{s}", "", "plant state (SI units)") for s in states]
-    for sig in signals:
-        unit, text = plant.describe(sig)
-        inputs.append(Signal(sig, unit, f"{text} (measured)"))
-    roads = [m.disturbance_names[i] for i in pol.iw]
+    inputs = [state_input(plant, int(i)) for i in pol.ix]
+    inputs += [measured(plant, sig) for sig in signals]
+    inputs += [] if cfg.preview else [road_input(plant, int(i)) for i in pol.iw]
     preview = []
-    for r in roads:
+    for r in roads if cfg.preview else ():
         unit, what = road_signal(r)
         preview.append(Signal(f"road:{r}", unit, f"{what} under the wheel"))
     commands = []
@@ -384,6 +392,7 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
             _c_array("int", "PREFIX_mpc_band", band),
             _c_array("double", "PREFIX_mpc_c_passive", np.where(band, c_pas, 0.0)),
             _c_array("int", "PREFIX_mpc_rate_row", rate),
+            _c_array("int", "PREFIX_mpc_road_meas", [at(r) for r in road_now]),
             _c_array("int", "PREFIX_mpc_used_meas", [at(s) for s in used]),
             "#endif\n",
         ]
@@ -455,7 +464,7 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
         dt=cfg.dt,
         inputs=tuple(inputs),
         preview=tuple(preview),
-        preview_samples=N + 1 if cfg.preview else 1,
+        preview_samples=N + 1 if cfg.preview else 0,
         commands=tuple(commands),
         files=files,
         includes=("PREFIX_mpc.h",),

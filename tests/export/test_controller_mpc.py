@@ -115,9 +115,14 @@ class Lockstep(Policy):
         self.c, self.pol, self.plant = exported, pol, plant
         self.preview_steps = pol.preview_steps
         m, names = plant.model, list(plant.measurement_names)
-        state = [n for n in exported.inputs if n.startswith("state:")]
-        self.from_x = [m.state_names.index(n[6:]) for n in state]
-        self.from_y = [names.index(n) for n in exported.inputs[len(state) :]]
+        self.pick = []  # (source, index) of each input: state, road now, measurement
+        for n in exported.inputs:
+            if n.startswith("state:"):
+                self.pick.append(("x", m.state_names.index(n[6:])))
+            elif n.startswith("road:"):
+                self.pick.append(("w", m.disturbance_names.index(n[5:])))
+            else:
+                self.pick.append(("y", names.index(n)))
         self.iw = [m.disturbance_names.index(n[5:]) for n in exported.preview_rows]
         self.n_cols = exported.preview_samples
         self.to_input = plant.commands
@@ -142,7 +147,8 @@ class Lockstep(Policy):
         self.rows = []
 
     def __call__(self, t, y, x, w):
-        meas = np.concatenate([x[self.from_x], y[self.from_y]])
+        src = {"x": x, "y": y, "w": w[:, 0]}
+        meas = np.array([src[k][i] for k, i in self.pick])
         preview = w[self.iw, : self.n_cols].T.ravel()
         u_c, status = self.c.step(meas, preview)
         self._c_failed = status == 1
