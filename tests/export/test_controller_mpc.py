@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from suspopt import export
 from suspopt.control import Plant, evaluate
 from suspopt.control.laws import Policy
 from suspopt.export import controller
@@ -401,3 +402,49 @@ def test_a_c_harness_runs_the_recorded_loop_clean_without_allocating(sanitize, t
     assert 0 < status.sum() < status.size  # the fallback ran, and the solves
     u_py = np.array([r[1] for r in lock.rows])
     assert np.max(np.abs(u - u_py)) <= REL * (4000.0 - 300.0)
+
+
+def test_without_preview_it_runs_in_a_closed_loop_fmu_as_in_suspopts_loop(tmp_path):
+    """The MPC without preview (the road now among its inputs) inside a closed-loop FMU
+    (export.ClosedLoop), driven by hand with the road: 1000 samples, every state to 1e-8
+    of its peak and every command to 1e-8 of the range, against ``evaluate`` with the
+    Python controller (recording step = the sample time, the same RK4 substeps)."""
+    pytest.importorskip("fmpy")
+    from .fmi import Slave
+
+    steps, substeps = 1000, 5
+    ctrl = SemiActiveMPC(QUARTER, config=MPCConfig(horizon=20, preview=False))
+    dt = ctrl.dt
+    path = export.fmu(
+        export.ClosedLoop(QUARTER, ctrl), tmp_path / "loop.fmu", dt=dt, substeps=substeps
+    )
+    ref = evaluate(
+        QUARTER,
+        ctrl,
+        road=iso8608("C", 120.0, 0.05, seed=21),
+        speed_mps=20.0,
+        duration_s=steps * dt,
+        record_dt=dt,
+        substeps=substeps,
+    ).runs[0]
+    traj, m = ref.trajectory, QUARTER
+    s = Slave(path)
+    try:
+        s.start(x0=dict(zip(m.state_names, traj.x[:, 0], strict=True)))
+        w_vr = [s.vr[n] for n in m.disturbance_names]
+        X, U = np.empty((m.nx, steps)), np.empty(steps)
+        for k in range(steps):
+            s.set(dict(zip(m.disturbance_names, traj.w[:, k], strict=True)))
+            slope = (traj.w[:, k + 1] - traj.w[:, k]) / dt
+            s.slave.setRealInputDerivatives(w_vr, [1] * len(w_vr), list(slope))
+            s.slave.doStep(k * dt, dt)
+            X[:, k] = s.get(m.state_names)
+            U[k] = s.get(["u"])[0]
+        log = s.log
+    finally:
+        s.close()
+    peak = np.max(np.abs(traj.x), axis=1)
+    assert np.max(np.abs(X - traj.x[:, 1 : steps + 1]).max(axis=1) / peak) < 1e-8
+    ref_u = np.clip(traj.u[0, :steps], 300.0, 4000.0)  # the damper projects what arrives
+    assert np.max(np.abs(U - ref_u)) < 1e-8 * 3700.0
+    assert np.ptp(U) > 1000.0 and not [msg for st, msg in log if st > 1]
