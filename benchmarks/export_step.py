@@ -18,6 +18,20 @@ Run from the repository root::
 Targets (issue 16): a classic law <= 1 us per step; the QP MPC (:func:`mpc_rows`:
 ``SemiActiveMPC``, daqp, horizon 20 at 5 ms, with road preview) <= 20 us on the quarter
 car and <= 200 us on the full car.
+
+Measured, QP MPC rows (``--only mpc``: 3 rounds of 1e5 C steps and 1e4 Python steps, on
+the shared 2-core machine under the other engineers' load, so the ratios matter more than
+the absolute times; the full car ran twice in the run, the ranges are the two)::
+
+    car      C med us  C p99 us  C max us  Py med us  Py p99 us  text B   static B
+    quarter      5.6      11.9      1582      19.3       47.4    176776     64208
+    full     156-169   349-401      8449   209-253    441-521    969855    708968
+
+The C step is 3.5x the Python step on the quarter car and 1.3-1.5x on the full car (the
+Python step is itself one compiled call of CasADi's bundled daqp; what it spends in
+Python is about 15 us). The static memory is ``sizeof`` the controller's struct (daqp's
+workspace for the whole QP, N (nd + nt) variables, about 0.7 MB on the full car) plus the
+objects' data and bss (none); the text is mostly the QP's constant tables.
 """
 
 from __future__ import annotations
