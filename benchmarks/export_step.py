@@ -27,7 +27,8 @@ the absolute times; the full car ran twice in the run, the ranges are the two)::
     quarter      5.6      11.9      1582      19.3       47.4    176776     64208
     full     156-169   349-401      8449   209-253    441-521    969855    708968
 
-The C step is 3.5x the Python step on the quarter car and 1.3-1.5x on the full car (the
+Both medians are within the targets (the full car's p99 is not: 349-401 us). The Python
+step takes 3.5x the C step's time on the quarter car and 1.3-1.5x on the full car (the
 Python step is itself one compiled call of CasADi's bundled daqp; what it spends in
 Python is about 15 us). The static memory is ``sizeof`` the controller's struct (daqp's
 workspace for the whole QP, N (nd + nt) variables, about 0.7 MB on the full car) plus the
