@@ -9,8 +9,8 @@
    whole QP (both hot-started from the last working set, once more from none on a failure),
    the plan; on a failure the previous plan's next stage while it lasts, else the passive
    force. The force is projected onto the band between the measured soft and hard forces
-   and turned into the damper's input (PREFIX_mpc_qp.c). No allocation: daqp's workspace lives in
-   PREFIX_mpc (see PREFIX_mpc_daqp_attach). */
+   and turned into the damper's input (PREFIX_mpc_qp.c). No allocation: daqp's workspace
+   lives in PREFIX_mpc (see PREFIX_mpc_daqp_attach). */
 #include <math.h>
 #include <string.h>
 #include "PREFIX_mpc.h"
@@ -20,10 +20,10 @@
 #include "auxiliary.h"
 #include "PREFIX_mpc_tables.h"
 
-/* daqp fixes a row whose bounds lie closer than its zero tolerance (1e-11) as an equality;
-   no row is one here, so each interval is kept at least this wide (in PREFIX_mpc_qp.c). A row
-   with a travel slack counts as satisfied by the reduced solution within CHECK_TOL
-   (scaled units). daqp's primal tolerance: 1e-9 of F_scale, about 1e-6 N. */
+/* A row with a travel slack counts as satisfied by the reduced solution within CHECK_TOL
+   (scaled units). daqp's primal tolerance: 1e-9 of F_scale, about 1e-6 N. (daqp fixes a
+   row whose bounds lie closer than its zero tolerance, 1e-11, as an equality; none is
+   one here, so PREFIX_mpc_qp.c keeps each interval at least 1e-10 wide.) */
 #define PREFIXU_MPC_CHECK_TOL 1e-9
 #define PREFIXU_MPC_PRIMAL_TOL 1e-9
 

@@ -65,7 +65,8 @@ DAQP_INF = 1e30
 #: interval is kept at least this wide (as the Python step's driver does).
 MIN_WIDTH = 1e-10
 #: daqp's iteration limit per solve (the default of the daqp CasADi bundles, which the
-#: Python step uses); ``-DPREFIXU_MPC_ITER_LIMIT=...`` at build time overrides it.
+#: Python step uses); ``-D<PREFIX>_MPC_ITER_LIMIT=...`` (the prefix in capitals) at build
+#: time overrides it.
 ITER_LIMIT = 1000
 
 

@@ -406,7 +406,7 @@ def controller_code(ctrl: Controller, plant: Plant) -> ControllerCode:
     A controller with a :meth:`~suspopt.control.Controller.law` exports through
     :func:`law_code` (a new law needs nothing here); a controller with memory or a solver
     exports through the module of :mod:`suspopt.export` that writes its C (registered in
-    :data:`CODE_WRITERS`).
+    ``CODE_WRITERS``).
 
     Parameters
     ----------
