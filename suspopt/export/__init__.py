@@ -9,8 +9,11 @@ Examples
 ('suspopt.export.fmi2', 'suspopt.export.package')
 """
 
+from . import mpc as _mpc
 from .fmi2 import fmu
 from .loop import ClosedLoop
-from .package import controller
+from .package import CODE_WRITERS, controller
+
+CODE_WRITERS[_mpc.SemiActiveMPC] = _mpc.mpc_code  # the QP MPC's C (export.mpc)
 
 __all__ = ["ClosedLoop", "controller", "fmu"]

@@ -38,7 +38,7 @@ import platform
 import re
 import shutil
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -393,12 +393,20 @@ def law_code(law: Law, plant: Plant, dt: float, label: str) -> ControllerCode:
     )
 
 
+#: The controllers with C of their own (memory, a solver): class -> ``writer(ctrl, plant)``
+#: giving its :class:`ControllerCode`. Each export module that writes one registers it from
+#: :mod:`suspopt.export`'s ``__init__`` (``export.mpc``: the QP MPC), so that this module
+#: imports none of them (they import it).
+CODE_WRITERS: dict[type, Callable[[Controller, Plant], ControllerCode]] = {}
+
+
 def controller_code(ctrl: Controller, plant: Plant) -> ControllerCode:
     """What ``ctrl`` puts into a package for ``plant``.
 
     A controller with a :meth:`~suspopt.control.Controller.law` exports through
     :func:`law_code` (a new law needs nothing here); a controller with memory or a solver
-    exports through the module of :mod:`suspopt.export` that writes its C.
+    exports through the module of :mod:`suspopt.export` that writes its C (registered in
+    ``CODE_WRITERS``).
 
     Parameters
     ----------
@@ -426,6 +434,9 @@ def controller_code(ctrl: Controller, plant: Plant) -> ControllerCode:
     >>> controller_code(Hybrid(), Plant(car)).label
     'Hybrid(alpha=0.7)'
     """
+    for kind, writer in CODE_WRITERS.items():
+        if isinstance(ctrl, kind):
+            return writer(ctrl, plant)
     law = ctrl.law(plant)
     if law is not None:
         return law_code(law, plant, ctrl.dt, ctrl.label)
