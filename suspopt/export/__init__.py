@@ -9,11 +9,9 @@ Examples
 ('suspopt.export.fmi2', 'suspopt.export.package')
 """
 
-from . import mpc as _mpc
+from . import mpc  # noqa: F401 - registers the QP MPC's C writer in package.CODE_WRITERS
 from .fmi2 import fmu
 from .loop import ClosedLoop
-from .package import CODE_WRITERS, controller
-
-CODE_WRITERS[_mpc.SemiActiveMPC] = _mpc.mpc_code  # the QP MPC's C (export.mpc)
+from .package import controller
 
 __all__ = ["ClosedLoop", "controller", "fmu"]

@@ -42,6 +42,7 @@ from ..mpc.controller import SemiActiveMPC
 from ..mpc.qp import BIG, V_GRID
 from .ccode import generated
 from .package import (
+    CODE_WRITERS,
     ControllerCode,
     Signal,
     input_stage,
@@ -534,3 +535,6 @@ def _behaviour(ctrl, plant, nr, lag_names) -> str:
             "reset forgets the plan and the working sets.",
         ]
     )
+
+
+CODE_WRITERS[SemiActiveMPC] = mpc_code  # export.controller writes the QP MPC with this module

@@ -394,9 +394,9 @@ def law_code(law: Law, plant: Plant, dt: float, label: str) -> ControllerCode:
 
 
 #: The controllers with C of their own (memory, a solver): class -> ``writer(ctrl, plant)``
-#: giving its :class:`ControllerCode`. Each export module that writes one registers it from
-#: :mod:`suspopt.export`'s ``__init__`` (``export.mpc``: the QP MPC), so that this module
-#: imports none of them (they import it).
+#: giving its :class:`ControllerCode`. Each export module that writes one registers itself
+#: here when :mod:`suspopt.export` imports it (``export.mpc``: the QP MPC), so that this
+#: module imports none of them (they import it).
 CODE_WRITERS: dict[type, Callable[[Controller, Plant], ControllerCode]] = {}
 
 
