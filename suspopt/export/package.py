@@ -39,6 +39,7 @@ import re
 import shutil
 import tempfile
 from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -792,13 +793,18 @@ def build(directory, library, *, flags=(), cc: str | None = None) -> Path:
     loose = [str(folder / n) for n in sources if n in relaxed]
     out = Path(library).absolute()
     with tempfile.TemporaryDirectory() as tmp:
-        objs = []
+        units = []
         for group, fl in ((strict, CFLAGS), (loose, [f for f in CFLAGS if f != "-Werror"])):
             for src in group:
                 obj = str(Path(tmp, Path(src).stem + ".o"))
                 cmd = [cc, *fl, "-fvisibility=default", *flags, "-I", str(folder), "-c", src]
-                compile(_WHERE, f"{Path(src).name}", cmd + ["-o", obj])
-                objs.append(obj)
+                units.append((Path(src).name, cmd + ["-o", obj], obj))
+        # one compiler per core; the first failure (in file order) is the one reported
+        with ThreadPoolExecutor(max_workers=max(1, os.cpu_count() or 1)) as pool:
+            jobs = [pool.submit(compile, _WHERE, name, cmd) for name, cmd, _ in units]
+        for job in jobs:
+            job.result()
+        objs = [obj for *_, obj in units]
         compile(_WHERE, "the package", [cc, "-shared", *flags, "-o", str(out), *objs, "-lm"])
     return out
 
@@ -911,7 +917,8 @@ def controller(
         for name, text in files.items():
             (stage / name).write_text(text, encoding="utf-8")
         with tempfile.TemporaryDirectory() as tmp:
-            lib = ctypes.CDLL(str(build(stage, Path(tmp, "check.so"))))
+            # the strict flags' check; -O0: the Makefile's -O2 build is the tests' to check
+            lib = ctypes.CDLL(str(build(stage, Path(tmp, "check.so"), flags=("-O0",))))
             size_of = getattr(lib, f"{prefix}_memory_size")
             size_of.restype = ctypes.c_ulong
             nbytes = int(size_of())

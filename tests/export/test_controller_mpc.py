@@ -17,6 +17,7 @@ import json
 import os
 import shutil
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -281,17 +282,23 @@ def test_the_makefile_and_pedantic_builds_have_no_warning(tmp_path):
     folder = controller(
         SemiActiveMPC(FULL, config=MPCConfig(horizon=20)), FULL, tmp_path / "pkg", prefix="fmpc"
     )
-    done = subprocess.run(["make", "-C", str(folder)], capture_output=True, text=True)
+    jobs = f"-j{os.cpu_count() or 1}"
+    done = subprocess.run(["make", jobs, "-C", str(folder)], capture_output=True, text=True)
     assert done.returncode == 0 and "warning" not in done.stderr, done.stderr
     assert "-Werror" in done.stdout and (folder / "libfmpc.a").is_file()
-    for src in sorted(folder.glob("*.c")):  # every file, the vendored daqp too
-        done = subprocess.run(
+
+    def pedantic(src: Path):
+        return subprocess.run(
             [_cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I", str(folder)]
             + ["-c", str(src), "-o", str(tmp_path / (src.stem + ".o"))],
             capture_output=True,
             text=True,
         )
-        assert done.returncode == 0 and done.stderr == "", (src.name, done.stderr)
+
+    sources = sorted(folder.glob("*.c"))  # every file, the vendored daqp too
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        for src, done in zip(sources, pool.map(pedantic, sources), strict=True):
+            assert done.returncode == 0 and done.stderr == "", (src.name, done.stderr)
     meta = json.loads((folder / MANIFEST).read_text())
     assert meta["relaxed"] == [] and meta["preview_samples"] == 21
     assert [s["name"] for s in meta["preview"]] == [f"road:{n}" for n in FULL.disturbance_names]
@@ -377,11 +384,19 @@ def test_a_c_harness_runs_the_recorded_loop_clean_without_allocating(sanitize, t
     else:
         flags += ["-O2", "-DCOUNT_ALLOCATIONS"]
         flags += ["-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free"]
-    sources = [str(p) for p in sorted(folder.glob("*.c"))]
+
+    def unit(src: Path):  # each file on its own, one compiler per core
+        obj = tmp_path / (src.stem + ".o")
+        cmd = [_cc(), *flags, "-I", str(folder), "-c", str(src), "-o", str(obj)]
+        return obj, subprocess.run(cmd, capture_output=True, text=True)
+
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        built = list(pool.map(unit, sorted(folder.glob("*.c"))))
+    for _, done in built:
+        assert done.returncode == 0, done.stderr
+    objs = [str(obj) for obj, _ in built]
     done = subprocess.run(
-        [_cc(), *flags, "-I", str(folder), *sources, "-lm", "-o", str(exe)],
-        capture_output=True,
-        text=True,
+        [_cc(), *flags, *objs, "-lm", "-o", str(exe)], capture_output=True, text=True
     )
     assert done.returncode == 0, done.stderr
     env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1", "UBSAN_OPTIONS": "halt_on_error=1"}
