@@ -19,20 +19,23 @@ Targets (issue 16): a classic law <= 1 us per step; the QP MPC (:func:`mpc_rows`
 ``SemiActiveMPC``, daqp, horizon 20 at 5 ms, with road preview) <= 20 us on the quarter
 car and <= 200 us on the full car.
 
-Measured, QP MPC rows (``--only mpc``: 3 rounds of 1e5 C steps and 1e4 Python steps, on
-the shared 2-core machine under the other engineers' load, so the ratios matter more than
-the absolute times; the full car ran twice in the run, the ranges are the two)::
+Measured (3 rounds of 1e5 C steps and 1e4 Python steps, near idle; the README's
+performance section has the whole table)::
 
-    car      C med us  C p99 us  C max us  Py med us  Py p99 us  text B   static B
-    quarter      5.6      11.9      1582      19.3       47.4    176776     64208
-    full     156-169   349-401      8449   209-253    441-521    969855    708968
+    controller           car      C med us  C p99 us  Py med us  text B   static B
+    Clipped LQR          quarter     0.049     0.051      7.34     1712       200
+    Hybrid(alpha=0.7)    full        0.110     0.160     14.69     2953       464
+    MPC (daqp, N=20)     quarter     5.66     10.99      30.72   176776     64208
+    MPC (daqp, N=20)     full      155.2     302.9      208.8    969855    708968
 
-Both medians are within the targets (the full car's p99 is not: 349-401 us). The Python
-step takes 3.5x the C step's time on the quarter car and 1.3-1.5x on the full car (the
-Python step is itself one compiled call of CasADi's bundled daqp; what it spends in
-Python is about 15 us). The static memory is ``sizeof`` the controller's struct (daqp's
-workspace for the whole QP, N (nd + nt) variables, about 0.7 MB on the full car) plus the
-objects' data and bss (none); the text is mostly the QP's constant tables.
+Every law is within 1 us (median and p99). The QP MPC's medians are within the targets;
+the full car's p99 is not (about 300 us). The Python MPC step takes 5x the C step's time
+on the quarter car and 1.3x on the full car (the Python step is itself one compiled call
+of CasADi's bundled daqp; what it spends in Python is about 15 us). The static memory is
+``sizeof`` the controller's struct (daqp's workspace for the whole QP, N (nd + nt)
+variables, about 0.7 MB on the full car) plus the objects' data and bss (none); the text
+is mostly the QP's constant tables. The C max is the machine's (a preempted step), not the
+controller's.
 """
 
 from __future__ import annotations
@@ -325,7 +328,7 @@ def mpc_rows(args, tmp: Path) -> list[dict]:
         prefix = f"mpc_{car}"
         folder = controller(ctrl, model, tmp / prefix, prefix=prefix)
         meta = json.loads((folder / "controller.json").read_text())
-        names = [s["name"] for s in meta["inputs"]]
+        names = [(s["source"], s["index"]) for s in meta["inputs"]]
         inputs, samples = recorded_inputs(ctrl, car, names)
         plant = Plant(model)
         n_rec, N = inputs.shape[0], ctrl.config.horizon
@@ -352,14 +355,10 @@ def mpc_rows(args, tmp: Path) -> list[dict]:
             cmd = pol(t, y, x, w)
             return np.clip(convert(pol.kind, cmd, y[iv], y[isoft], y[ihard]), lo, hi)
 
-        for label, extra in (
-            (ctrl.label, ()),
-            (f"{ctrl.label}, factors kept", (f"-D{prefix.upper()}_MPC_REFACTOR=0",)),
-        ):
-            pol.reset()
-            rows.append(
-                bench(label, car, ctrl, folder, inputs, preview, python_step, samples, args, extra)
-            )
+        pol.reset()
+        rows.append(
+            bench(ctrl.label, car, ctrl, folder, inputs, preview, python_step, samples, args)
+        )
     return rows
 
 
