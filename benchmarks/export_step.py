@@ -268,6 +268,24 @@ def header() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|")
 
 
+def python_controller(pol, plant: Plant):
+    """The Python controller's step as the closed loop calls it.
+
+    The policy, each damper's command map and the projection onto its input's range.
+    """
+    convert = plant.commands
+    iv = plant.velocity_index
+    isoft = plant.index([c.soft for c in plant.channels])
+    ihard = plant.index([c.hard for c in plant.channels])
+    lo, hi = plant.command_min, plant.command_max
+
+    def step(t, y, x, w):
+        cmd = pol(t, y, x, w)
+        return np.clip(convert(pol.kind, cmd, y[iv], y[isoft], y[ihard]), lo, hi)
+
+    return step
+
+
 def law_rows(args, tmp: Path) -> list[dict]:
     """The classic laws on the quarter car and the full car."""
     laws = [
@@ -291,19 +309,7 @@ def law_rows(args, tmp: Path) -> list[dict]:
             names = [(s["source"], s["index"]) for s in meta["inputs"]]
             inputs, samples = recorded_inputs(ctrl, car, names)
             plant = Plant(CARS[car])
-            pol = ctrl.bind(plant)
-            convert = plant.commands
-            iv = plant.velocity_index
-            isoft = plant.index([c.soft for c in plant.channels])
-            ihard = plant.index([c.hard for c in plant.channels])
-            lo, hi = plant.command_min, plant.command_max
-
-            def python_step(
-                t, y, x, w, pol=pol, convert=convert, iv=iv, isoft=isoft, ihard=ihard, lo=lo, hi=hi
-            ):
-                cmd = pol(t, y, x, w)
-                return np.clip(convert(pol.kind, cmd, y[iv], y[isoft], y[ihard]), lo, hi)
-
+            python_step = python_controller(ctrl.bind(plant), plant)
             rows.append(
                 bench(ctrl.label, car, ctrl, folder, inputs, None, python_step, samples, args)
             )
@@ -343,17 +349,7 @@ def mpc_rows(args, tmp: Path) -> list[dict]:
         preview = np.ascontiguousarray(windows[iw].transpose(1, 2, 0).reshape(n_rec, -1))
         samples = [(t, y, x, windows[:, k]) for k, (t, y, x, _) in enumerate(samples)]
         pol = ctrl.bind(plant)
-        convert = plant.commands
-        iv = plant.velocity_index
-        isoft = plant.index([c.soft for c in plant.channels])
-        ihard = plant.index([c.hard for c in plant.channels])
-        lo, hi = plant.command_min, plant.command_max
-
-        def python_step(
-            t, y, x, w, pol=pol, convert=convert, iv=iv, isoft=isoft, ihard=ihard, lo=lo, hi=hi
-        ):
-            cmd = pol(t, y, x, w)
-            return np.clip(convert(pol.kind, cmd, y[iv], y[isoft], y[ihard]), lo, hi)
+        python_step = python_controller(pol, plant)
 
         pol.reset()
         rows.append(
