@@ -128,11 +128,12 @@ int main(int argc, char **argv) {
 """
 
 
-def recorded_inputs(ctrl, car: str, names: list[tuple[str, int]]) -> tuple[np.ndarray, list]:
-    """The package's inputs at every sample of a Python closed-loop run; the samples.
+def recorded_inputs(ctrl, car: str, names: list[tuple[str, int]]):
+    """A Python closed-loop run's package inputs at every sample, its samples, its road.
 
     ``names`` are the inputs' (source, index) from the manifest; the samples are the
-    ``(t, y, x, w)`` the Python controller sees at each sample.
+    ``(t, y, x, w)`` the Python controller sees at each sample; the road is the run's
+    road inputs at every record (n_dist, n + 1).
     """
     model = CARS[car]
     plant = Plant(model)
@@ -148,7 +149,8 @@ def recorded_inputs(ctrl, car: str, names: list[tuple[str, int]]) -> tuple[np.nd
     source = {"y": Y, "x": tr.x[:, :n], "w": tr.w[:, :n]}
     rows = [source[where][i] for where, i in names]
     samples = [(tr.t[k], Y[:, k], tr.x[:, k], tr.w[:, k : k + 1]) for k in range(n)]
-    return np.ascontiguousarray(np.array(rows).reshape(len(names), n).T), samples
+    inputs = np.ascontiguousarray(np.array(rows).reshape(len(names), n).T)
+    return inputs, samples, tr.w
 
 
 def build_harness(folder: Path, prefix: str, exe: Path, extra=()) -> None:
@@ -307,7 +309,7 @@ def law_rows(args, tmp: Path) -> list[dict]:
             folder = controller(ctrl, CARS[car], tmp / prefix, prefix=prefix)
             meta = json.loads((folder / "controller.json").read_text())
             names = [(s["source"], s["index"]) for s in meta["inputs"]]
-            inputs, samples = recorded_inputs(ctrl, car, names)
+            inputs, samples, _ = recorded_inputs(ctrl, car, names)
             plant = Plant(CARS[car])
             python_step = python_controller(ctrl.bind(plant), plant)
             rows.append(
@@ -335,16 +337,11 @@ def mpc_rows(args, tmp: Path) -> list[dict]:
         folder = controller(ctrl, model, tmp / prefix, prefix=prefix)
         meta = json.loads((folder / "controller.json").read_text())
         names = [(s["source"], s["index"]) for s in meta["inputs"]]
-        inputs, samples = recorded_inputs(ctrl, car, names)
+        inputs, samples, W = recorded_inputs(ctrl, car, names)
         plant = Plant(model)
         n_rec, N = inputs.shape[0], ctrl.config.horizon
-        road = (two_tracks if car == "full" else iso8608)("C", 260.0, 0.05, seed=5)
-        run = evaluate(
-            model, ctrl, road=road, speed_mps=SPEED_MPS, duration_s=DURATION_S, record_dt=ctrl.dt
-        ).runs[0]
-        W = run.trajectory.w
         cols = np.minimum(np.arange(n_rec)[:, None] + np.arange(N + 1)[None, :], W.shape[1] - 1)
-        iw = [model.disturbance_names.index(s["name"][5:]) for s in meta["preview"]]
+        iw = [s["index"] for s in meta["preview"]]
         windows = W[:, cols]  # (n_dist, n_rec, N + 1)
         preview = np.ascontiguousarray(windows[iw].transpose(1, 2, 0).reshape(n_rec, -1))
         samples = [(t, y, x, windows[:, k]) for k, (t, y, x, _) in enumerate(samples)]

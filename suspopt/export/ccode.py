@@ -29,6 +29,7 @@ __all__ = [
     "compile",
     "compiler",
     "generated",
+    "work_members",
 ]
 
 #: The compiler flags of the exported C (the sources build cleanly with them).
@@ -215,3 +216,41 @@ def compile(where: str, what: str, cmd: Sequence[str]) -> None:  # noqa: A001 - 
         raise SuspoptError(
             f"{where}: compiling {what} took longer than {COMPILE_TIMEOUT_S:.0f} s."
         ) from None
+
+
+def work_members(functions: Sequence[ca.Function], int_type: str, indent: str = "  ") -> str:
+    """C struct members ``arg``, ``res``, ``iw``, ``w``: the work arrays of ``functions``.
+
+    Each array holds the largest size any of the functions needs (at least 1), so a
+    struct with them calls the generated code without allocating.
+
+    Parameters
+    ----------
+    functions : sequence of casadi.Function
+        The generated functions the struct's calls use.
+    int_type : str
+        The C type of the generated code's ``casadi_int`` (``"int"``, ``"long long int"``).
+    indent : str
+        Put before each member.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> x = ca.SX.sym("x", 3)
+    >>> text = work_members([ca.Function("f", [x], [ca.sumsqr(x)])], "int")
+    >>> [line.split()[-1].split("[")[0].lstrip("*") for line in text.splitlines()]
+    ['arg', 'res', 'iw', 'w']
+    >>> text.splitlines()[2]
+    '  int iw[1];'
+    """
+    sz = {
+        k: max([1, *(int(getattr(f, f"sz_{k}")()) for f in functions)])
+        for k in ("arg", "res", "iw", "w")
+    }
+    return (
+        f"{indent}const double *arg[{sz['arg']}];\n{indent}double *res[{sz['res']}];\n"
+        f"{indent}{int_type} iw[{sz['iw']}];\n{indent}double w[{sz['w']}];\n"
+    )

@@ -20,7 +20,7 @@ import casadi as ca
 from ..control.laws import Controller
 from ..control.plant import Plant
 from ..models.core import Model
-from .ccode import generated
+from .ccode import generated, work_members
 from .package import controller_code, package_files
 
 __all__ = ["ClosedLoop", "LoopCode", "loop_code"]
@@ -138,7 +138,6 @@ def loop_code(loop: ClosedLoop, dt: float) -> LoopCode:
         "fmu_loop_in", [m.x, m.u, m.w, m.p], [ca.densify(ca.vertcat(*entries, ca.SX(0, 1)))]
     )
     src, header = generated("loop_in", [fin])
-    sizes = [max(1, int(getattr(fin, f"sz_{k}")())) for k in ("arg", "res", "iw", "w")]
     u_of = [m.input_names.index(ch.input) for ch in plant.channels]
     P = PREFIX.upper()
     loop_h = (
@@ -147,9 +146,8 @@ def loop_code(loop: ClosedLoop, dt: float) -> LoopCode:
         f'#include "{PREFIX}.h"\n\n'
         "typedef struct {\n"
         f"    {PREFIX}_t ctrl;\n"
-        f"    const double* arg[{sizes[0]}];\n    double* res[{sizes[1]}];\n"
-        f"    long long int iw[{sizes[2]}];\n    double w[{sizes[3]}];\n"
-        f"    double in[{P}_N_INPUTS + 1];\n    double cmd[{P}_N_COMMANDS + 1];\n"
+        + work_members([fin], "long long int", "    ")
+        + f"    double in[{P}_N_INPUTS + 1];\n    double cmd[{P}_N_COMMANDS + 1];\n"
         "} fmu_loop_t;\n\n"
         "int fmu_loop_init(fmu_loop_t* l);\nvoid fmu_loop_reset(fmu_loop_t* l);\n"
         "/* the controller's commands into u from the state x, the commands in force u,\n"

@@ -317,7 +317,8 @@ def mpc_code(ctrl, plant: Plant) -> ControllerCode:
     preview = []
     for r in roads if cfg.preview else ():
         unit, what = road_signal(r)
-        preview.append(Signal(f"road:{r}", unit, f"{what} under the wheel"))
+        w = plant.model.disturbance_names.index(r)
+        preview.append(Signal(f"road:{r}", unit, f"{what} under the wheel", "w", w))
     commands = []
     for ch, lo, hi in zip(plant.channels, plant.command_min, plant.command_max, strict=True):
         where = f" at {ch.corner}" if ch.corner else ""

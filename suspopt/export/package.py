@@ -51,7 +51,7 @@ from ..control.commands import symbolic_input
 from ..control.laws import Controller, Law
 from ..control.plant import Plant
 from ..models.core import Model, road_signal
-from .ccode import CFLAGS, c_double, c_string, compile, compiler, generated
+from .ccode import CFLAGS, c_double, c_string, compile, compiler, generated, work_members
 
 __all__ = [
     "ControllerCode",
@@ -86,9 +86,9 @@ class Signal:
     text : str
         One line for the header's comments and the README.
     source : {"y", "x", "w", ""}
-        Where an input comes from in the closed loop: the plant's measurement vector
-        (:attr:`Plant.measurement_names`), its state or its road inputs now; ``""`` for
-        a preview row or a command.
+        Where an input or a preview row comes from in the closed loop: the plant's
+        measurement vector (:attr:`Plant.measurement_names`), its state or its road
+        inputs (now, or ahead for a preview row); ``""`` for a command.
     index : int
         The input's position in its source (-1 for ``source=""``).
     """
@@ -357,11 +357,7 @@ def law_code(law: Law, plant: Plant, dt: float, label: str) -> ControllerCode:
     args = ca.vertcat(*[sym[s.source][s.index] for s in inputs]) if inputs else ca.SX(0, 1)
     fn = ca.Function("PREFIX_law", [args], [u])
     src, header = generated("PREFIX_law", [fn], {"casadi_int": "int"})
-    sizes = {k: max(1, int(getattr(fn, f"sz_{k}")())) for k in ("arg", "res", "iw", "w")}
-    state = (
-        f"  const double *arg[{sizes['arg']}];\n  double *res[{sizes['res']}];\n"
-        f"  int iw[{sizes['iw']}];\n  double w[{sizes['w']}];\n"
-    )
+    state = work_members([fn], "int")
     step = (
         "  c->arg[0] = meas;\n  c->res[0] = commands;\n"
         "  if (PREFIX_law(c->arg, c->res, c->iw, c->w, 0)) return -2;\n"

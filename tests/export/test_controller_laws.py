@@ -4,7 +4,6 @@ projection onto each damper's range or band) at every sample."""
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import shutil
@@ -36,6 +35,8 @@ from suspopt.models.mr import MRDamper
 from suspopt.models.semiactive import SemiActive, SemiActiveCurves
 from suspopt.road import iso8608, two_tracks
 
+from .native import Package, sanitizers_work
+
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="no C compiler")
 
 QC = dict(ms=250.0, mu=35.0, ks=16e3, kt=160e3)
@@ -59,31 +60,6 @@ ROADS = {"full": two_tracks("C", 150.0, 0.05, seed=11)}
 SUBSTEPS = {"mr": 50}  # the MR damper's hysteresis is stiff: 50 RK4 steps a millisecond
 STEPS = 2000
 DT = 1e-3
-
-
-class Package:
-    """The exported C through ctypes: its memory, init, step and the manifest's names."""
-
-    def __init__(self, folder: Path, lib: Path) -> None:
-        self.meta = json.loads((folder / MANIFEST).read_text())
-        p = self.meta["prefix"]
-        self.lib = ctypes.CDLL(str(lib))
-        size = getattr(self.lib, f"{p}_memory_size")
-        size.restype = ctypes.c_ulong
-        self.mem = ctypes.create_string_buffer(int(size()))
-        self._step = getattr(self.lib, f"{p}_step")
-        self._step.restype = ctypes.c_int
-        self._step.argtypes = [ctypes.c_void_p] * 4
-        assert getattr(self.lib, f"{p}_init")(self.mem) == 0
-        self.names = [s["name"] for s in self.meta["inputs"]]
-        self.sources = [(s["source"], s["index"]) for s in self.meta["inputs"]]
-        self.n_out = len(self.meta["commands"])
-        self.out = np.zeros(self.n_out)
-
-    def step(self, meas) -> tuple[int, np.ndarray]:
-        m = np.ascontiguousarray(meas, dtype=float)
-        status = self._step(self.mem, m.ctypes.data, None, self.out.ctypes.data)
-        return status, self.out.copy()
 
 
 def exported(ctrl, car, tmp_path: Path, name="pkg") -> Package:
@@ -262,18 +238,8 @@ int main(int argc, char **argv) {
 """
 
 
-def _sanitizers_work(tmp_path: Path) -> bool:
-    probe = tmp_path / "probe.c"
-    probe.write_text("int main(void) { return 0; }\n")
-    done = subprocess.run(
-        ["gcc", "-fsanitize=address,undefined", str(probe), "-o", str(tmp_path / "probe")],
-        capture_output=True,
-    )
-    return done.returncode == 0 and subprocess.run([str(tmp_path / "probe")]).returncode == 0
-
-
 def test_a_sanitizer_build_runs_the_recorded_loop_clean_and_agrees(tmp_path):
-    if not _sanitizers_work(tmp_path):
+    if not sanitizers_work(tmp_path):
         pytest.skip("the C compiler has no address/undefined sanitizer runtime")
     _, _, _, ref, _, _, log = closed_loop(ClippedLQR(), "full", tmp_path)
     folder = controller(ClippedLQR(), CARS["full"], tmp_path / "san", prefix="san")

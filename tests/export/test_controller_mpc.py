@@ -12,10 +12,8 @@ CasADi's virtual machine, not the exported code.
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
-import shutil
 import subprocess
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -33,6 +31,8 @@ from suspopt.models.presets import MIDSIZE_CAR
 from suspopt.models.semiactive import SemiActive, SemiActiveCurves
 from suspopt.mpc import MPCConfig, SemiActiveMPC
 from suspopt.road import iso8608, two_tracks
+
+from .native import Package, cc, sanitizers_work
 
 SA = SemiActive(c_min=300.0, c_max=4000.0)
 QUARTER = quarter_car(ms=250.0, mu=35.0, ks=16e3, kt=160e3, damper=SA)
@@ -58,47 +58,13 @@ STEPS = 2000  # closed-loop steps of each equivalence run (10 s at 5 ms)
 REL = 1e-6
 
 
-def _cc():
-    return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
-
-
-pytestmark = pytest.mark.skipif(_cc() is None, reason="no C compiler")
+pytestmark = pytest.mark.skipif(cc() is None, reason="no C compiler")
 
 
 def package(ctrl, car, folder: Path, *flags: str) -> tuple[Path, Path]:
     """The package written by export.controller, and a shared library of it (more flags)."""
     out = controller(ctrl, car, folder, prefix=PREFIX)
     return out, build(out, folder.parent / f"{folder.name}.so", flags=flags)
-
-
-class Exported:
-    """The exported step through ctypes: ``step(meas, preview) -> (commands, status)``."""
-
-    def __init__(self, folder: Path, lib: Path) -> None:
-        self.meta = json.loads((folder / MANIFEST).read_text())
-        self.lib = ctypes.CDLL(str(lib))
-        vp = ctypes.c_void_p
-        size = getattr(self.lib, f"{PREFIX}_memory_size")
-        size.restype = ctypes.c_ulong
-        self._step = getattr(self.lib, f"{PREFIX}_step")
-        self._step.restype, self._step.argtypes = ctypes.c_int, [vp] * 4
-        self._reset = getattr(self.lib, f"{PREFIX}_reset")
-        self._reset.argtypes = [vp]
-        self.mem = ctypes.create_string_buffer(int(size()))
-        assert getattr(self.lib, f"{PREFIX}_init")(self.mem) == 0
-        self.inputs = [s["name"] for s in self.meta["inputs"]]
-        self.preview_rows = [s["name"] for s in self.meta["preview"]]
-        self.preview_samples = int(self.meta["preview_samples"])
-        self.out = np.zeros(len(self.meta["commands"]))
-
-    def reset(self) -> None:
-        self._reset(self.mem)
-
-    def step(self, meas, preview):
-        m = np.ascontiguousarray(meas, dtype=float)
-        p = np.ascontiguousarray(preview, dtype=float)
-        status = self._step(self.mem, m.ctypes.data, p.ctypes.data, self.out.ctypes.data)
-        return self.out.copy(), status
 
 
 class Lockstep(Policy):
@@ -112,13 +78,13 @@ class Lockstep(Policy):
     same steps.
     """
 
-    def __init__(self, exported: Exported, pol, plant: Plant, *, follow_failures=False):
+    def __init__(self, exported: Package, pol, plant: Plant, *, follow_failures=False):
         super().__init__("input", pol.dt)
         self.c, self.pol, self.plant = exported, pol, plant
         self.preview_steps = pol.preview_steps
         m, names = plant.model, list(plant.measurement_names)
         self.pick = []  # (source, index) of each input: state, road now, measurement
-        for n in exported.inputs:
+        for n in exported.names:
             if n.startswith("state:"):
                 self.pick.append(("x", m.state_names.index(n[6:])))
             elif n.startswith("road:"):
@@ -152,7 +118,7 @@ class Lockstep(Policy):
         src = {"x": x, "y": y, "w": w[:, 0]}
         meas = np.array([src[k][i] for k, i in self.pick])
         preview = w[self.iw, : self.n_cols].T.ravel()
-        u_c, status = self.c.step(meas, preview)
+        status, u_c = self.c.step(meas, preview)
         self._c_failed = status == 1
         F = self.pol(t, y, x, w)
         p = self.plant
@@ -180,7 +146,7 @@ def closed_loop(car, road, cfg, folder, *, steps=STEPS, extra=(), follow_failure
     """The exported step in closed loop on ``road`` at 20 m/s for ``steps`` samples."""
     plant = Plant(car)
     ctrl = SemiActiveMPC(car, config=cfg)
-    exported = Exported(*package(ctrl, car, folder / "pkg", *extra))
+    exported = Package(*package(ctrl, car, folder / "pkg", *extra))
     lock = Lockstep(exported, ctrl.bind(plant), plant, follow_failures=follow_failures)
     evaluate(car, _Run(lock), road=road, speed_mps=20.0, duration_s=steps * cfg.dt)
     return lock, plant
@@ -289,7 +255,7 @@ def test_the_makefile_and_pedantic_builds_have_no_warning(tmp_path):
 
     def pedantic(src: Path):
         return subprocess.run(
-            [_cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I", str(folder)]
+            [cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I", str(folder)]
             + ["-c", str(src), "-o", str(tmp_path / (src.stem + ".o"))],
             capture_output=True,
             text=True,
@@ -346,23 +312,13 @@ int main(int argc, char **argv) {
 """
 
 
-def _sanitizers_work(tmp_path: Path) -> bool:
-    probe = tmp_path / "probe.c"
-    probe.write_text("int main(void) { return 0; }\n")
-    done = subprocess.run(
-        [_cc(), "-fsanitize=address,undefined", str(probe), "-o", str(tmp_path / "probe")],
-        capture_output=True,
-    )
-    return done.returncode == 0 and subprocess.run([str(tmp_path / "probe")]).returncode == 0
-
-
 @pytest.mark.parametrize("sanitize", [True, False], ids=["sanitizers", "plain"])
 def test_a_c_harness_runs_the_recorded_loop_clean_without_allocating(sanitize, tmp_path):
     """The recorded inputs of the fallback run (solves, plan stages and passive forces),
     through a C program: under address and undefined-behaviour sanitizers with no report,
     or plain with every malloc/calloc/realloc/free of the package counted (none, init
     included); its commands are the Python controller's."""
-    if sanitize and not _sanitizers_work(tmp_path):
+    if sanitize and not sanitizers_work(tmp_path):
         pytest.skip("the C compiler has no address/undefined sanitizer runtime")
     cfg = MPCConfig(horizon=20, travel_max=0.004)
     road = iso8608("D", 260.0, 0.05, seed=5)
@@ -387,7 +343,7 @@ def test_a_c_harness_runs_the_recorded_loop_clean_without_allocating(sanitize, t
 
     def unit(src: Path):  # each file on its own, one compiler per core
         obj = tmp_path / (src.stem + ".o")
-        cmd = [_cc(), *flags, "-I", str(folder), "-c", str(src), "-o", str(obj)]
+        cmd = [cc(), *flags, "-I", str(folder), "-c", str(src), "-o", str(obj)]
         return obj, subprocess.run(cmd, capture_output=True, text=True)
 
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
@@ -396,7 +352,7 @@ def test_a_c_harness_runs_the_recorded_loop_clean_without_allocating(sanitize, t
         assert done.returncode == 0, done.stderr
     objs = [str(obj) for obj, _ in built]
     done = subprocess.run(
-        [_cc(), *flags, *objs, "-lm", "-o", str(exe)], capture_output=True, text=True
+        [cc(), *flags, *objs, "-lm", "-o", str(exe)], capture_output=True, text=True
     )
     assert done.returncode == 0, done.stderr
     env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1", "UBSAN_OPTIONS": "halt_on_error=1"}

@@ -30,6 +30,7 @@ from suspopt.models import dampers, full_car, presets, quarter_car, single_dof
 from suspopt.models.semiactive import SemiActive
 
 from .fmi import FMICallException, Slave, road, zoh_commands
+from .native import cc, sanitizers_work
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy.validation import validate_fmu  # noqa: E402
@@ -450,10 +451,6 @@ def test_model_exchange_under_fmpys_cvode(car, tmp_path):
 
 
 # ------------------------------------------------------------------ the C
-def _cc():
-    return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
-
-
 def _sources(path: Path, folder: Path) -> Path:
     with zipfile.ZipFile(path) as z:
         for n in z.namelist():
@@ -468,7 +465,7 @@ def test_the_sources_build_with_every_warning_an_error(built, name, tmp_path):
     for unit in ("model.c", "fmu.c"):
         done = subprocess.run(
             [
-                _cc(),
+                cc(),
                 "-std=c99",
                 "-Wall",
                 "-Wextra",
@@ -582,18 +579,8 @@ int main(void) {
 """
 
 
-def _sanitizers_work(tmp_path: Path) -> bool:
-    probe = tmp_path / "probe.c"
-    probe.write_text("int main(void) { return 0; }\n")
-    done = subprocess.run(
-        [_cc(), "-fsanitize=address,undefined", str(probe), "-o", str(tmp_path / "probe")],
-        capture_output=True,
-    )
-    return done.returncode == 0 and subprocess.run([str(tmp_path / "probe")]).returncode == 0
-
-
 def test_a_sanitizer_build_runs_clean_and_agrees(built, tmp_path):
-    if _cc() is None or not _sanitizers_work(tmp_path):
+    if cc() is None or not sanitizers_work(tmp_path):
         pytest.skip("the C compiler has no address/undefined sanitizer runtime")
     model, substeps, path = built["quarter"]
     src = _sources(path, tmp_path)
@@ -601,7 +588,7 @@ def test_a_sanitizer_build_runs_clean_and_agrees(built, tmp_path):
     exe = tmp_path / "harness"
     subprocess.run(
         [
-            _cc(),
+            cc(),
             "-std=c99",
             "-g",
             "-O1",
